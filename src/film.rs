@@ -1,0 +1,399 @@
+//! The film: where radiance samples are accumulated into pixels.
+//!
+//! Pixels are addressed as `(x, y)` with `x` to the right and `y` *down* from the top row,
+//! like a raster image: pixel `(0, 0)` is the top-left corner of the picture.
+//!
+//! The reconstruction filter is a box one pixel wide: each sample counts for the pixel it
+//! falls in, with weight 1, so a pixel's value is the mean of its samples. Each pixel keeps
+//! the sum of its samples in `f64` per channel (an `f32` sum stops growing once it is about
+//! 2^24 times larger than a sample, which happens at high sample counts) and its sample
+//! count.
+//!
+//! # Invalid samples
+//!
+//! A sample with a NaN, infinite or negative component never reaches the sums. It is
+//! *dropped*: its value is not added, but it still counts as a sample taken for its pixel,
+//! and the film's [`dropped_samples`](Film::dropped_samples) count goes up by one. A dropped
+//! sample is thus treated as a sample of value zero: the mean stays an unbiased estimate of
+//! the finite part of the integrand, and the rare bad path darkens the pixel by one sample
+//! instead of poisoning it. The renderer reports the count so that a systematic problem is
+//! seen rather than hidden.
+//!
+//! # Tiles and determinism
+//!
+//! A parallel render splits the film into [`FilmTile`]s ([`Film::tiles`]); each worker fills
+//! its own tile and the tiles are merged back with [`Film::merge_tile`]. A tile holds its own
+//! sums starting from zero and merging adds them to the film's, pixel by pixel. Within one
+//! pass the tiles are disjoint, so the order in which they are merged does not change a
+//! single bit; across passes the result depends only on the order of the passes, which the
+//! renderer fixes. [`Film::merge`] adds whole films the same way, for renders split into
+//! parts.
+
+use crate::Color;
+use crate::error::{Diagnostic, Error};
+
+/// One pixel's accumulator: the sum of its samples and how many were taken.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct PixelSum {
+    sum: [f64; 3],
+    count: u64,
+}
+
+impl PixelSum {
+    /// Adds one sample; returns `false` (and adds nothing but the count) when it is invalid.
+    #[inline]
+    fn add(&mut self, l: Color) -> bool {
+        self.count += 1;
+        if !is_valid_sample(l) {
+            return false;
+        }
+        self.sum[0] += f64::from(l.x);
+        self.sum[1] += f64::from(l.y);
+        self.sum[2] += f64::from(l.z);
+        true
+    }
+
+    #[inline]
+    fn add_sum(&mut self, other: &PixelSum) {
+        self.sum[0] += other.sum[0];
+        self.sum[1] += other.sum[1];
+        self.sum[2] += other.sum[2];
+        self.count += other.count;
+    }
+
+    #[inline]
+    fn mean_f64(&self) -> [f64; 3] {
+        if self.count == 0 {
+            return [0.0; 3];
+        }
+        let n = self.count as f64;
+        [self.sum[0] / n, self.sum[1] / n, self.sum[2] / n]
+    }
+
+    #[inline]
+    fn mean(&self) -> Color {
+        let [r, g, b] = self.mean_f64();
+        Color::new(r as f32, g as f32, b as f32)
+    }
+}
+
+/// Whether a radiance sample may be accumulated: every component finite and not negative.
+#[inline]
+pub fn is_valid_sample(l: Color) -> bool {
+    l.is_finite() && l.cmpge(Color::ZERO).all()
+}
+
+/// An image being rendered: per pixel the sum of its radiance samples and their count.
+///
+/// See the [module documentation](self) for the pixel convention, the filter, how invalid
+/// samples are handled and how tiles merge.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Film {
+    width: u32,
+    height: u32,
+    pixels: Vec<PixelSum>,
+    dropped: u64,
+}
+
+impl Film {
+    /// A black film of `width` x `height` pixels with no samples.
+    pub fn new(width: u32, height: u32) -> Film {
+        let n = width as usize * height as usize;
+        Film {
+            width,
+            height,
+            pixels: vec![PixelSum::default(); n],
+            dropped: 0,
+        }
+    }
+
+    /// Width in pixels.
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    #[inline]
+    fn index(&self, x: u32, y: u32) -> usize {
+        assert!(
+            x < self.width && y < self.height,
+            "pixel ({x}, {y}) outside a {}x{} film",
+            self.width,
+            self.height
+        );
+        y as usize * self.width as usize + x as usize
+    }
+
+    /// Adds the radiance sample `l` to pixel `(x, y)`.
+    ///
+    /// A sample with a NaN, infinite or negative component is dropped: it adds nothing to the
+    /// sum but still counts as a sample of the pixel, and [`dropped_samples`] goes up.
+    ///
+    /// # Panics
+    ///
+    /// If `(x, y)` is outside the film.
+    ///
+    /// [`dropped_samples`]: Film::dropped_samples
+    #[inline]
+    pub fn add_sample(&mut self, x: u32, y: u32, l: Color) {
+        let i = self.index(x, y);
+        if !self.pixels[i].add(l) {
+            self.dropped += 1;
+        }
+    }
+
+    /// How many samples were dropped because they had a NaN, infinite or negative component,
+    /// including those of merged tiles and films.
+    pub fn dropped_samples(&self) -> u64 {
+        self.dropped
+    }
+
+    /// How many samples pixel `(x, y)` has taken, dropped ones included.
+    ///
+    /// # Panics
+    ///
+    /// If `(x, y)` is outside the film.
+    pub fn samples(&self, x: u32, y: u32) -> u64 {
+        self.pixels[self.index(x, y)].count
+    }
+
+    /// Samples taken over the whole film, dropped ones included.
+    pub fn total_samples(&self) -> u64 {
+        self.pixels.iter().map(|p| p.count).sum()
+    }
+
+    /// The mean radiance of pixel `(x, y)`: black when it has no samples.
+    ///
+    /// # Panics
+    ///
+    /// If `(x, y)` is outside the film.
+    pub fn pixel(&self, x: u32, y: u32) -> Color {
+        self.pixels[self.index(x, y)].mean()
+    }
+
+    /// The mean radiance of pixel `(x, y)` at full (`f64`) precision; zero when it has no
+    /// samples.
+    ///
+    /// # Panics
+    ///
+    /// If `(x, y)` is outside the film.
+    pub fn pixel_f64(&self, x: u32, y: u32) -> [f64; 3] {
+        self.pixels[self.index(x, y)].mean_f64()
+    }
+
+    /// The raw sum of the accepted samples of pixel `(x, y)`, per channel.
+    ///
+    /// # Panics
+    ///
+    /// If `(x, y)` is outside the film.
+    pub fn pixel_sum(&self, x: u32, y: u32) -> [f64; 3] {
+        self.pixels[self.index(x, y)].sum
+    }
+
+    /// The image as linear RGB `f32`: row-major, row 0 at the top, three values per pixel
+    /// (`width * height * 3` in all). Pixels without samples are black.
+    pub fn to_rgb_f32(&self) -> Vec<f32> {
+        let mut out = Vec::with_capacity(self.pixels.len() * 3);
+        for p in &self.pixels {
+            let c = p.mean();
+            out.extend_from_slice(&[c.x, c.y, c.z]);
+        }
+        out
+    }
+
+    /// The mean over all pixels of their mean radiance (each pixel counts once, whatever its
+    /// sample count). Black for an empty (zero-sized) film.
+    pub fn mean_color(&self) -> Color {
+        if self.pixels.is_empty() {
+            return Color::ZERO;
+        }
+        let mut acc = [0.0f64; 3];
+        for p in &self.pixels {
+            let m = p.mean_f64();
+            acc[0] += m[0];
+            acc[1] += m[1];
+            acc[2] += m[2];
+        }
+        let n = self.pixels.len() as f64;
+        Color::new(
+            (acc[0] / n) as f32,
+            (acc[1] / n) as f32,
+            (acc[2] / n) as f32,
+        )
+    }
+
+    /// Empty tiles of at most `tile_size` x `tile_size` pixels covering the film exactly once,
+    /// in row-major order (left to right, then top to bottom).
+    ///
+    /// # Panics
+    ///
+    /// If `tile_size` is zero.
+    pub fn tiles(&self, tile_size: u32) -> Vec<FilmTile> {
+        assert!(tile_size > 0, "tile size must be positive");
+        let mut tiles = Vec::new();
+        let mut y0 = 0;
+        while y0 < self.height {
+            let h = tile_size.min(self.height - y0);
+            let mut x0 = 0;
+            while x0 < self.width {
+                let w = tile_size.min(self.width - x0);
+                tiles.push(FilmTile::new(x0, y0, w, h));
+                x0 += w;
+            }
+            y0 += h;
+        }
+        tiles
+    }
+
+    /// Adds a tile's sums, sample counts and dropped-sample count into the film.
+    ///
+    /// # Panics
+    ///
+    /// If the tile does not lie inside the film.
+    pub fn merge_tile(&mut self, tile: &FilmTile) {
+        assert!(
+            u64::from(tile.x0) + u64::from(tile.width) <= u64::from(self.width)
+                && u64::from(tile.y0) + u64::from(tile.height) <= u64::from(self.height),
+            "tile {}x{} at ({}, {}) outside a {}x{} film",
+            tile.width,
+            tile.height,
+            tile.x0,
+            tile.y0,
+            self.width,
+            self.height
+        );
+        let tw = tile.width as usize;
+        if tw == 0 {
+            self.dropped += tile.dropped;
+            return;
+        }
+        for (ty, row) in tile.pixels.chunks_exact(tw).enumerate() {
+            let start = (tile.y0 as usize + ty) * self.width as usize + tile.x0 as usize;
+            for (dst, src) in self.pixels[start..start + tw].iter_mut().zip(row) {
+                dst.add_sum(src);
+            }
+        }
+        self.dropped += tile.dropped;
+    }
+
+    /// Adds another film of the same size into this one: sums, counts and dropped samples.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Input`] when the sizes differ (films from renders that do not belong
+    /// together); this film is then unchanged.
+    pub fn merge(&mut self, other: &Film) -> crate::Result<()> {
+        if self.width != other.width || self.height != other.height {
+            return Err(Error::from(Diagnostic::command_line(format!(
+                "cannot merge a {}x{} film into a {}x{} one: the parts of a render must have \
+                 the same size",
+                other.width, other.height, self.width, self.height
+            ))));
+        }
+        for (dst, src) in self.pixels.iter_mut().zip(&other.pixels) {
+            dst.add_sum(src);
+        }
+        self.dropped += other.dropped;
+        Ok(())
+    }
+}
+
+/// A rectangle of a [`Film`] with its own sums, filled by one worker and merged back with
+/// [`Film::merge_tile`].
+///
+/// Samples are added in *film* coordinates; a tile starts with no samples.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FilmTile {
+    x0: u32,
+    y0: u32,
+    width: u32,
+    height: u32,
+    pixels: Vec<PixelSum>,
+    dropped: u64,
+}
+
+impl FilmTile {
+    /// An empty tile covering the film pixels `x0..x0 + width` by `y0..y0 + height`.
+    pub fn new(x0: u32, y0: u32, width: u32, height: u32) -> FilmTile {
+        FilmTile {
+            x0,
+            y0,
+            width,
+            height,
+            pixels: vec![PixelSum::default(); width as usize * height as usize],
+            dropped: 0,
+        }
+    }
+
+    /// Left column of the tile, in film pixels.
+    pub fn x0(&self) -> u32 {
+        self.x0
+    }
+
+    /// Top row of the tile, in film pixels.
+    pub fn y0(&self) -> u32 {
+        self.y0
+    }
+
+    /// Width in pixels.
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// The film pixels this tile covers, in row-major order.
+    pub fn pixel_coords(&self) -> impl Iterator<Item = (u32, u32)> + use<> {
+        let (x0, y0, w, h) = (self.x0, self.y0, self.width, self.height);
+        (y0..y0 + h).flat_map(move |y| (x0..x0 + w).map(move |x| (x, y)))
+    }
+
+    #[inline]
+    fn index(&self, x: u32, y: u32) -> usize {
+        let (dx, dy) = (x.wrapping_sub(self.x0), y.wrapping_sub(self.y0));
+        assert!(
+            dx < self.width && dy < self.height,
+            "pixel ({x}, {y}) outside the {}x{} tile at ({}, {})",
+            self.width,
+            self.height,
+            self.x0,
+            self.y0
+        );
+        dy as usize * self.width as usize + dx as usize
+    }
+
+    /// Adds the radiance sample `l` to film pixel `(x, y)`, with the same rule for invalid
+    /// samples as [`Film::add_sample`].
+    ///
+    /// # Panics
+    ///
+    /// If `(x, y)` is outside the tile.
+    #[inline]
+    pub fn add_sample(&mut self, x: u32, y: u32, l: Color) {
+        let i = self.index(x, y);
+        if !self.pixels[i].add(l) {
+            self.dropped += 1;
+        }
+    }
+
+    /// How many samples this tile has dropped.
+    pub fn dropped_samples(&self) -> u64 {
+        self.dropped
+    }
+
+    /// How many samples film pixel `(x, y)` has taken in this tile, dropped ones included.
+    ///
+    /// # Panics
+    ///
+    /// If `(x, y)` is outside the tile.
+    pub fn samples(&self, x: u32, y: u32) -> u64 {
+        self.pixels[self.index(x, y)].count
+    }
+}

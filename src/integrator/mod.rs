@@ -1,0 +1,56 @@
+//! Integrators: each computes the radiance arriving along a camera ray. One enum, one
+//! module per method.
+
+pub mod whitted;
+
+use crate::Color;
+use crate::geometry::Ray;
+use crate::sampling::Sampler;
+use crate::scene::{IntegratorKind, Scene};
+use crate::{Diagnostic, Result};
+
+/// Counters each worker keeps while tracing (summed for the report at the end).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct TraceStats {
+    /// Rays traced: camera, bounce and shadow rays.
+    pub rays: u64,
+}
+
+/// A ready-to-run integrator.
+#[derive(Debug, Clone)]
+pub enum Integrator {
+    /// Whitted ray tracing.
+    Whitted(whitted::Whitted),
+}
+
+impl Integrator {
+    /// The integrator of `kind` for `scene`, with the scene's settings.
+    pub fn new(scene: &Scene, kind: IntegratorKind) -> Result<Integrator> {
+        match kind {
+            IntegratorKind::Whitted => Ok(Integrator::Whitted(whitted::Whitted {
+                max_depth: scene.render.whitted.max_depth,
+            })),
+            IntegratorKind::Path | IntegratorKind::Photon => {
+                Err(Diagnostic::command_line(format!(
+                    "the '{}' integrator is not implemented yet; available: whitted",
+                    kind.name()
+                ))
+                .into())
+            }
+        }
+    }
+
+    /// Radiance arriving at the camera along `ray`.
+    #[inline]
+    pub fn li(
+        &self,
+        scene: &Scene,
+        ray: &Ray,
+        sampler: &mut Sampler,
+        stats: &mut TraceStats,
+    ) -> Color {
+        match self {
+            Integrator::Whitted(w) => w.li(scene, ray, sampler, stats),
+        }
+    }
+}

@@ -1,0 +1,19 @@
+//! The energy-conserving modified Phong BRDF (Lafortune and Willems 1994), the report's
+//! "modified Blinn-Phong" as ERRATA corrects it:
+//! f = kd / pi + ks (n + 2) / (2 pi) cos^n(alpha), alpha the angle between `wi` and the
+//! mirror direction of `wo`. With kd + ks <= 1 it never reflects more than it receives.
+
+use super::dielectric::reflect;
+use crate::Color;
+use glam::Vec3A;
+use std::f32::consts::{FRAC_1_PI, TAU};
+
+/// BRDF value for directions `wo`, `wi` about normal `n` (both pointing away).
+#[inline]
+pub fn eval(kd: Color, ks: Color, exponent: f32, wo: Vec3A, wi: Vec3A, n: Vec3A) -> Color {
+    if wo.dot(n) <= 0.0 || wi.dot(n) <= 0.0 {
+        return Color::ZERO;
+    }
+    let cos_alpha = reflect(wo, n).dot(wi).max(0.0);
+    kd * FRAC_1_PI + ks * ((exponent + 2.0) / TAU * cos_alpha.powf(exponent))
+}

@@ -1,0 +1,262 @@
+//! Random numbers and warps.
+//!
+//! [`Sampler`] gives the numbers of one pixel sample. Each number is a hash of (seed,
+//! pixel, sample index, dimension), so an image never depends on thread count, tile order
+//! or timing. The pixel position uses correlated multi-jittered sampling (Kensler 2013):
+//! for a square sample count that is a sqrt(spp) x sqrt(spp) jittered grid (one sample in
+//! each cell, random inside it), and for other counts the smallest such grid that holds
+//! them, still stratified along both axes.
+
+use glam::{Vec2, Vec3A};
+use std::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI, TAU};
+
+/// The splitmix64 finaliser: a bijective 64-bit mix with good avalanche.
+#[inline]
+pub fn mix64(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// A uniform float in [0, 1) from the top 24 bits of a hash.
+#[inline]
+fn unit_float(h: u64) -> f32 {
+    (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
+}
+
+/// A pseudo-random permutation of `0..len` keyed by `key`, evaluated at `i` (cycle walking
+/// over a bijective hash on the next power of two).
+#[inline]
+pub fn permute(i: u32, len: u32, key: u64) -> u32 {
+    debug_assert!(i < len);
+    if len <= 1 {
+        return 0;
+    }
+    let bits = 32 - (len - 1).leading_zeros();
+    let mask = (1u64 << bits) - 1;
+    let half = bits.div_ceil(2);
+    let mut x = i as u64;
+    loop {
+        // Each step is a bijection on `bits`-bit integers.
+        x ^= key & mask;
+        x = x.wrapping_mul(0x9e37_79b9_7f4a_7c15 | 1) & mask;
+        x ^= x >> half;
+        x = x.wrapping_mul((key >> 32) | 1) & mask;
+        x ^= x >> half;
+        if x < len as u64 {
+            return x as u32;
+        }
+    }
+}
+
+/// The random numbers of one pixel sample.
+#[derive(Debug, Clone)]
+pub struct Sampler {
+    key: u64,
+    pattern: u64,
+    sample: u32,
+    spp: u32,
+    dimension: u64,
+}
+
+impl Sampler {
+    /// Numbers for sample `sample` of `spp` in pixel number `pixel` (row-major index).
+    #[inline]
+    pub fn new(seed: u64, pixel: u64, sample: u32, spp: u32) -> Self {
+        let pattern = mix64(mix64(seed ^ 0x6a09_e667_f3bc_c908) ^ pixel);
+        let key = mix64(pattern ^ (sample as u64).wrapping_mul(0xbb67_ae85_84ca_a73b));
+        Sampler {
+            key,
+            pattern,
+            sample,
+            spp: spp.max(1),
+            dimension: 0,
+        }
+    }
+
+    /// The next number in [0, 1).
+    #[inline]
+    pub fn next_1d(&mut self) -> f32 {
+        self.dimension += 1;
+        unit_float(mix64(
+            self.key ^ self.dimension.wrapping_mul(0x3c6e_f372_fe94_f82b),
+        ))
+    }
+
+    /// The next two numbers in [0, 1)^2.
+    #[inline]
+    pub fn next_2d(&mut self) -> Vec2 {
+        Vec2::new(self.next_1d(), self.next_1d())
+    }
+
+    /// The sample's position inside its pixel, in [0, 1)^2, stratified over the pixel's
+    /// `spp` samples (correlated multi-jitter).
+    pub fn pixel_jitter(&mut self) -> Vec2 {
+        let n_samples = self.spp;
+        let m = (n_samples as f32).sqrt().ceil() as u32;
+        let n = n_samples.div_ceil(m);
+        // Which cell this sample takes: a permutation, so a partial grid is spread out.
+        let s = permute(self.sample % n_samples, n_samples, self.pattern);
+        let (col, row) = (s % m, s / m);
+        let sx = permute(col, m, mix64(self.pattern ^ 0xa511_e9b3));
+        let sy = permute(row, n, mix64(self.pattern ^ 0x63d8_3595));
+        let jitter = self.next_2d();
+        Vec2::new(
+            (col as f32 + (sy as f32 + jitter.x) / n as f32) / m as f32,
+            (row as f32 + (sx as f32 + jitter.y) / m as f32) / n as f32,
+        )
+        .min(Vec2::splat(1.0 - f32::EPSILON / 2.0))
+    }
+}
+
+/// Uniform point on the unit disk (Shirley and Chiu's concentric map).
+#[inline]
+pub fn uniform_disk(u: Vec2) -> Vec2 {
+    let o = 2.0 * u - Vec2::ONE;
+    if o == Vec2::ZERO {
+        return Vec2::ZERO;
+    }
+    let (r, theta) = if o.x.abs() > o.y.abs() {
+        (o.x, FRAC_PI_4 * (o.y / o.x))
+    } else {
+        (o.y, FRAC_PI_2 - FRAC_PI_4 * (o.x / o.y))
+    };
+    r * Vec2::new(theta.cos(), theta.sin())
+}
+
+/// Cosine-weighted direction on the hemisphere about +z; pdf = cos(theta)/pi.
+#[inline]
+pub fn cosine_hemisphere(u: Vec2) -> Vec3A {
+    let d = uniform_disk(u);
+    let z = (1.0 - d.length_squared()).max(0.0).sqrt();
+    Vec3A::new(d.x, d.y, z)
+}
+
+/// Pdf of [`cosine_hemisphere`] per solid angle.
+#[inline]
+pub fn cosine_hemisphere_pdf(cos_theta: f32) -> f32 {
+    cos_theta.max(0.0) / PI
+}
+
+/// Direction in the Phong lobe cos^n about +z: theta = acos(u^(1/(n+1))).
+#[inline]
+pub fn phong_lobe(u: Vec2, exponent: f32) -> Vec3A {
+    let cos_theta = u.x.powf(1.0 / (exponent + 1.0));
+    let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
+    let phi = TAU * u.y;
+    Vec3A::new(sin_theta * phi.cos(), sin_theta * phi.sin(), cos_theta)
+}
+
+/// Pdf of [`phong_lobe`] per solid angle: (n+1)/(2 pi) cos^n.
+#[inline]
+pub fn phong_lobe_pdf(cos_theta: f32, exponent: f32) -> f32 {
+    if cos_theta <= 0.0 {
+        0.0
+    } else {
+        (exponent + 1.0) / TAU * cos_theta.powf(exponent)
+    }
+}
+
+/// Uniform direction on the unit sphere; pdf = 1/(4 pi).
+#[inline]
+pub fn uniform_sphere(u: Vec2) -> Vec3A {
+    let z = 1.0 - 2.0 * u.x;
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    let phi = TAU * u.y;
+    Vec3A::new(r * phi.cos(), r * phi.sin(), z)
+}
+
+/// Uniform direction in the cone about +z with cosine half-angle `cos_max`;
+/// pdf = 1/(2 pi (1 - cos_max)).
+#[inline]
+pub fn uniform_cone(u: Vec2, cos_max: f32) -> Vec3A {
+    let cos_theta = 1.0 - u.x * (1.0 - cos_max);
+    let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
+    let phi = TAU * u.y;
+    Vec3A::new(sin_theta * phi.cos(), sin_theta * phi.sin(), cos_theta)
+}
+
+/// Pdf of [`uniform_cone`] per solid angle.
+#[inline]
+pub fn uniform_cone_pdf(cos_max: f32) -> f32 {
+    1.0 / (TAU * (1.0 - cos_max))
+}
+
+/// Uniform barycentric coordinates on a triangle (b0, b1, b2).
+#[inline]
+pub fn uniform_triangle(u: Vec2) -> [f32; 3] {
+    let s = u.x.sqrt();
+    let b0 = 1.0 - s;
+    let b1 = u.y * s;
+    [b0, b1, 1.0 - b0 - b1]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn permute_is_a_permutation() {
+        for len in [1u32, 2, 3, 7, 16, 17, 100, 1000] {
+            for key in [0u64, 1, 0xdead_beef, u64::MAX] {
+                let mut seen = vec![false; len as usize];
+                for i in 0..len {
+                    let p = permute(i, len, key) as usize;
+                    assert!(!seen[p], "len {len} key {key}: {p} twice");
+                    seen[p] = true;
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn square_spp_fills_every_grid_cell_once() {
+        for spp in [1u32, 4, 16, 49, 64] {
+            let m = (spp as f32).sqrt() as usize;
+            let mut cells = vec![0; spp as usize];
+            let mut columns = vec![0; spp as usize];
+            for s in 0..spp {
+                let j = Sampler::new(7, 12345, s, spp).pixel_jitter();
+                assert!((0.0..1.0).contains(&j.x) && (0.0..1.0).contains(&j.y));
+                let (cx, cy) = ((j.x * m as f32) as usize, (j.y * m as f32) as usize);
+                cells[cy * m + cx] += 1;
+                // n-rooks: each of the spp thin columns holds one sample too.
+                columns[(j.x * spp as f32) as usize] += 1;
+            }
+            assert!(cells.iter().all(|&c| c == 1), "spp {spp}: {cells:?}");
+            assert!(columns.iter().all(|&c| c == 1), "spp {spp}: {columns:?}");
+        }
+    }
+
+    #[test]
+    fn non_square_spp_is_stratified_in_each_axis() {
+        for spp in [2u32, 3, 8, 10, 32] {
+            let m = (spp as f32).sqrt().ceil() as usize;
+            let n = spp.div_ceil(m as u32) as usize;
+            let mut cells = vec![0; m * n];
+            for s in 0..spp {
+                let j = Sampler::new(3, 99, s, spp).pixel_jitter();
+                cells[(j.y * n as f32) as usize * m + (j.x * m as f32) as usize] += 1;
+            }
+            assert!(cells.iter().all(|&c| c <= 1), "spp {spp}: {cells:?}");
+        }
+    }
+
+    #[test]
+    fn samplers_are_deterministic_and_distinct() {
+        let a: Vec<f32> = (0..8)
+            .map(|_| 0)
+            .scan(Sampler::new(1, 2, 3, 16), |s, _| Some(s.next_1d()))
+            .collect();
+        let b: Vec<f32> = (0..8)
+            .map(|_| 0)
+            .scan(Sampler::new(1, 2, 3, 16), |s, _| Some(s.next_1d()))
+            .collect();
+        let c: Vec<f32> = (0..8)
+            .map(|_| 0)
+            .scan(Sampler::new(1, 2, 4, 16), |s, _| Some(s.next_1d()))
+            .collect();
+        assert_eq!(a, b);
+        assert_ne!(a, c);
+    }
+}

@@ -1,0 +1,222 @@
+//! A scene as plain, validated data: what a scene file or an importer produces and what
+//! [`crate::scene::Scene::build`] consumes. It knows nothing of file formats or BVHs.
+
+use crate::material::Material;
+use crate::{Color, Vec2, Vec3};
+
+/// Which integrator renders the image.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum IntegratorKind {
+    /// Whitted ray tracing: mirrors, Fresnel-weighted refraction, hard shadows.
+    #[default]
+    Whitted,
+    /// Monte Carlo path tracing.
+    Path,
+    /// Photon mapping with final gathering.
+    Photon,
+}
+
+impl IntegratorKind {
+    /// The name used in scene files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            IntegratorKind::Whitted => "whitted",
+            IntegratorKind::Path => "path",
+            IntegratorKind::Photon => "photon",
+        }
+    }
+
+    /// Parses a name as written in scene files and on the command line.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "whitted" => Some(IntegratorKind::Whitted),
+            "path" => Some(IntegratorKind::Path),
+            "photon" => Some(IntegratorKind::Photon),
+            _ => None,
+        }
+    }
+
+    /// Every integrator name, for error messages.
+    pub const NAMES: [&'static str; 3] = ["whitted", "path", "photon"];
+}
+
+/// Settings of the Whitted integrator.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WhittedSettings {
+    /// Maximum number of specular bounces (default 10).
+    pub max_depth: u32,
+}
+
+impl Default for WhittedSettings {
+    fn default() -> Self {
+        WhittedSettings { max_depth: 10 }
+    }
+}
+
+/// Settings of the path tracer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathSettings {
+    /// Optional maximum path length; `None` means Russian roulette only.
+    pub max_depth: Option<u32>,
+    /// Bounces before Russian roulette starts.
+    pub rr_start: u32,
+    /// Shadow rays per hit (the report's NUM_SHADOW_RAYS).
+    pub shadow_rays: u32,
+}
+
+impl Default for PathSettings {
+    fn default() -> Self {
+        PathSettings {
+            max_depth: None,
+            rr_start: 3,
+            shadow_rays: 1,
+        }
+    }
+}
+
+/// Render settings: integrator, sample count, seed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderSettings {
+    /// The integrator to use.
+    pub integrator: IntegratorKind,
+    /// Samples per pixel.
+    pub spp: u32,
+    /// Seed of every random number of the render.
+    pub seed: u64,
+    /// Whitted settings.
+    pub whitted: WhittedSettings,
+    /// Path tracer settings.
+    pub path: PathSettings,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        RenderSettings {
+            integrator: IntegratorKind::Whitted,
+            spp: 16,
+            seed: 0,
+            whitted: WhittedSettings::default(),
+            path: PathSettings::default(),
+        }
+    }
+}
+
+/// The report's view-plane camera, optionally with a thin lens.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraDesc {
+    /// Eye position.
+    pub eye: Vec3,
+    /// Point the camera looks at.
+    pub look_at: Vec3,
+    /// Up direction (need not be orthogonal to the view direction).
+    pub up: Vec3,
+    /// Horizontal field of view in degrees, in (0, 180).
+    pub fov_x_degrees: f32,
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Lens radius; 0 is a pinhole.
+    pub aperture_radius: f32,
+    /// Distance to the plane in focus; `None` focuses on `look_at`.
+    pub focus_distance: Option<f32>,
+}
+
+impl Default for CameraDesc {
+    fn default() -> Self {
+        CameraDesc {
+            eye: Vec3::new(0.0, 0.0, 1.0),
+            look_at: Vec3::ZERO,
+            up: Vec3::Y,
+            fov_x_degrees: 45.0,
+            width: 256,
+            height: 256,
+            aperture_radius: 0.0,
+            focus_distance: None,
+        }
+    }
+}
+
+/// A triangle mesh in world space.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct MeshDesc {
+    /// Vertex positions.
+    pub positions: Vec<Vec3>,
+    /// Per-vertex shading normals (same length as `positions`), or empty.
+    pub normals: Vec<Vec3>,
+    /// Per-vertex texture coordinates (same length as `positions`), or empty.
+    pub uvs: Vec<Vec2>,
+    /// Triangles as indices into the vertex arrays; every index is in range.
+    pub indices: Vec<[u32; 3]>,
+}
+
+/// The geometry of one object.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ShapeDesc {
+    /// An implicit sphere.
+    Sphere {
+        /// Centre.
+        center: Vec3,
+        /// Radius, > 0.
+        radius: f32,
+    },
+    /// Triangles (scene-file triangles and quads become meshes too).
+    Mesh(MeshDesc),
+}
+
+/// One object: a shape and the index of its material in [`SceneDesc::materials`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObjectDesc {
+    /// A name for messages and `caustic check`.
+    pub name: String,
+    /// The geometry.
+    pub shape: ShapeDesc,
+    /// Index into [`SceneDesc::materials`].
+    pub material: u32,
+}
+
+/// An isotropic point light.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointLightDesc {
+    /// Position.
+    pub position: Vec3,
+    /// Radiant intensity in W/sr per channel.
+    pub intensity: Color,
+}
+
+/// A whole scene, validated: finite numbers, positive sizes, indices in range.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SceneDesc {
+    /// The camera.
+    pub camera: CameraDesc,
+    /// Integrator, samples, seed.
+    pub render: RenderSettings,
+    /// Materials; objects refer to them by index.
+    pub materials: Vec<Material>,
+    /// Objects.
+    pub objects: Vec<ObjectDesc>,
+    /// Point lights.
+    pub point_lights: Vec<PointLightDesc>,
+    /// Constant radiance of everything a ray that leaves the scene sees.
+    pub background: Color,
+}
+
+impl MeshDesc {
+    /// A planar quad with corners in order (two triangles 0-1-2 and 0-2-3).
+    pub fn quad(corners: [Vec3; 4]) -> Self {
+        MeshDesc {
+            positions: corners.to_vec(),
+            indices: vec![[0, 1, 2], [0, 2, 3]],
+            ..Default::default()
+        }
+    }
+
+    /// A single triangle.
+    pub fn triangle(corners: [Vec3; 3]) -> Self {
+        MeshDesc {
+            positions: corners.to_vec(),
+            indices: vec![[0, 1, 2]],
+            ..Default::default()
+        }
+    }
+}

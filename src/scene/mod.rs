@@ -1,0 +1,8 @@
+//! Scenes: the plain description ([`desc`]), the renderable [`Scene`] ([`world`]) and
+//! their file formats.
+
+pub mod desc;
+pub mod world;
+
+pub use desc::*;
+pub use world::{Scene, SceneStats, SurfaceHit};

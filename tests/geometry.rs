@@ -1,0 +1,245 @@
+//! Ray-primitive intersection against analytic answers, and the BVH against brute force.
+
+use caustic::accel::{Accel, Shape};
+use caustic::geometry::triangle::RayShear;
+use caustic::geometry::{Ray, Sphere, Triangle, spawn_ray};
+use glam::Vec3A;
+use proptest::prelude::*;
+
+fn sphere() -> Sphere {
+    Sphere {
+        center: Vec3A::new(1.0, 2.0, 3.0),
+        radius: 2.0,
+    }
+}
+
+#[test]
+fn sphere_from_outside_hits_the_near_side() {
+    let s = sphere();
+    let ray = Ray::new(Vec3A::new(1.0, 2.0, 13.0), Vec3A::NEG_Z);
+    let t = s.intersect(&ray).unwrap();
+    assert!((t - 8.0).abs() < 1e-5);
+    let (p, _, n) = s.surface_point(&ray, t);
+    assert!((p - Vec3A::new(1.0, 2.0, 5.0)).length() < 1e-5);
+    assert!((n - Vec3A::Z).length() < 1e-6);
+}
+
+#[test]
+fn sphere_from_inside_hits_the_far_side() {
+    let s = sphere();
+    let ray = Ray::new(Vec3A::new(1.0, 2.5, 3.0), Vec3A::X);
+    let t = s.intersect(&ray).unwrap();
+    let expected = (4.0f32 - 0.25).sqrt();
+    assert!((t - expected).abs() < 1e-5, "{t} vs {expected}");
+}
+
+#[test]
+fn sphere_behind_and_beside_the_ray_is_missed() {
+    let s = sphere();
+    assert!(
+        s.intersect(&Ray::new(Vec3A::new(1.0, 2.0, 13.0), Vec3A::Z))
+            .is_none()
+    );
+    assert!(
+        s.intersect(&Ray::new(Vec3A::new(3.5, 2.0, 13.0), Vec3A::NEG_Z))
+            .is_none()
+    );
+    let mut short = Ray::new(Vec3A::new(1.0, 2.0, 13.0), Vec3A::NEG_Z);
+    short.t_max = 7.9;
+    assert!(s.intersect(&short).is_none(), "beyond t_max");
+}
+
+#[test]
+fn sphere_tangent_ray_touches_once_or_misses_without_nan() {
+    let s = sphere();
+    let ray = Ray::new(Vec3A::new(3.0, 2.0, 13.0), Vec3A::NEG_Z);
+    if let Some(t) = s.intersect(&ray) {
+        assert!((t - 10.0).abs() < 1e-2, "{t}");
+    }
+}
+
+#[test]
+fn sphere_hit_works_with_unnormalised_directions() {
+    let s = sphere();
+    let ray = Ray::new(Vec3A::new(1.0, 2.0, 13.0), Vec3A::new(0.0, 0.0, -4.0));
+    let t = s.intersect(&ray).unwrap();
+    assert!((t - 2.0).abs() < 1e-5);
+}
+
+fn tri(a: [f32; 3], b: [f32; 3], c: [f32; 3]) -> Triangle {
+    Triangle {
+        p: [a.into(), b.into(), c.into()],
+    }
+}
+
+fn hit(t: &Triangle, ray: &Ray) -> Option<f32> {
+    t.intersect(ray, &RayShear::new(ray.dir)).map(|h| h.t)
+}
+
+#[test]
+fn triangle_hits_inside_with_right_barycentrics() {
+    let t = tri([0., 0., 0.], [1., 0., 0.], [0., 1., 0.]);
+    let ray = Ray::new(Vec3A::new(0.25, 0.5, 2.0), Vec3A::NEG_Z);
+    let h = t.intersect(&ray, &RayShear::new(ray.dir)).unwrap();
+    assert!((h.t - 2.0).abs() < 1e-6);
+    assert!((h.b[0] - 0.25).abs() < 1e-6 && (h.b[1] - 0.25).abs() < 1e-6);
+    assert!((h.b[2] - 0.5).abs() < 1e-6);
+    // From behind too (no culling).
+    let back = Ray::new(Vec3A::new(0.25, 0.5, -2.0), Vec3A::Z);
+    assert!((hit(&t, &back).unwrap() - 2.0).abs() < 1e-6);
+}
+
+#[test]
+fn triangle_misses_outside_behind_and_parallel() {
+    let t = tri([0., 0., 0.], [1., 0., 0.], [0., 1., 0.]);
+    assert!(hit(&t, &Ray::new(Vec3A::new(0.8, 0.8, 2.0), Vec3A::NEG_Z)).is_none());
+    assert!(hit(&t, &Ray::new(Vec3A::new(0.2, 0.2, 2.0), Vec3A::Z)).is_none());
+    assert!(hit(&t, &Ray::new(Vec3A::new(-1.0, 0.2, 0.0), Vec3A::X)).is_none());
+    assert!(hit(&t, &Ray::new(Vec3A::new(-1.0, 0.2, 1.0), Vec3A::X)).is_none());
+}
+
+/// Rays through a shared edge or vertex of a fan of triangles hit at least one of them.
+#[test]
+fn shared_edges_and_vertices_leave_no_cracks() {
+    // A fan of 8 triangles around the origin in the plane z = 0.
+    let n = 8;
+    let tris: Vec<Triangle> = (0..n)
+        .map(|i| {
+            let a0 = i as f32 / n as f32 * std::f32::consts::TAU;
+            let a1 = (i + 1) as f32 / n as f32 * std::f32::consts::TAU;
+            tri(
+                [0., 0., 0.],
+                [a0.cos(), a0.sin(), 0.],
+                [a1.cos(), a1.sin(), 0.],
+            )
+        })
+        .collect();
+    let mut targets = vec![Vec3A::ZERO];
+    for i in 0..n {
+        let a = i as f32 / n as f32 * std::f32::consts::TAU;
+        for r in [0.1f32, 0.37, 0.5, 0.93] {
+            targets.push(Vec3A::new(r * a.cos(), r * a.sin(), 0.0));
+        }
+    }
+    for target in targets {
+        for origin in [
+            Vec3A::new(0.0, 0.0, 3.0),
+            Vec3A::new(0.3, -0.7, 2.0),
+            Vec3A::new(-1.1, 0.4, -1.7),
+        ] {
+            let ray = Ray::new(origin, target - origin);
+            let hits = tris.iter().filter(|t| hit(t, &ray).is_some()).count();
+            assert!(hits >= 1, "crack at {target} from {origin}");
+        }
+    }
+}
+
+#[test]
+fn spawned_rays_do_not_hit_their_own_surface_at_any_scale() {
+    for scale in [1e-3f32, 1.0, 1e4] {
+        let s = Sphere {
+            center: Vec3A::new(0.3, -0.2, 0.1) * scale,
+            radius: 0.7 * scale,
+        };
+        let t = tri([-1., -1., 0.3], [1., -1., 0.3], [0.0, 1.2, 0.3]);
+        let t = Triangle {
+            p: t.p.map(|p| p * scale),
+        };
+        for i in 0..200 {
+            let a = i as f32 * 0.7;
+            let dir = Vec3A::new(a.cos(), a.sin(), -0.8 + (i as f32 / 200.0)).normalize();
+            // Sphere: leave outward from a point hit from outside.
+            let ray = Ray::new(s.center - dir * 3.0 * scale, dir);
+            if let Some(th) = s.intersect(&ray) {
+                let (p, err, n) = s.surface_point(&ray, th);
+                let out = spawn_ray(p, err, n, reflect(dir, n));
+                assert!(s.intersect(&out).is_none(), "sphere acne at scale {scale}");
+            }
+            let ray = Ray::new(
+                Vec3A::new(0.0, 0.0, 2.0) * scale,
+                Vec3A::new(dir.x, dir.y, -1.0),
+            );
+            let shear = RayShear::new(ray.dir);
+            if let Some(h) = t.intersect(&ray, &shear) {
+                let (p, err) = t.surface_point(h.b);
+                let ng = t.cross().normalize();
+                let back = spawn_ray(p, err, ng, reflect(ray.dir.normalize(), ng));
+                assert!(hit(&t, &back).is_none(), "triangle acne at scale {scale}");
+            }
+        }
+    }
+}
+
+fn reflect(d: Vec3A, n: Vec3A) -> Vec3A {
+    d - 2.0 * d.dot(n) * n
+}
+
+fn random_shapes(seeds: &[(f32, f32, f32, f32)]) -> Vec<Shape> {
+    seeds
+        .iter()
+        .enumerate()
+        .map(|(i, &(x, y, z, s))| {
+            let c = Vec3A::new(x, y, z);
+            if i % 3 == 0 {
+                Shape::Sphere(Sphere {
+                    center: c,
+                    radius: 0.05 + s.abs() * 0.5,
+                })
+            } else {
+                let e1 = Vec3A::new(s, 0.3 * y.sin(), 0.5).normalize() * (0.2 + s.abs());
+                let e2 = Vec3A::new(0.2 * x.cos(), s, -0.4).normalize() * (0.3 + s.abs());
+                Shape::Triangle(Triangle {
+                    p: [c, c + e1, c + e2],
+                })
+            }
+        })
+        .collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// The BVH's closest hit is the brute-force closest hit over every primitive.
+    #[test]
+    fn bvh_closest_hit_equals_brute_force(
+        seeds in prop::collection::vec((-5.0f32..5.0, -5.0f32..5.0, -5.0f32..5.0, -1.0f32..1.0), 1..200),
+        rays in prop::collection::vec((-8.0f32..8.0, -8.0f32..8.0, -8.0f32..8.0, -1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0), 32),
+    ) {
+        let shapes = random_shapes(&seeds);
+        let accel = Accel::build(&shapes);
+        for (ox, oy, oz, dx, dy, dz) in rays {
+            let dir = Vec3A::new(dx, dy, dz);
+            prop_assume!(dir.length() > 1e-3);
+            let ray = Ray::new(Vec3A::new(ox, oy, oz), dir.normalize());
+            let bvh = accel.closest_hit(&ray);
+            let brute = accel.closest_hit_brute_force(&ray);
+            match (bvh, brute) {
+                (None, None) => {}
+                (Some(a), Some(b)) => {
+                    prop_assert!((a.t - b.t).abs() <= 1e-5 * a.t.max(1.0), "t {} vs {}", a.t, b.t);
+                    if a.prim != b.prim {
+                        // Only a tie at the same distance may pick another primitive.
+                        prop_assert!((a.t - b.t).abs() <= 1e-6 * a.t.max(1.0));
+                    }
+                }
+                (a, b) => prop_assert!(false, "bvh {:?} vs brute force {:?}", a, b),
+            }
+            prop_assert_eq!(accel.occluded(&ray), brute.is_some());
+        }
+    }
+}
+
+#[test]
+fn empty_and_single_primitive_scenes_work() {
+    let empty = Accel::build(&[]);
+    let ray = Ray::new(Vec3A::ZERO, Vec3A::X);
+    assert!(empty.closest_hit(&ray).is_none());
+    assert!(!empty.occluded(&ray));
+    let one = Accel::build(&[Shape::Sphere(Sphere {
+        center: Vec3A::new(5.0, 0.0, 0.0),
+        radius: 1.0,
+    })]);
+    let h = one.closest_hit(&ray).unwrap();
+    assert_eq!(h.prim, 0);
+    assert!((h.t - 4.0).abs() < 1e-5);
+}
