@@ -5,8 +5,10 @@
 //! such object as a point light at its centre (hard shadows, the report's figure 19).
 
 use crate::Color;
-use crate::geometry::{Sphere, Triangle};
-use glam::Vec3A;
+use crate::geometry::Frame;
+use crate::geometry::{Ray, Sphere, Triangle};
+use crate::sampling::{uniform_cone, uniform_sphere, uniform_triangle};
+use glam::{Vec2, Vec3A};
 use std::f32::consts::PI;
 
 /// One light.
@@ -30,12 +32,14 @@ pub enum Light {
         /// Primitive index in the scene.
         prim: u32,
     },
-    /// An emissive sphere (emits outward).
+    /// An emissive sphere (emits outward, and inward too when two-sided).
     Sphere {
         /// Geometry.
         sphere: Sphere,
         /// Emitted radiance.
         emission: Color,
+        /// Emits into its inside as well.
+        two_sided: bool,
         /// Primitive index in the scene.
         prim: u32,
     },
@@ -56,9 +60,244 @@ impl Light {
                 *emission * (PI * tri.area() * sides)
             }
             Light::Sphere {
-                sphere, emission, ..
-            } => *emission * (PI * sphere.area()),
+                sphere,
+                emission,
+                two_sided,
+                ..
+            } => {
+                let sides = if *two_sided { 2.0 } else { 1.0 };
+                *emission * (PI * sphere.area() * sides)
+            }
         }
+    }
+
+    /// True for lights that only a light sample can reach (points).
+    pub fn is_delta(&self) -> bool {
+        matches!(self, Light::Point { .. })
+    }
+
+    /// Samples a point of the light as seen from `p`; `None` when the sample carries no
+    /// light towards `p`. The pdf is per solid angle at `p` (1 for a point light).
+    #[inline]
+    pub fn sample_li(&self, p: Vec3A, u: Vec2) -> Option<LightSample> {
+        match self {
+            Light::Point {
+                position,
+                intensity,
+            } => {
+                let d = *position - p;
+                let dist2 = d.length_squared();
+                (dist2 > 0.0).then(|| LightSample {
+                    wi: d / dist2.sqrt(),
+                    radiance: *intensity / dist2,
+                    pdf: 1.0,
+                    point: *position,
+                    point_error: Vec3A::ZERO,
+                    normal: Vec3A::ZERO,
+                })
+            }
+            Light::Triangle {
+                tri,
+                emission,
+                two_sided,
+                ..
+            } => {
+                let (point, point_error) = tri.surface_point(uniform_triangle(u));
+                let normal = tri.cross().normalize_or_zero();
+                let d = point - p;
+                let dist2 = d.length_squared();
+                let wi = d / dist2.sqrt();
+                let cos_l = -wi.dot(normal);
+                let cos_l = if *two_sided { cos_l.abs() } else { cos_l };
+                if cos_l <= 0.0 || dist2 == 0.0 {
+                    return None;
+                }
+                Some(LightSample {
+                    wi,
+                    radiance: *emission,
+                    pdf: dist2 / (cos_l * tri.area()),
+                    point,
+                    point_error,
+                    normal,
+                })
+            }
+            Light::Sphere {
+                sphere,
+                emission,
+                two_sided,
+                ..
+            } => {
+                let to_center = sphere.center - p;
+                let dist2 = to_center.length_squared();
+                let r2 = sphere.radius * sphere.radius;
+                if dist2 <= r2 {
+                    // Inside: uniform area sampling; only a two-sided sphere lights it.
+                    if !two_sided {
+                        return None;
+                    }
+                    let normal = uniform_sphere(u);
+                    let point = sphere.center + normal * sphere.radius;
+                    let d = point - p;
+                    let dl2 = d.length_squared();
+                    let wi = d / dl2.sqrt();
+                    let cos_l = wi.dot(normal).abs();
+                    if cos_l <= 0.0 {
+                        return None;
+                    }
+                    let (point, point_error, normal) =
+                        sphere.surface_point(&Ray::new(p, wi), dl2.sqrt());
+                    return Some(LightSample {
+                        wi,
+                        radiance: *emission,
+                        pdf: dl2 / (cos_l * sphere.area()),
+                        point,
+                        point_error,
+                        normal,
+                    });
+                }
+                // Outside: uniform in the cone the sphere subtends.
+                let sin2_max = r2 / dist2;
+                let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
+                let axis = to_center / dist2.sqrt();
+                let wi = Frame::from_normal(axis).to_world(uniform_cone(u, cos_max));
+                let ray = Ray::new(p, wi);
+                let t = sphere.intersect(&ray)?;
+                let (point, point_error, normal) = sphere.surface_point(&ray, t);
+                Some(LightSample {
+                    wi,
+                    radiance: *emission,
+                    pdf: cone_pdf(sin2_max, cos_max),
+                    point,
+                    point_error,
+                    normal,
+                })
+            }
+        }
+    }
+
+    /// Solid-angle pdf at `p` with which [`Light::sample_li`] picks the light's point `q`
+    /// of geometric normal `n_q` (zero for point lights, which a ray never hits).
+    #[inline]
+    pub fn pdf_li(&self, p: Vec3A, q: Vec3A, n_q: Vec3A) -> f32 {
+        match self {
+            Light::Point { .. } => 0.0,
+            Light::Triangle { tri, .. } => {
+                let d = q - p;
+                let dist2 = d.length_squared();
+                let cos_l = d.dot(n_q).abs() / dist2.sqrt();
+                if cos_l <= 0.0 {
+                    0.0
+                } else {
+                    dist2 / (cos_l * tri.area())
+                }
+            }
+            Light::Sphere { sphere, .. } => {
+                let dist2 = (sphere.center - p).length_squared();
+                let r2 = sphere.radius * sphere.radius;
+                if dist2 <= r2 {
+                    let d = q - p;
+                    let dl2 = d.length_squared();
+                    let cos_l = d.dot(n_q).abs() / dl2.sqrt();
+                    if cos_l <= 0.0 {
+                        0.0
+                    } else {
+                        dl2 / (cos_l * sphere.area())
+                    }
+                } else {
+                    let sin2_max = r2 / dist2;
+                    cone_pdf(sin2_max, (1.0 - sin2_max).max(0.0).sqrt())
+                }
+            }
+        }
+    }
+}
+
+/// 1 / solid angle of a cone, written so that small cones do not cancel to zero:
+/// 1 - cos = sin^2 / (1 + cos).
+#[inline]
+fn cone_pdf(sin2_max: f32, cos_max: f32) -> f32 {
+    let one_minus_cos = sin2_max / (1.0 + cos_max);
+    if one_minus_cos <= 0.0 {
+        0.0
+    } else {
+        1.0 / (std::f32::consts::TAU * one_minus_cos)
+    }
+}
+
+/// A sampled point of a light, as seen from the shading point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LightSample {
+    /// Unit direction from the shading point to the light point.
+    pub wi: Vec3A,
+    /// Radiance arriving along `wi` (for a point light, intensity / distance^2).
+    pub radiance: Color,
+    /// Solid-angle pdf of `wi`, not counting the choice of light.
+    pub pdf: f32,
+    /// The point on the light (the shadow ray's target).
+    pub point: Vec3A,
+    /// Its floating-point error bound.
+    pub point_error: Vec3A,
+    /// Its geometric normal (zero for point lights).
+    pub normal: Vec3A,
+}
+
+/// Chooses lights in proportion to their power.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct LightSampler {
+    cdf: Vec<f32>,
+    pmf: Vec<f32>,
+}
+
+impl LightSampler {
+    /// The sampler over `lights` (power = mean of the channels of [`Light::power`]).
+    pub fn new(lights: &[Light]) -> Self {
+        let powers: Vec<f64> = lights
+            .iter()
+            .map(|l| l.power().element_sum() as f64 / 3.0)
+            .collect();
+        let total: f64 = powers.iter().sum();
+        if total <= 0.0 {
+            return LightSampler::default();
+        }
+        let pmf: Vec<f32> = powers.iter().map(|&p| (p / total) as f32).collect();
+        let mut running = 0.0f64;
+        let mut cdf: Vec<f32> = powers
+            .iter()
+            .map(|&p| {
+                running += p / total;
+                running as f32
+            })
+            .collect();
+        if let Some(last) = cdf.last_mut() {
+            *last = 1.0;
+        }
+        LightSampler { cdf, pmf }
+    }
+
+    /// True if no light has power.
+    pub fn is_empty(&self) -> bool {
+        self.cdf.is_empty()
+    }
+
+    /// A light index for `u` in [0, 1) and its probability.
+    #[inline]
+    pub fn choose(&self, u: f32) -> Option<(usize, f32)> {
+        if self.cdf.is_empty() {
+            return None;
+        }
+        let i = self
+            .cdf
+            .partition_point(|&c| c <= u)
+            .min(self.cdf.len() - 1);
+        // Skip zero-power lights that a rounding tie could land on.
+        let i = (i..self.cdf.len()).find(|&k| self.pmf[k] > 0.0)?;
+        Some((i, self.pmf[i]))
+    }
+
+    /// Probability of choosing light `i`.
+    #[inline]
+    pub fn pmf(&self, i: usize) -> f32 {
+        self.pmf.get(i).copied().unwrap_or(0.0)
     }
 }
 

@@ -1,6 +1,7 @@
 //! Integrators: each computes the radiance arriving along a camera ray. One enum, one
 //! module per method.
 
+pub mod path;
 pub mod whitted;
 
 use crate::Color;
@@ -21,6 +22,8 @@ pub struct TraceStats {
 pub enum Integrator {
     /// Whitted ray tracing.
     Whitted(whitted::Whitted),
+    /// Monte Carlo path tracing.
+    Path(path::PathTracer),
 }
 
 impl Integrator {
@@ -30,13 +33,12 @@ impl Integrator {
             IntegratorKind::Whitted => Ok(Integrator::Whitted(whitted::Whitted {
                 max_depth: scene.render.whitted.max_depth,
             })),
-            IntegratorKind::Path | IntegratorKind::Photon => {
-                Err(Diagnostic::command_line(format!(
-                    "the '{}' integrator is not implemented yet; available: whitted",
-                    kind.name()
-                ))
-                .into())
-            }
+            IntegratorKind::Path => Ok(Integrator::Path(path::PathTracer::new(&scene.render.path))),
+            IntegratorKind::Photon => Err(Diagnostic::command_line(format!(
+                "the '{}' integrator is not implemented yet; available: whitted, path",
+                kind.name()
+            ))
+            .into()),
         }
     }
 
@@ -51,6 +53,7 @@ impl Integrator {
     ) -> Color {
         match self {
             Integrator::Whitted(w) => w.li(scene, ray, sampler, stats),
+            Integrator::Path(p) => p.li(scene, ray, sampler, stats),
         }
     }
 }

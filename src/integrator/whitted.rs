@@ -174,7 +174,7 @@ fn light_from_point(
     if cos <= 0.0 || wi.dot(hit.n) <= 0.0 {
         return Color::ZERO;
     }
-    let f = bsdf.eval(wo, wi, hit.ns);
+    let f = bsdf.eval(wo, wi, hit.ns, hit.front_face);
     let i = intensity(-wi);
     if f == Color::ZERO || i == Color::ZERO {
         return Color::ZERO;

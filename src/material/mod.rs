@@ -2,11 +2,30 @@
 //! its own module; this file only dispatches.
 
 use crate::Color;
-use glam::Vec3A;
+use crate::geometry::Frame;
+use crate::sampling::{cosine_hemisphere, cosine_hemisphere_pdf};
+use glam::{Vec2, Vec3A};
 
 pub mod dielectric;
 pub mod diffuse;
+pub mod glossy;
 pub mod plastic;
+pub mod transmissive;
+
+/// A direction drawn from a BSDF.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BsdfSample {
+    /// The incident direction (pointing away from the surface).
+    pub wi: Vec3A,
+    /// f cos(theta_i) / pdf: what the path throughput is multiplied by.
+    pub weight: Color,
+    /// Solid-angle pdf of `wi` (the branch probability for delta lobes).
+    pub pdf: f32,
+    /// True for a perfectly specular (delta) direction: light sampling cannot find it.
+    pub delta: bool,
+    /// Relative index of refraction crossed (1 when reflected).
+    pub eta: f32,
+}
 
 /// How a surface scatters light. Exponents `n` are the report's Phong-lobe exponents.
 #[derive(Debug, Clone, PartialEq)]
@@ -57,13 +76,119 @@ impl Bsdf {
         )
     }
 
-    /// The non-delta part of the BSDF for `wo`, `wi` about shading normal `n` (all unit,
-    /// pointing away from the surface). Delta lobes evaluate to zero.
-    pub fn eval(&self, wo: Vec3A, wi: Vec3A, n: Vec3A) -> Color {
+    /// The non-delta part of f(wo, wi). `n` is the shading normal on the side of `wo` and
+    /// `front_face` says whether that is the outside of the surface; all directions are
+    /// unit and point away from the surface. Delta lobes evaluate to zero.
+    pub fn eval(&self, wo: Vec3A, wi: Vec3A, n: Vec3A, front_face: bool) -> Color {
         match self {
             Bsdf::Diffuse { albedo } => diffuse::eval(*albedo, wo, wi, n),
             Bsdf::Plastic { kd, ks, exponent } => plastic::eval(*kd, *ks, *exponent, wo, wi, n),
-            Bsdf::Reflective { .. } | Bsdf::Transmissive { .. } => Color::ZERO,
+            Bsdf::Reflective {
+                tint,
+                exponent: Some(e),
+            } => glossy::eval(*tint, *e, wo, wi, n),
+            Bsdf::Reflective { exponent: None, .. } => Color::ZERO,
+            Bsdf::Transmissive { ior, exponent, .. } => {
+                let outward = if front_face { n } else { -n };
+                Color::splat(transmissive::eval(*ior, *exponent, wo, wi, outward))
+            }
+        }
+    }
+
+    /// Solid-angle pdf with which [`Bsdf::sample`] produces `wi` (zero for delta lobes).
+    pub fn pdf(&self, wo: Vec3A, wi: Vec3A, n: Vec3A, front_face: bool) -> f32 {
+        match self {
+            Bsdf::Diffuse { .. } => {
+                if wo.dot(n) <= 0.0 {
+                    0.0
+                } else {
+                    cosine_hemisphere_pdf(wi.dot(n))
+                }
+            }
+            Bsdf::Plastic { kd, ks, exponent } => {
+                if wo.dot(n) <= 0.0 || wi.dot(n) <= 0.0 {
+                    return 0.0;
+                }
+                let p_spec = plastic::specular_probability(*kd, *ks);
+                (1.0 - p_spec) * cosine_hemisphere_pdf(wi.dot(n))
+                    + p_spec * glossy::pdf(*exponent, wo, wi, n)
+            }
+            Bsdf::Reflective {
+                exponent: Some(e), ..
+            } => glossy::pdf(*e, wo, wi, n),
+            Bsdf::Reflective { exponent: None, .. } => 0.0,
+            Bsdf::Transmissive { ior, exponent, .. } => {
+                let outward = if front_face { n } else { -n };
+                transmissive::pdf(*ior, *exponent, wo, wi, outward)
+            }
+        }
+    }
+
+    /// Draws an incident direction for outgoing `wo` (conventions of [`Bsdf::eval`]) from
+    /// `u_lobe` (choice of lobe) and `u`. `None` when the sample carries no weight.
+    pub fn sample(
+        &self,
+        wo: Vec3A,
+        n: Vec3A,
+        front_face: bool,
+        u_lobe: f32,
+        u: Vec2,
+    ) -> Option<BsdfSample> {
+        match self {
+            Bsdf::Diffuse { albedo } => {
+                if wo.dot(n) <= 0.0 || *albedo == Color::ZERO {
+                    return None;
+                }
+                let wi = Frame::from_normal(n).to_world(cosine_hemisphere(u));
+                let pdf = cosine_hemisphere_pdf(wi.dot(n));
+                (pdf > 0.0).then_some(BsdfSample {
+                    wi,
+                    weight: *albedo,
+                    pdf,
+                    delta: false,
+                    eta: 1.0,
+                })
+            }
+            Bsdf::Plastic { kd, ks, exponent } => {
+                if wo.dot(n) <= 0.0 {
+                    return None;
+                }
+                let p_spec = plastic::specular_probability(*kd, *ks);
+                let wi = if u_lobe < p_spec {
+                    glossy::sample_about(dielectric::reflect(wo, n), *exponent, u)
+                } else {
+                    Frame::from_normal(n).to_world(cosine_hemisphere(u))
+                };
+                let cos_i = wi.dot(n);
+                let pdf = self.pdf(wo, wi, n, front_face);
+                if cos_i <= 0.0 || pdf <= 0.0 {
+                    return None;
+                }
+                Some(BsdfSample {
+                    wi,
+                    weight: plastic::eval(*kd, *ks, *exponent, wo, wi, n) * (cos_i / pdf),
+                    pdf,
+                    delta: false,
+                    eta: 1.0,
+                })
+            }
+            Bsdf::Reflective {
+                tint,
+                exponent: Some(e),
+            } => glossy::sample(*tint, *e, wo, n, u),
+            Bsdf::Reflective {
+                tint,
+                exponent: None,
+            } => (wo.dot(n) > 0.0).then(|| BsdfSample {
+                wi: dielectric::reflect(wo, n),
+                weight: *tint,
+                pdf: 1.0,
+                delta: true,
+                eta: 1.0,
+            }),
+            Bsdf::Transmissive { ior, exponent, .. } => {
+                transmissive::sample(*ior, *exponent, wo, n, front_face, u_lobe, u)
+            }
         }
     }
 

@@ -3,10 +3,10 @@
 //! f = kd / pi + ks (n + 2) / (2 pi) cos^n(alpha), alpha the angle between `wi` and the
 //! mirror direction of `wo`. With kd + ks <= 1 it never reflects more than it receives.
 
-use super::dielectric::reflect;
+use super::glossy;
 use crate::Color;
 use glam::Vec3A;
-use std::f32::consts::{FRAC_1_PI, TAU};
+use std::f32::consts::FRAC_1_PI;
 
 /// BRDF value for directions `wo`, `wi` about normal `n` (both pointing away).
 #[inline]
@@ -14,6 +14,12 @@ pub fn eval(kd: Color, ks: Color, exponent: f32, wo: Vec3A, wi: Vec3A, n: Vec3A)
     if wo.dot(n) <= 0.0 || wi.dot(n) <= 0.0 {
         return Color::ZERO;
     }
-    let cos_alpha = reflect(wo, n).dot(wi).max(0.0);
-    kd * FRAC_1_PI + ks * ((exponent + 2.0) / TAU * cos_alpha.powf(exponent))
+    kd * FRAC_1_PI + glossy::eval(ks, exponent, wo, wi, n)
+}
+
+/// Probability of sampling the specular lobe: its share of the mean reflectance.
+#[inline]
+pub fn specular_probability(kd: Color, ks: Color) -> f32 {
+    let (d, s) = (kd.element_sum(), ks.element_sum());
+    if d + s <= 0.0 { 0.0 } else { s / (d + s) }
 }

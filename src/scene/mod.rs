@@ -6,3 +6,4 @@ pub mod world;
 
 pub use desc::*;
 pub use world::{Scene, SceneStats, SurfaceHit};
+pub mod generate;

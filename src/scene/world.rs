@@ -6,7 +6,7 @@ use crate::Color;
 use crate::accel::{Accel, Hit, Shape};
 use crate::camera::Camera;
 use crate::geometry::{Bounds, Ray, Sphere, Triangle};
-use crate::light::{EmitterObject, Light};
+use crate::light::{EmitterObject, Light, LightSampler};
 use crate::material::Material;
 use glam::{Vec2, Vec3A};
 
@@ -79,6 +79,8 @@ pub struct Scene {
     pub materials: Vec<Material>,
     /// Every light: point lights, then emissive primitives.
     pub lights: Vec<Light>,
+    /// Chooses lights by power.
+    pub light_sampler: LightSampler,
     /// Emissive objects as wholes (for point-approximated direct light).
     pub emitters: Vec<EmitterObject>,
     /// Radiance of rays that leave the scene.
@@ -131,6 +133,7 @@ impl Scene {
                         lights.push(Light::Sphere {
                             sphere,
                             emission: material.emission,
+                            two_sided: material.two_sided_emission,
                             prim,
                         });
                         weighted_center = sphere.center;
@@ -198,6 +201,7 @@ impl Scene {
             bounds: accel.bounds(),
         };
         Scene {
+            light_sampler: LightSampler::new(&lights),
             camera: Camera::new(&desc.camera),
             render: desc.render.clone(),
             materials: desc.materials.clone(),

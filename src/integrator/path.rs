@@ -1,0 +1,200 @@
+//! Monte Carlo path tracing (report: "Monte Carlo Ray Tracing", "Russian Roulette"),
+//! unbiased: next-event estimation with `shadow_rays` light samples per vertex, combined
+//! with BSDF sampling by multiple importance sampling (power heuristic, Veach 1995), and
+//! Russian roulette on the path throughput after `rr_start` bounces (no depth cap unless
+//! one is set).
+
+use super::TraceStats;
+use crate::Color;
+use crate::geometry::{Ray, spawn_ray, spawn_ray_to};
+use crate::material::Bsdf;
+use crate::sampling::Sampler;
+use crate::scene::{PathSettings, Scene, SurfaceHit};
+use glam::Vec3A;
+
+/// The path tracer's settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathTracer {
+    /// Optional maximum number of bounces.
+    pub max_depth: Option<u32>,
+    /// Bounces before Russian roulette starts.
+    pub rr_start: u32,
+    /// Light samples per vertex.
+    pub shadow_rays: u32,
+}
+
+impl PathTracer {
+    /// From the scene file's settings.
+    pub fn new(settings: &PathSettings) -> Self {
+        PathTracer {
+            max_depth: settings.max_depth,
+            rr_start: settings.rr_start,
+            shadow_rays: settings.shadow_rays.max(1),
+        }
+    }
+
+    /// Radiance arriving along a camera ray.
+    pub fn li(
+        &self,
+        scene: &Scene,
+        camera_ray: &Ray,
+        sampler: &mut Sampler,
+        stats: &mut TraceStats,
+    ) -> Color {
+        let mut l = Color::ZERO;
+        let mut beta = Color::ONE;
+        // Throughput without the eta^2 radiance scaling, for Russian roulette.
+        let mut eta_scale = 1.0f32;
+        let mut ray = *camera_ray;
+        // The previous vertex: whether its BSDF sample was a delta, and its pdf.
+        let mut prev_delta = true;
+        let mut prev_pdf = 0.0f32;
+        let mut prev_p = ray.origin;
+        let mut depth = 0u32;
+        loop {
+            stats.rays += 1;
+            let Some(hit) = scene.intersect(&ray) else {
+                l += beta * scene.background;
+                break;
+            };
+            let material = scene.material(&hit);
+            if let Bsdf::Transmissive { absorption, .. } = material.bsdf
+                && !hit.front_face
+                && absorption != Color::ZERO
+            {
+                // The segment just travelled lay inside the medium (Beer's law).
+                beta *= (-absorption * (hit.t * ray.dir.length())).exp();
+            }
+
+            // ---- emission found by the BSDF sample (weighted against light sampling)
+            let le = scene.emitted(&hit);
+            if le != Color::ZERO {
+                let weight = if prev_delta {
+                    1.0
+                } else {
+                    let p_light = self.light_pdf(scene, prev_p, &hit);
+                    power_heuristic(prev_pdf, p_light)
+                };
+                l += beta * le * weight;
+            }
+            if material.bsdf.is_black() {
+                break;
+            }
+            if self.max_depth.is_some_and(|max| depth >= max) {
+                break;
+            }
+            let wo = -ray.dir.normalize();
+
+            // ---- next-event estimation
+            if !material.bsdf.is_delta() {
+                l += beta * self.direct_light(scene, &hit, wo, &material.bsdf, sampler, stats);
+            }
+
+            // ---- continue the path by sampling the BSDF
+            let u_lobe = sampler.next_1d();
+            let u = sampler.next_2d();
+            let Some(bs) = material.bsdf.sample(wo, hit.ns, hit.front_face, u_lobe, u) else {
+                break;
+            };
+            if bs.weight == Color::ZERO {
+                break;
+            }
+            beta *= bs.weight;
+            if bs.eta != 1.0 {
+                eta_scale *= bs.eta * bs.eta;
+            }
+            prev_delta = bs.delta;
+            prev_pdf = bs.pdf;
+            prev_p = hit.p;
+            ray = spawn_ray(hit.p, hit.p_error, hit.n, bs.wi);
+            depth += 1;
+
+            // ---- Russian roulette (ERRATA: continue with probability q in (0, 1])
+            let u_rr = sampler.next_1d();
+            if depth >= self.rr_start {
+                let q = (beta.max_element() * eta_scale).min(0.95);
+                if q <= 0.0 || u_rr >= q {
+                    break;
+                }
+                beta /= q;
+            }
+        }
+        l
+    }
+
+    /// Solid-angle pdf with which light sampling at `p` would have chosen the hit point.
+    #[inline]
+    fn light_pdf(&self, scene: &Scene, p: Vec3A, hit: &SurfaceHit) -> f32 {
+        let Some(index) = scene.light_of_prim(hit.prim) else {
+            return 0.0;
+        };
+        let light = &scene.lights[index];
+        scene.light_sampler.pmf(index) * light.pdf_li(p, hit.p, hit.n)
+    }
+
+    /// Light-sampled direct illumination at `hit`, MIS-weighted against BSDF sampling,
+    /// averaged over `shadow_rays` samples.
+    fn direct_light(
+        &self,
+        scene: &Scene,
+        hit: &SurfaceHit,
+        wo: Vec3A,
+        bsdf: &Bsdf,
+        sampler: &mut Sampler,
+        stats: &mut TraceStats,
+    ) -> Color {
+        let mut sum = Color::ZERO;
+        for _ in 0..self.shadow_rays {
+            let u_light = sampler.next_1d();
+            let u = sampler.next_2d();
+            let Some((index, pmf)) = scene.light_sampler.choose(u_light) else {
+                return Color::ZERO;
+            };
+            let light = &scene.lights[index];
+            let Some(ls) = light.sample_li(hit.p, u) else {
+                continue;
+            };
+            let cos = ls.wi.dot(hit.ns);
+            if cos <= 0.0 && !matches!(bsdf, Bsdf::Transmissive { .. }) {
+                continue;
+            }
+            let f = bsdf.eval(wo, ls.wi, hit.ns, hit.front_face);
+            if f == Color::ZERO || ls.pdf <= 0.0 {
+                continue;
+            }
+            stats.rays += 1;
+            let shadow = spawn_ray_to(
+                hit.p,
+                hit.p_error,
+                hit.n,
+                ls.point,
+                ls.point_error,
+                ls.normal,
+            );
+            if scene.occluded(&shadow) {
+                continue;
+            }
+            let p_light = pmf * ls.pdf;
+            let weight = if light.is_delta() {
+                1.0
+            } else {
+                power_heuristic(p_light, bsdf.pdf(wo, ls.wi, hit.ns, hit.front_face))
+            };
+            sum += f * ls.radiance * (cos.abs() * weight / p_light);
+        }
+        sum / self.shadow_rays as f32
+    }
+}
+
+/// Veach's power heuristic (beta = 2) for one sample of each of two strategies.
+#[inline]
+fn power_heuristic(pdf_a: f32, pdf_b: f32) -> f32 {
+    let (a, b) = (pdf_a * pdf_a, pdf_b * pdf_b);
+    if a + b == 0.0 {
+        0.0
+    } else if a.is_infinite() {
+        1.0
+    } else {
+        a / (a + b)
+    }
+}

@@ -1,0 +1,147 @@
+//! Meshes generated in code, for tests and benchmarks that must not depend on files.
+
+use super::desc::MeshDesc;
+use crate::Vec3;
+use std::collections::HashMap;
+
+/// A unit icosphere (centred at the origin) after `subdivisions` 4-to-1 splits:
+/// 20 * 4^subdivisions triangles, wound counter-clockwise seen from outside.
+pub fn icosphere(subdivisions: u32) -> MeshDesc {
+    let t = (1.0 + 5f32.sqrt()) / 2.0;
+    let mut positions: Vec<Vec3> = [
+        [-1.0, t, 0.0],
+        [1.0, t, 0.0],
+        [-1.0, -t, 0.0],
+        [1.0, -t, 0.0],
+        [0.0, -1.0, t],
+        [0.0, 1.0, t],
+        [0.0, -1.0, -t],
+        [0.0, 1.0, -t],
+        [t, 0.0, -1.0],
+        [t, 0.0, 1.0],
+        [-t, 0.0, -1.0],
+        [-t, 0.0, 1.0],
+    ]
+    .iter()
+    .map(|&p| Vec3::from(p).normalize())
+    .collect();
+    let mut indices: Vec<[u32; 3]> = vec![
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    for _ in 0..subdivisions {
+        let mut midpoints: HashMap<(u32, u32), u32> = HashMap::new();
+        let mut midpoint = |a: u32, b: u32, positions: &mut Vec<Vec3>| {
+            let key = (a.min(b), a.max(b));
+            *midpoints.entry(key).or_insert_with(|| {
+                let p = ((positions[a as usize] + positions[b as usize]) * 0.5).normalize();
+                positions.push(p);
+                positions.len() as u32 - 1
+            })
+        };
+        let mut next = Vec::with_capacity(indices.len() * 4);
+        for [a, b, c] in indices {
+            let ab = midpoint(a, b, &mut positions);
+            let bc = midpoint(b, c, &mut positions);
+            let ca = midpoint(c, a, &mut positions);
+            next.extend([[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
+        }
+        indices = next;
+    }
+    let normals = positions.clone();
+    MeshDesc {
+        positions,
+        normals,
+        uvs: Vec::new(),
+        indices,
+    }
+}
+
+/// An icosphere with its radius modulated by a few smooth bumps, so that a BVH over it
+/// is not just a sphere's (rays meet silhouettes, concavities and overlaps).
+pub fn bumpy_sphere(subdivisions: u32) -> MeshDesc {
+    let mut mesh = icosphere(subdivisions);
+    for p in &mut mesh.positions {
+        let bump = 0.15 * (7.0 * p.x).sin() * (5.0 * p.y).cos() + 0.1 * (9.0 * p.z).sin();
+        *p *= 1.0 + bump;
+    }
+    mesh.normals.clear();
+    mesh
+}
+
+/// A flat grid of `n` x `n` quads (2 n^2 triangles) over [-1, 1]^2 in the plane y = 0,
+/// facing +y.
+pub fn grid(n: u32) -> MeshDesc {
+    let mut positions = Vec::with_capacity(((n + 1) * (n + 1)) as usize);
+    for j in 0..=n {
+        for i in 0..=n {
+            positions.push(Vec3::new(
+                -1.0 + 2.0 * i as f32 / n as f32,
+                0.0,
+                -1.0 + 2.0 * j as f32 / n as f32,
+            ));
+        }
+    }
+    let mut indices = Vec::with_capacity((2 * n * n) as usize);
+    let at = |i: u32, j: u32| j * (n + 1) + i;
+    for j in 0..n {
+        for i in 0..n {
+            indices.push([at(i, j), at(i, j + 1), at(i + 1, j + 1)]);
+            indices.push([at(i, j), at(i + 1, j + 1), at(i + 1, j)]);
+        }
+    }
+    MeshDesc {
+        positions,
+        normals: Vec::new(),
+        uvs: Vec::new(),
+        indices,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn icosphere_is_closed_and_outward() {
+        let m = icosphere(2);
+        assert_eq!(m.indices.len(), 320);
+        let mut edges = HashMap::new();
+        for t in &m.indices {
+            let [a, b, c] = t.map(|i| m.positions[i as usize]);
+            assert!((b - a).cross(c - a).dot(a + b + c) > 0.0, "inward triangle");
+            for (u, v) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+                *edges.entry((u.min(v), u.max(v))).or_insert(0) += 1;
+            }
+        }
+        assert!(edges.values().all(|&c| c == 2), "every edge shared by two");
+    }
+
+    #[test]
+    fn grid_faces_up() {
+        let m = grid(3);
+        assert_eq!(m.indices.len(), 18);
+        for t in &m.indices {
+            let [a, b, c] = t.map(|i| m.positions[i as usize]);
+            assert!((b - a).cross(c - a).y > 0.0);
+        }
+    }
+}
