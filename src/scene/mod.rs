@@ -7,3 +7,7 @@ pub mod world;
 pub use desc::*;
 pub use world::{Scene, SceneStats, SurfaceHit};
 pub mod generate;
+pub mod file;
+pub mod obj;
+
+pub use file::{load_scene_file, parse_scene_str};

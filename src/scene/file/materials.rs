@@ -1,0 +1,138 @@
+//! Materials: `[materials.NAME]` tables into [`Material`]s.
+
+use std::collections::HashMap;
+
+use toml::Spanned;
+use toml::de::DeValue;
+
+use super::tables::{DiffuseIn, EmitterIn, GlassIn, GlossyIn, MATERIAL_TYPES, MirrorIn, PlasticIn};
+use super::values::Rgb;
+use super::{Parser, key_repr, one_of};
+use crate::material::{Bsdf, Material};
+use crate::{Color, Result};
+
+impl<'a> Parser<'a> {
+    pub(super) fn material(&self, name: &str, value: Spanned<DeValue<'a>>) -> Result<Material> {
+        let path = format!("materials.{}", key_repr(name));
+        let p = path.as_str();
+        let ty = self.type_of(&value, p, &MATERIAL_TYPES)?;
+        let (bsdf, emission, two_sided) = match ty.as_str() {
+            "diffuse" => {
+                let m: DiffuseIn = self.de(value, p)?;
+                let albedo = self.unit_color(&m.albedo, &format!("{p}.albedo"))?;
+                (Bsdf::Diffuse { albedo }, m.emission, m.two_sided)
+            }
+            "mirror" => {
+                let m: MirrorIn = self.de(value, p)?;
+                let tint = self.reflectance(&m.reflectance, p)?;
+                let bsdf = Bsdf::Reflective {
+                    tint,
+                    exponent: None,
+                };
+                (bsdf, m.emission, m.two_sided)
+            }
+            "glossy" => {
+                let m: GlossyIn = self.de(value, p)?;
+                let tint = self.reflectance(&m.reflectance, p)?;
+                let exponent = Some(self.exponent(&m.exponent, p)?);
+                (Bsdf::Reflective { tint, exponent }, m.emission, m.two_sided)
+            }
+            "glass" => {
+                let m: GlassIn = self.de(value, p)?;
+                let ior = match &m.ior {
+                    Some(i) if i.get_ref().0 <= 0.0 => {
+                        let msg = format!(
+                            "{p}.ior (index of refraction) must be > 0, found {}",
+                            i.get_ref().0
+                        );
+                        return Err(self.error(&i.span(), msg));
+                    }
+                    Some(i) => i.get_ref().0,
+                    None => 1.5,
+                };
+                let exponent = match &m.exponent {
+                    Some(e) => Some(self.exponent(e, p)?),
+                    None => None,
+                };
+                let absorption = match &m.absorption {
+                    Some(a) => self.nonneg_color(a, &format!("{p}.absorption"))?,
+                    None => Color::ZERO,
+                };
+                let bsdf = Bsdf::Transmissive {
+                    ior,
+                    exponent,
+                    absorption,
+                };
+                (bsdf, m.emission, m.two_sided)
+            }
+            "plastic" => {
+                let m: PlasticIn = self.de(value, p)?;
+                let kd = self.unit_color(&m.kd, &format!("{p}.kd"))?;
+                let ks = self.unit_color(&m.ks, &format!("{p}.ks"))?;
+                let sum = (kd + ks).to_array();
+                if let Some(i) = sum.iter().position(|s| *s > 1.0 + 1e-6) {
+                    let msg = format!(
+                        "{p}: kd + ks must be at most 1 per channel (energy conservation); \
+                         in channel {} it is {} + {} = {}",
+                        ["red", "green", "blue"][i],
+                        kd[i],
+                        ks[i],
+                        sum[i]
+                    );
+                    return Err(self.error(&m.ks.span(), msg));
+                }
+                let exponent = self.exponent(&m.exponent, p)?;
+                (Bsdf::Plastic { kd, ks, exponent }, m.emission, m.two_sided)
+            }
+            _ => {
+                let m: EmitterIn = self.de(value, p)?;
+                (Bsdf::BLACK, Some(m.emission), m.two_sided)
+            }
+        };
+        let emission = match &emission {
+            Some(e) => self.nonneg_color(e, &format!("{p}.emission"))?,
+            None => Color::ZERO,
+        };
+        Ok(Material {
+            name: name.to_string(),
+            bsdf,
+            emission,
+            two_sided_emission: two_sided.unwrap_or(false),
+        })
+    }
+
+    fn reflectance(&self, r: &Option<Spanned<Rgb>>, path: &str) -> Result<Color> {
+        match r {
+            Some(r) => self.unit_color(r, &format!("{path}.reflectance")),
+            None => Ok(Color::ONE),
+        }
+    }
+
+    pub(super) fn material_index(
+        &self,
+        m: &Spanned<String>,
+        names: &HashMap<String, usize>,
+        path: &str,
+    ) -> Result<u32> {
+        if let Some(&i) = names.get(m.get_ref()) {
+            return Ok(u32::try_from(i).unwrap_or(u32::MAX));
+        }
+        let msg = if names.is_empty() {
+            format!(
+                "{path}.material: unknown material \"{}\"; the file defines no materials (add a \
+                 [materials.{}] table)",
+                m.get_ref(),
+                key_repr(m.get_ref())
+            )
+        } else {
+            let mut known: Vec<&str> = names.keys().map(String::as_str).collect();
+            known.sort_unstable();
+            format!(
+                "{path}.material: unknown material \"{}\"; the file defines {}",
+                m.get_ref(),
+                one_of(&known)
+            )
+        };
+        Err(self.error(&m.span(), msg))
+    }
+}

@@ -1,0 +1,184 @@
+//! The shapes of the tables of a scene file, as serde reads them. Every value that a later
+//! check may reject is [`Spanned`], so that the check can point at it.
+
+use serde::Deserialize;
+use serde::de::IgnoredAny;
+use toml::Spanned;
+
+use super::values::{Int, Num, Rgb, V3};
+
+/// The top-level tables other than `materials`, `objects` and `lights`, which are taken out
+/// before this is read (their fields here only make error messages list them).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct SettingsIn {
+    pub(super) camera: CameraIn,
+    #[serde(default)]
+    pub(super) render: RenderIn,
+    #[serde(default)]
+    pub(super) whitted: WhittedIn,
+    #[serde(default)]
+    pub(super) path: PathIn,
+    #[serde(rename = "materials")]
+    _materials: Option<IgnoredAny>,
+    #[serde(rename = "objects")]
+    _objects: Option<IgnoredAny>,
+    #[serde(rename = "lights")]
+    _lights: Option<IgnoredAny>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct CameraIn {
+    pub(super) eye: Spanned<V3>,
+    pub(super) look_at: Spanned<V3>,
+    pub(super) up: Option<Spanned<V3>>,
+    pub(super) fov: Spanned<Num>,
+    pub(super) width: Spanned<Int>,
+    pub(super) height: Spanned<Int>,
+    pub(super) aperture: Option<Spanned<Num>>,
+    pub(super) focus_distance: Option<Spanned<Num>>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RenderIn {
+    pub(super) integrator: Option<Spanned<String>>,
+    pub(super) spp: Option<Spanned<Int>>,
+    pub(super) seed: Option<Spanned<Int>>,
+    pub(super) background: Option<Spanned<Rgb>>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub(super) struct WhittedIn {
+    pub(super) max_depth: Option<Spanned<Int>>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub(super) struct PathIn {
+    pub(super) max_depth: Option<Spanned<Int>>,
+    pub(super) rr_start: Option<Spanned<Int>>,
+    pub(super) shadow_rays: Option<Spanned<Int>>,
+}
+
+/// Material types, as written after `type =`.
+pub(super) const MATERIAL_TYPES: [&str; 6] =
+    ["diffuse", "mirror", "glossy", "glass", "plastic", "emitter"];
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct DiffuseIn {
+    #[serde(rename = "type")]
+    _type: IgnoredAny,
+    pub(super) albedo: Spanned<Rgb>,
+    pub(super) emission: Option<Spanned<Rgb>>,
+    pub(super) two_sided: Option<bool>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct MirrorIn {
+    #[serde(rename = "type")]
+    _type: IgnoredAny,
+    pub(super) reflectance: Option<Spanned<Rgb>>,
+    pub(super) emission: Option<Spanned<Rgb>>,
+    pub(super) two_sided: Option<bool>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct GlossyIn {
+    #[serde(rename = "type")]
+    _type: IgnoredAny,
+    pub(super) reflectance: Option<Spanned<Rgb>>,
+    pub(super) exponent: Spanned<Num>,
+    pub(super) emission: Option<Spanned<Rgb>>,
+    pub(super) two_sided: Option<bool>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct GlassIn {
+    #[serde(rename = "type")]
+    _type: IgnoredAny,
+    pub(super) ior: Option<Spanned<Num>>,
+    pub(super) exponent: Option<Spanned<Num>>,
+    pub(super) absorption: Option<Spanned<Rgb>>,
+    pub(super) emission: Option<Spanned<Rgb>>,
+    pub(super) two_sided: Option<bool>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct PlasticIn {
+    #[serde(rename = "type")]
+    _type: IgnoredAny,
+    pub(super) kd: Spanned<Rgb>,
+    pub(super) ks: Spanned<Rgb>,
+    pub(super) exponent: Spanned<Num>,
+    pub(super) emission: Option<Spanned<Rgb>>,
+    pub(super) two_sided: Option<bool>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct EmitterIn {
+    #[serde(rename = "type")]
+    _type: IgnoredAny,
+    pub(super) emission: Spanned<Rgb>,
+    pub(super) two_sided: Option<bool>,
+}
+
+/// Object types, as written after `type =`.
+pub(super) const OBJECT_TYPES: [&str; 4] = ["sphere", "triangle", "quad", "mesh"];
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct SphereIn {
+    #[serde(rename = "type")]
+    _type: IgnoredAny,
+    pub(super) center: Spanned<V3>,
+    pub(super) radius: Spanned<Num>,
+    pub(super) material: Spanned<String>,
+    pub(super) name: Option<String>,
+}
+
+/// A triangle or a quad.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct PolygonIn {
+    #[serde(rename = "type")]
+    _type: IgnoredAny,
+    pub(super) corners: Spanned<Vec<V3>>,
+    pub(super) facing: Option<Spanned<V3>>,
+    pub(super) material: Spanned<String>,
+    pub(super) name: Option<String>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct MeshIn {
+    #[serde(rename = "type")]
+    _type: IgnoredAny,
+    pub(super) file: Spanned<String>,
+    pub(super) material: Option<Spanned<String>>,
+    pub(super) name: Option<String>,
+    pub(super) smooth: Option<bool>,
+    pub(super) scale: Option<Spanned<Rgb>>,
+    pub(super) rotate: Option<Spanned<V3>>,
+    pub(super) translate: Option<Spanned<V3>>,
+}
+
+/// Light types, as written after `type =`.
+pub(super) const LIGHT_TYPES: [&str; 1] = ["point"];
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct PointLightIn {
+    #[serde(rename = "type")]
+    _type: IgnoredAny,
+    pub(super) position: Spanned<V3>,
+    pub(super) intensity: Spanned<Rgb>,
+}
