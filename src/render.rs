@@ -103,7 +103,8 @@ fn render_tile(
             let mut sampler = Sampler::new(request.seed, pixel_index, s, request.spp);
             let jitter = sampler.pixel_jitter();
             let lens = if scene.camera.has_lens() {
-                sampler.next_2d()
+                let [u, v, _, _] = sampler.next_4d();
+                Vec2::new(u, v)
             } else {
                 Vec2::ZERO
             };

@@ -50,6 +50,12 @@ pub fn permute(i: u32, len: u32, key: u64) -> u32 {
 }
 
 /// The random numbers of one pixel sample.
+///
+/// Integrators draw most numbers in sets of four with [`Sampler::next_4d`]: each set is a
+/// 4-D Owen-scrambled Sobol point (Burley 2020, through `sobol_burley`), stratified over the
+/// pixel's samples, with a different scramble per set and per pixel ("padding"), so that
+/// e.g. the light choice and the point on the light of one bounce are stratified jointly.
+/// [`Sampler::next_1d`] gives independent hashed numbers for everything else.
 #[derive(Debug, Clone)]
 pub struct Sampler {
     key: u64,
@@ -57,6 +63,7 @@ pub struct Sampler {
     sample: u32,
     spp: u32,
     dimension: u64,
+    set: u32,
 }
 
 impl Sampler {
@@ -71,7 +78,19 @@ impl Sampler {
             sample,
             spp: spp.max(1),
             dimension: 0,
+            set: 0,
         }
+    }
+
+    /// The next four numbers in [0, 1)^4, jointly stratified over the pixel's samples.
+    #[inline]
+    pub fn next_4d(&mut self) -> [f32; 4] {
+        // Sobol points are indexed below 2^16 per seed; later samples take a new seed.
+        let index = self.sample & 0xffff;
+        let epoch = (self.sample >> 16) as u64;
+        let seed = mix64(self.pattern ^ mix64(((self.set as u64) << 32) | epoch));
+        self.set += 1;
+        sobol_burley::sample_4d(index, 0, seed as u32)
     }
 
     /// The next number in [0, 1).

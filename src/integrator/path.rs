@@ -85,14 +85,19 @@ impl PathTracer {
             }
             let wo = -ray.dir.normalize();
 
+            // Every bounce draws the same sets of numbers, whatever its material, so that each
+            // set keeps its meaning (and its stratification) from sample to sample.
+            let [u_lobe, u_x, u_y, u_rr] = sampler.next_4d();
+
             // ---- next-event estimation
             if !material.bsdf.is_delta() {
                 l += beta * self.direct_light(scene, &hit, wo, &material.bsdf, sampler, stats);
+            } else {
+                self.skip_light_samples(sampler);
             }
 
             // ---- continue the path by sampling the BSDF
-            let u_lobe = sampler.next_1d();
-            let u = sampler.next_2d();
+            let u = glam::Vec2::new(u_x, u_y);
             let Some(bs) = material.bsdf.sample(wo, hit.ns, hit.front_face, u_lobe, u) else {
                 break;
             };
@@ -110,7 +115,6 @@ impl PathTracer {
             depth += 1;
 
             // ---- Russian roulette (ERRATA: continue with probability q in (0, 1])
-            let u_rr = sampler.next_1d();
             if depth >= self.rr_start {
                 let q = (beta.max_element() * eta_scale).min(0.95);
                 if q <= 0.0 || u_rr >= q {
@@ -120,6 +124,14 @@ impl PathTracer {
             }
         }
         l
+    }
+
+    /// Draws the numbers [`Self::direct_light`] would have, to keep later bounces aligned.
+    #[inline]
+    fn skip_light_samples(&self, sampler: &mut Sampler) {
+        for _ in 0..self.shadow_rays {
+            sampler.next_4d();
+        }
     }
 
     /// Solid-angle pdf with which light sampling at `p` would have chosen the hit point.
@@ -145,10 +157,10 @@ impl PathTracer {
     ) -> Color {
         let mut sum = Color::ZERO;
         for _ in 0..self.shadow_rays {
-            let u_light = sampler.next_1d();
-            let u = sampler.next_2d();
+            let [u_light, u_x, u_y, _] = sampler.next_4d();
+            let u = glam::Vec2::new(u_x, u_y);
             let Some((index, pmf)) = scene.light_sampler.choose(u_light) else {
-                return Color::ZERO;
+                continue;
             };
             let light = &scene.lights[index];
             let Some(ls) = light.sample_li(hit.p, u) else {

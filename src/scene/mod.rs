@@ -1,13 +1,14 @@
-//! Scenes: the plain description ([`desc`]), the renderable [`Scene`] ([`world`]) and
-//! their file formats.
+//! Scenes: the plain description ([`desc`]), its file format ([`file`], [`obj`]), scenes
+//! compiled in ([`builtin`]) or generated in code ([`generate`]), and the renderable
+//! [`Scene`] ([`world`]).
 
+pub mod builtin;
 pub mod desc;
+pub mod file;
+pub mod generate;
+pub mod obj;
 pub mod world;
 
 pub use desc::*;
-pub use world::{Scene, SceneStats, SurfaceHit};
-pub mod generate;
-pub mod file;
-pub mod obj;
-
 pub use file::{load_scene_file, parse_scene_str};
+pub use world::{Scene, SceneStats, SurfaceHit};

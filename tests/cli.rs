@@ -1,0 +1,186 @@
+//! The `caustic` command as a user runs it: outputs, exit codes and diagnostics.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn caustic(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_caustic"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("caustic runs")
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("caustic-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn scenes_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes")
+}
+
+#[test]
+fn render_without_a_scene_writes_the_default_picture_in_the_current_directory() {
+    let dir = temp_dir("default");
+    let o = caustic(
+        &dir,
+        &["render", "--width", "32", "--height", "32", "--spp", "1"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let png = dir.join("caustic.png");
+    let img = std::fs::read(&png).unwrap();
+    assert_eq!(&img[1..4], b"PNG");
+    // One summary line with the time and rates, no progress bar (stderr is not a terminal).
+    let err = stderr(&o);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("samples/s") && err.contains("rays/s"), "{err}");
+}
+
+#[test]
+fn every_output_format_is_written_and_quiet_prints_nothing() {
+    let dir = temp_dir("formats");
+    let scene = scenes_dir().join("cornell-spheres.toml");
+    let o = caustic(
+        &dir,
+        &[
+            "render",
+            scene.to_str().unwrap(),
+            "--width",
+            "24",
+            "--height",
+            "16",
+            "--spp",
+            "2",
+            "--threads",
+            "1",
+            "--seed",
+            "3",
+            "-o",
+            "a.png",
+            "-o",
+            "a.exr",
+            "-o",
+            "a.hdr",
+            "-o",
+            "a.pfm",
+            "--quiet",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(o.stderr.is_empty(), "{}", stderr(&o));
+    for f in ["a.png", "a.exr", "a.hdr", "a.pfm"] {
+        let (w, h, _) = caustic::image_io::read_image(&dir.join(f)).unwrap();
+        assert_eq!((w, h), (24, 16), "{f}");
+    }
+}
+
+#[test]
+fn path_integrator_renders_and_photon_is_a_clear_error() {
+    let dir = temp_dir("integrators");
+    let o = caustic(
+        &dir,
+        &[
+            "render",
+            "--integrator",
+            "path",
+            "--width",
+            "16",
+            "--height",
+            "16",
+            "--spp",
+            "1",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = caustic(&dir, &["render", "--integrator", "photon", "--spp", "1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("not implemented yet"), "{}", stderr(&o));
+    let o = caustic(&dir, &["render", "--integrator", "radiosity"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("expected one of: whitted, path, photon"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn bad_flags_exit_with_code_2() {
+    let dir = temp_dir("flags");
+    for args in [
+        &["render", "--spp", "0"][..],
+        &["render", "--width", "-3"],
+        &["render", "--threads", "0"],
+        &["render", "-o", "picture.jpg"],
+        &["render", "missing-scene.toml"],
+        &["check"],
+    ] {
+        let o = caustic(&dir, args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(!stderr(&o).is_empty());
+    }
+    assert!(!dir.join("picture.jpg").exists());
+}
+
+#[test]
+fn a_bad_scene_names_file_line_and_column() {
+    let dir = temp_dir("bad-scene");
+    let text = std::fs::read_to_string(scenes_dir().join("cornell-spheres.toml"))
+        .unwrap()
+        .replace("radius = 0.4", "radius = -0.4");
+    std::fs::write(dir.join("bad.toml"), &text).unwrap();
+    let line = text
+        .lines()
+        .position(|l| l.contains("radius = -0.4"))
+        .unwrap()
+        + 1;
+    for cmd in ["render", "check"] {
+        let o = caustic(&dir, &[cmd, "bad.toml"]);
+        assert_eq!(o.status.code(), Some(2));
+        let err = stderr(&o);
+        assert!(err.starts_with(&format!("bad.toml:{line}:")), "{err}");
+        assert!(err.contains("radius"), "{err}");
+    }
+    assert!(
+        !dir.join("caustic.png").exists(),
+        "nothing written on bad input"
+    );
+}
+
+#[test]
+fn check_prints_what_the_scene_holds() {
+    let dir = temp_dir("check");
+    let scene = scenes_dir().join("cornell-spheres.toml");
+    let o = caustic(&dir, &["check", scene.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    for expected in [
+        "objects    8",
+        "triangles  12",
+        "spheres    2",
+        "2 emissive",
+        "bounds",
+    ] {
+        assert!(out.contains(expected), "{expected:?} missing from:\n{out}");
+    }
+}
+
+#[test]
+fn the_scene_file_is_never_overwritten() {
+    let dir = temp_dir("overwrite");
+    let text = std::fs::read_to_string(scenes_dir().join("cornell-spheres.toml")).unwrap();
+    std::fs::write(dir.join("scene.pfm"), &text).unwrap();
+    let o = caustic(&dir, &["render", "scene.pfm", "-o", "scene.pfm"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(
+        std::fs::read_to_string(dir.join("scene.pfm")).unwrap(),
+        text
+    );
+}
