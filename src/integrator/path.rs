@@ -57,8 +57,8 @@ impl PathTracer {
                 l += beta * scene.background;
                 break;
             };
-            let material = scene.material(&hit);
-            if let Bsdf::Transmissive { absorption, .. } = material.bsdf
+            let bsdf = scene.bsdf_at(&hit);
+            if let Bsdf::Transmissive { absorption, .. } = bsdf
                 && !hit.front_face
                 && absorption != Color::ZERO
             {
@@ -77,7 +77,7 @@ impl PathTracer {
                 };
                 l += beta * le * weight;
             }
-            if material.bsdf.is_black() {
+            if bsdf.is_black() {
                 break;
             }
             if self.max_depth.is_some_and(|max| depth >= max) {
@@ -90,15 +90,15 @@ impl PathTracer {
             let [u_lobe, u_x, u_y, u_rr] = sampler.next_4d();
 
             // ---- next-event estimation
-            if !material.bsdf.is_delta() {
-                l += beta * self.direct_light(scene, &hit, wo, &material.bsdf, sampler, stats);
+            if !bsdf.is_delta() {
+                l += beta * self.direct_light(scene, &hit, wo, &bsdf, sampler, stats);
             } else {
                 self.skip_light_samples(sampler);
             }
 
             // ---- continue the path by sampling the BSDF
             let u = glam::Vec2::new(u_x, u_y);
-            let Some(bs) = material.bsdf.sample(wo, hit.ns, hit.front_face, u_lobe, u) else {
+            let Some(bs) = bsdf.sample(wo, hit.ns, hit.front_face, u_lobe, u) else {
                 break;
             };
             if bs.weight == Color::ZERO {

@@ -40,10 +40,10 @@ impl Whitted {
         };
         let wo = -ray.dir.normalize();
         let mut l = scene.emitted(&hit);
-        let material = scene.material(&hit);
-        match &material.bsdf {
+        let bsdf = scene.bsdf_at(&hit);
+        match &bsdf {
             Bsdf::Diffuse { .. } | Bsdf::Plastic { .. } => {
-                l += direct_light(scene, &hit, wo, &material.bsdf, stats);
+                l += direct_light(scene, &hit, wo, &bsdf, stats);
             }
             Bsdf::Reflective { tint, .. } => {
                 if depth < self.max_depth {

@@ -28,7 +28,7 @@ pub struct BsdfSample {
 }
 
 /// How a surface scatters light. Exponents `n` are the report's Phong-lobe exponents.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Bsdf {
     /// Lambertian reflector, f = albedo / pi.
     Diffuse {

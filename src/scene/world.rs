@@ -7,7 +7,7 @@ use crate::accel::{Accel, Hit, Shape};
 use crate::camera::Camera;
 use crate::geometry::{Bounds, Ray, Sphere, Triangle};
 use crate::light::{EmitterObject, Light, LightSampler};
-use crate::material::Material;
+use crate::material::{Bsdf, Material};
 use glam::{Vec2, Vec3A};
 
 /// What a primitive belongs to.
@@ -243,6 +243,12 @@ impl Scene {
     #[inline]
     pub fn material(&self, hit: &SurfaceHit) -> &Material {
         &self.materials[hit.material as usize]
+    }
+
+    /// The scattering model at a hit, with any spatially varying parameter resolved there.
+    #[inline]
+    pub fn bsdf_at(&self, hit: &SurfaceHit) -> Bsdf {
+        self.material(hit).bsdf
     }
 
     /// The light index of an emissive primitive, if it is one.
