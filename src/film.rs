@@ -280,6 +280,71 @@ impl Film {
         self.dropped += tile.dropped;
     }
 
+    /// Copies the pixels of the rectangle `x0..x0 + w` by `y0..y0 + h` from `other` (a film
+    /// of the same size), replacing this film's; used to assemble a render from parts.
+    ///
+    /// # Panics
+    ///
+    /// If the sizes differ or the rectangle leaves the film.
+    pub fn copy_rect_from(&mut self, other: &Film, x0: u32, y0: u32, w: u32, h: u32) {
+        assert!(self.width == other.width && self.height == other.height);
+        assert!(x0 + w <= self.width && y0 + h <= self.height);
+        for y in y0..y0 + h {
+            let start = (y * self.width + x0) as usize;
+            let end = start + w as usize;
+            self.pixels[start..end].copy_from_slice(&other.pixels[start..end]);
+        }
+    }
+
+    /// Sets the dropped-sample count (when assembling a film from stored parts).
+    pub fn set_dropped_samples(&mut self, dropped: u64) {
+        self.dropped = dropped;
+    }
+
+    /// Writes the raw accumulators (sums and counts of every pixel, then the dropped count),
+    /// little-endian, for checkpoints. [`Film::read_raw`] reads them back bit for bit.
+    pub fn write_raw(&self, w: &mut impl std::io::Write) -> std::io::Result<()> {
+        let mut buf = Vec::with_capacity(self.pixels.len() * 32 + 8);
+        for p in &self.pixels {
+            for c in p.sum {
+                buf.extend_from_slice(&c.to_le_bytes());
+            }
+            buf.extend_from_slice(&p.count.to_le_bytes());
+        }
+        buf.extend_from_slice(&self.dropped.to_le_bytes());
+        w.write_all(&buf)
+    }
+
+    /// Number of bytes [`Film::write_raw`] writes for a film of this size.
+    pub fn raw_len(width: u32, height: u32) -> u64 {
+        width as u64 * height as u64 * 32 + 8
+    }
+
+    /// Reads a film written by [`Film::write_raw`]; `None` if `bytes` has the wrong length.
+    pub fn read_raw(width: u32, height: u32, bytes: &[u8]) -> Option<Film> {
+        if bytes.len() as u64 != Film::raw_len(width, height) {
+            return None;
+        }
+        let word = |i: usize| u64::from_le_bytes(bytes[i * 8..i * 8 + 8].try_into().unwrap());
+        let n = width as usize * height as usize;
+        let pixels = (0..n)
+            .map(|i| PixelSum {
+                sum: [
+                    f64::from_bits(word(4 * i)),
+                    f64::from_bits(word(4 * i + 1)),
+                    f64::from_bits(word(4 * i + 2)),
+                ],
+                count: word(4 * i + 3),
+            })
+            .collect();
+        Some(Film {
+            width,
+            height,
+            pixels,
+            dropped: word(4 * n),
+        })
+    }
+
     /// Adds another film of the same size into this one: sums, counts and dropped samples.
     ///
     /// # Errors

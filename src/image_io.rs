@@ -315,8 +315,9 @@ pub fn write_image_as(
 /// Makes temporary file names unique within the process.
 static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 
-/// Writes a file through a temporary sibling that is synced and renamed over `path`.
-fn atomic_write(
+/// Writes a file through a temporary sibling that is synced and renamed over `path`, so
+/// that a reader never sees a half-written file and a crash never leaves a truncated one.
+pub fn atomic_write(
     path: &Path,
     encode: impl FnOnce(&mut BufWriter<File>) -> io::Result<()>,
 ) -> crate::Result<()> {

@@ -9,6 +9,7 @@
 
 pub mod accel;
 pub mod camera;
+pub mod checkpoint;
 pub mod error;
 pub mod film;
 pub mod geometry;

@@ -1,0 +1,7 @@
+//! The subcommands of the `caustic` binary.
+
+pub mod check;
+pub mod merge;
+pub mod output;
+pub mod render;
+pub mod time;
