@@ -114,8 +114,10 @@ impl Sampler {
         let n_samples = self.spp;
         let m = (n_samples as f32).sqrt().ceil() as u32;
         let n = n_samples.div_ceil(m);
-        // Which cell this sample takes: a permutation, so a partial grid is spread out.
-        let s = permute(self.sample % n_samples, n_samples, self.pattern);
+        // Which of the m x n cells this sample takes: a permutation of all the cells, so that
+        // when spp < m n every cell is equally likely and the pixel is covered uniformly.
+        let cells = m * n;
+        let s = permute(self.sample % cells, cells, self.pattern);
         let (col, row) = (s % m, s / m);
         let sx = permute(col, m, mix64(self.pattern ^ 0xa511_e9b3));
         let sy = permute(row, n, mix64(self.pattern ^ 0x63d8_3595));
@@ -258,6 +260,35 @@ mod tests {
                 cells[(j.y * n as f32) as usize * m + (j.x * m as f32) as usize] += 1;
             }
             assert!(cells.iter().all(|&c| c <= 1), "spp {spp}: {cells:?}");
+        }
+    }
+
+    /// With spp < m n cells, every part of the pixel must still be equally likely: the mean
+    /// sample position over many pixels is the centre, and each row band gets its share.
+    #[test]
+    fn non_square_spp_covers_the_pixel_uniformly() {
+        for spp in [2u32, 3, 8, 32, 200] {
+            let pixels = 4000u64;
+            let mut bands = [0u32; 6];
+            let mut sum = Vec2::ZERO;
+            for p in 0..pixels {
+                for s in 0..spp {
+                    let j = Sampler::new(11, p, s, spp).pixel_jitter();
+                    sum += j;
+                    bands[(j.y * 6.0) as usize] += 1;
+                }
+            }
+            let total = (pixels * spp as u64) as f32;
+            let mean = sum / total;
+            // Standard error of a uniform coordinate's mean: 1/sqrt(12 N); allow 5 of them.
+            let tol = 5.0 / (12.0 * total).sqrt();
+            assert!((mean - Vec2::splat(0.5)).abs().max_element() < tol, "spp {spp}: {mean}");
+            for b in bands {
+                let share = b as f32 / total;
+                // Binomial standard error of a 1/6 share, 5 of them.
+                let tol = 5.0 * (1.0 / 6.0 * 5.0 / 6.0 / total).sqrt();
+                assert!((share - 1.0 / 6.0).abs() < tol, "spp {spp}: bands {bands:?}");
+            }
         }
     }
 
