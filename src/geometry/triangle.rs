@@ -3,7 +3,7 @@
 //! of the triangles, never neither. The conservative `t` bound follows pbrt-v4.
 
 use super::{Ray, gamma};
-use glam::{DVec3, Vec3A};
+use glam::{DVec3, Mat3A, Vec3A};
 
 /// A triangle's three corners.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -12,15 +12,13 @@ pub struct Triangle {
     pub p: [Vec3A; 3],
 }
 
-/// Per-ray set-up of the watertight test: axis permutation and shear.
+/// Per-ray set-up of the watertight test: the axis permutation and shear that map the ray
+/// onto +z, as one matrix, so that transforming a vertex is three multiply-adds instead of
+/// indexing by axis. (Its columns hold only 0, 1 and the shear factors, so the products are
+/// bit for bit those of the paper's permute-then-shear.)
 #[derive(Debug, Clone, Copy)]
 pub struct RayShear {
-    kx: usize,
-    ky: usize,
-    kz: usize,
-    sx: f32,
-    sy: f32,
-    sz: f32,
+    m: Mat3A,
 }
 
 impl RayShear {
@@ -40,13 +38,13 @@ impl RayShear {
         if dir[kz] < 0.0 {
             std::mem::swap(&mut kx, &mut ky);
         }
+        let (sx, sy, sz) = (dir[kx] / dir[kz], dir[ky] / dir[kz], 1.0 / dir[kz]);
+        let mut cols = [Vec3A::ZERO; 3];
+        cols[kx] = Vec3A::X;
+        cols[ky] = Vec3A::Y;
+        cols[kz] = Vec3A::new(-sx, -sy, sz);
         RayShear {
-            kx,
-            ky,
-            kz,
-            sx: dir[kx] / dir[kz],
-            sy: dir[ky] / dir[kz],
-            sz: 1.0 / dir[kz],
+            m: Mat3A::from_cols(cols[0], cols[1], cols[2]),
         }
     }
 }
@@ -64,20 +62,13 @@ impl Triangle {
     /// The ray's hit in `(0, ray.t_max)`, if any. `shear` is `RayShear::new(ray.dir)`.
     #[inline]
     pub fn intersect(&self, ray: &Ray, shear: &RayShear) -> Option<TriangleHit> {
-        let RayShear {
-            kx,
-            ky,
-            kz,
-            sx,
-            sy,
-            sz,
-        } = *shear;
-        let a = self.p[0] - ray.origin;
-        let b = self.p[1] - ray.origin;
-        let c = self.p[2] - ray.origin;
-        let (ax, ay) = (a[kx] - sx * a[kz], a[ky] - sy * a[kz]);
-        let (bx, by) = (b[kx] - sx * b[kz], b[ky] - sy * b[kz]);
-        let (cx, cy) = (c[kx] - sx * c[kz], c[ky] - sy * c[kz]);
+        // Vertices in the ray's sheared frame: x, y across the ray, z scaled along it.
+        let a = shear.m * (self.p[0] - ray.origin);
+        let b = shear.m * (self.p[1] - ray.origin);
+        let c = shear.m * (self.p[2] - ray.origin);
+        let (ax, ay) = (a.x, a.y);
+        let (bx, by) = (b.x, b.y);
+        let (cx, cy) = (c.x, c.y);
         let mut u = cx * by - cy * bx;
         let mut v = ax * cy - ay * cx;
         let mut w = bx * ay - by * ax;
@@ -97,7 +88,7 @@ impl Triangle {
         if det == 0.0 {
             return None;
         }
-        let (az, bz, cz) = (sz * a[kz], sz * b[kz], sz * c[kz]);
+        let (az, bz, cz) = (a.z, b.z, c.z);
         let t_scaled = u * az + v * bz + w * cz;
         if det < 0.0 && (t_scaled >= 0.0 || t_scaled < ray.t_max * det) {
             return None;
