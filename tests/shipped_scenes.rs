@@ -1,0 +1,53 @@
+//! Every scene shipped in `scenes/` parses and renders with every integrator that exists.
+
+use caustic::film::Film;
+use caustic::integrator::Integrator;
+use caustic::render::{RenderRequest, render};
+use caustic::scene::{IntegratorKind, Scene, load_scene_file};
+use std::path::Path;
+
+fn scene_files() -> Vec<std::path::PathBuf> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut files = Vec::new();
+    for dir in [root.clone(), root.join("report")] {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "toml") {
+                files.push(path);
+            }
+        }
+    }
+    files.sort();
+    files
+}
+
+#[test]
+fn every_shipped_scene_renders_with_every_integrator() {
+    let files = scene_files();
+    assert!(files.len() >= 7, "{files:?}");
+    for path in files {
+        let mut desc = load_scene_file(&path).unwrap_or_else(|e| panic!("{e}"));
+        desc.camera.width = 12;
+        desc.camera.height = 9;
+        for kind in [IntegratorKind::Whitted, IntegratorKind::Path] {
+            desc.render.integrator = kind;
+            let scene = Scene::build(&desc);
+            let integrator = Integrator::new(&scene, kind).unwrap();
+            let mut film = Film::new(12, 9);
+            let request = RenderRequest {
+                spp: 2,
+                samples: 0..2,
+                seed: 1,
+                threads: Some(1),
+            };
+            render(&scene, &integrator, &request, &mut film, &|_| {}).unwrap();
+            let mean = film.mean_color();
+            assert!(
+                mean.is_finite() && mean.max_element() > 0.0,
+                "{}: {kind:?} gave {mean}",
+                path.display()
+            );
+            assert_eq!(film.dropped_samples(), 0, "{}", path.display());
+        }
+    }
+}
