@@ -177,6 +177,72 @@ impl Accel {
         })
     }
 
+    /// The nearest hit in `(0, ray.t_max)` that `accept(prim, t, b)` accepts (the
+    /// caller's primitive index, ray parameter, barycentrics): rejected hits are passed
+    /// through, as alpha-mask cut-outs need.
+    #[inline]
+    pub fn closest_hit_filtered(
+        &self,
+        ray: &Ray,
+        accept: impl Fn(u32, f32, [f32; 3]) -> bool,
+    ) -> Option<Hit> {
+        let bvh = self.bvh.as_ref()?;
+        let shear = RayShear::new(ray.dir);
+        let mut best_b = [0.0; 3];
+        let mut rh = RayHit::none();
+        let found = bvh.ray_traverse(Self::obvhs_ray(ray), &mut rh, |r, i| {
+            let bounded = Ray {
+                t_max: r.tmax,
+                ..*ray
+            };
+            match self.shapes[i].intersect(&bounded, &shear) {
+                Some((t, b)) if accept(self.original_index[i], t, b) => {
+                    best_b = b;
+                    t
+                }
+                _ => f32::INFINITY,
+            }
+        });
+        found.then(|| Hit {
+            t: rh.t,
+            prim: self.original_index[rh.primitive_id as usize],
+            b: best_b,
+        })
+    }
+
+    /// True if anything that `accept` accepts (see [`Accel::closest_hit_filtered`]) lies on
+    /// the segment `(0, ray.t_max)`.
+    #[inline]
+    pub fn occluded_filtered(
+        &self,
+        ray: &Ray,
+        accept: impl Fn(u32, f32, [f32; 3]) -> bool,
+    ) -> bool {
+        let Some(bvh) = self.bvh.as_ref() else {
+            return false;
+        };
+        let shear = RayShear::new(ray.dir);
+        !bvh.ray_traverse_miss(Self::obvhs_ray(ray), |_, i| {
+            match self.shapes[i].intersect(ray, &shear) {
+                Some((t, b)) if accept(self.original_index[i], t, b) => t,
+                _ => f32::INFINITY,
+            }
+        })
+    }
+
+    /// Bytes held by the tree and its primitives.
+    pub fn memory_bytes(&self) -> usize {
+        let tree = self.bvh.as_ref().map_or(0, |b| {
+            b.nodes.capacity() * std::mem::size_of::<obvhs::cwbvh::node::CwBvhNode>()
+                + b.primitive_indices.capacity() * 4
+                + b.exact_node_aabbs
+                    .as_ref()
+                    .map_or(0, |a| a.capacity() * std::mem::size_of::<Aabb>())
+        });
+        tree + self.shapes.capacity() * std::mem::size_of::<Shape>()
+            + (self.original_index.capacity() + self.bvh_index.capacity()) * 4
+    }
+
     /// Brute-force closest hit over every primitive (for tests and as a reference).
     pub fn closest_hit_brute_force(&self, ray: &Ray) -> Option<Hit> {
         let shear = RayShear::new(ray.dir);

@@ -20,6 +20,7 @@ pub mod material;
 pub mod render;
 pub mod sampling;
 pub mod scene;
+pub mod texture;
 
 pub use error::{Diagnostic, Error, Result};
 

@@ -1,4 +1,5 @@
-//! Lights: point lights and emissive primitives (any shape whose material emits).
+//! Lights: point, spot and directional lights, and emissive primitives (any shape whose
+//! material emits).
 //!
 //! Area lights are listed per emissive primitive, for sampling. [`EmitterObject`] groups
 //! the primitives of one emissive object, for the Whitted integrator, which treats each
@@ -43,6 +44,44 @@ pub enum Light {
         /// Primitive index in the scene.
         prim: u32,
     },
+    /// A spot light: a point light whose intensity falls off from `cos_inner` to zero at
+    /// `cos_outer` (the glTF falloff: the square of a linear ramp in cos theta).
+    Spot {
+        /// Position.
+        position: Vec3A,
+        /// Unit direction the cone points to.
+        direction: Vec3A,
+        /// Radiant intensity on the axis (W/sr).
+        intensity: Color,
+        /// Cosine of the angle where the falloff starts.
+        cos_inner: f32,
+        /// Cosine of the angle where the light ends (< `cos_inner`).
+        cos_outer: f32,
+    },
+    /// A directional (distant) light: parallel light of irradiance `irradiance` (W/m^2 on
+    /// a surface facing it) travelling along `direction`.
+    Directional {
+        /// Unit direction the light travels in.
+        direction: Vec3A,
+        /// Irradiance perpendicular to `direction`.
+        irradiance: Color,
+        /// Radius of a sphere about the scene's geometry (for power and shadow rays).
+        scene_radius: f32,
+        /// Centre of that sphere (for photon emission).
+        scene_center: Vec3A,
+    },
+}
+
+impl Light {
+    /// The spot falloff for the cosine `cos` of the angle to the axis, in [0, 1].
+    #[inline]
+    pub fn spot_falloff(cos: f32, cos_inner: f32, cos_outer: f32) -> f32 {
+        if cos >= cos_inner {
+            return 1.0;
+        }
+        let t = ((cos - cos_outer) / (cos_inner - cos_outer).max(1e-7)).clamp(0.0, 1.0);
+        t * t
+    }
 }
 
 impl Light {
@@ -50,6 +89,20 @@ impl Light {
     pub fn power(&self) -> Color {
         match self {
             Light::Point { intensity, .. } => *intensity * 4.0 * PI,
+            Light::Spot {
+                intensity,
+                cos_inner,
+                cos_outer,
+                ..
+            } => {
+                // Integral of the falloff over the sphere: 2 pi [(1 - ci) + (ci - co) / 3].
+                *intensity * (2.0 * PI * ((1.0 - cos_inner) + (cos_inner - cos_outer) / 3.0))
+            }
+            Light::Directional {
+                irradiance,
+                scene_radius,
+                ..
+            } => *irradiance * (PI * scene_radius * scene_radius),
             Light::Triangle {
                 tri,
                 emission,
@@ -73,7 +126,10 @@ impl Light {
 
     /// True for lights that only a light sample can reach (points).
     pub fn is_delta(&self) -> bool {
-        matches!(self, Light::Point { .. })
+        matches!(
+            self,
+            Light::Point { .. } | Light::Spot { .. } | Light::Directional { .. }
+        )
     }
 
     /// Samples a point of the light as seen from `p`; `None` when the sample carries no
@@ -92,6 +148,46 @@ impl Light {
                     radiance: *intensity / dist2,
                     pdf: 1.0,
                     point: *position,
+                    point_error: Vec3A::ZERO,
+                    normal: Vec3A::ZERO,
+                })
+            }
+            Light::Spot {
+                position,
+                direction,
+                intensity,
+                cos_inner,
+                cos_outer,
+            } => {
+                let d = *position - p;
+                let dist2 = d.length_squared();
+                if dist2 == 0.0 {
+                    return None;
+                }
+                let wi = d / dist2.sqrt();
+                let falloff = Light::spot_falloff(-wi.dot(*direction), *cos_inner, *cos_outer);
+                (falloff > 0.0).then(|| LightSample {
+                    wi,
+                    radiance: *intensity * (falloff / dist2),
+                    pdf: 1.0,
+                    point: *position,
+                    point_error: Vec3A::ZERO,
+                    normal: Vec3A::ZERO,
+                })
+            }
+            Light::Directional {
+                direction,
+                irradiance,
+                scene_radius,
+                ..
+            } => {
+                let wi = -*direction;
+                Some(LightSample {
+                    wi,
+                    radiance: *irradiance,
+                    pdf: 1.0,
+                    // Beyond everything: the shadow ray covers the whole scene.
+                    point: p + wi * (2.0 * scene_radius.max(1e-3)),
                     point_error: Vec3A::ZERO,
                     normal: Vec3A::ZERO,
                 })
@@ -180,7 +276,7 @@ impl Light {
     #[inline]
     pub fn pdf_li(&self, p: Vec3A, q: Vec3A, n_q: Vec3A) -> f32 {
         match self {
-            Light::Point { .. } => 0.0,
+            Light::Point { .. } | Light::Spot { .. } | Light::Directional { .. } => 0.0,
             Light::Triangle { tri, .. } => {
                 let d = q - p;
                 let dist2 = d.length_squared();
@@ -229,7 +325,8 @@ fn cone_pdf(sin2_max: f32, cos_max: f32) -> f32 {
 pub struct LightSample {
     /// Unit direction from the shading point to the light point.
     pub wi: Vec3A,
-    /// Radiance arriving along `wi` (for a point light, intensity / distance^2).
+    /// Radiance arriving along `wi` (for a point light, intensity / distance^2; for a
+    /// directional light, its irradiance).
     pub radiance: Color,
     /// Solid-angle pdf of `wi`, not counting the choice of light.
     pub pdf: f32,

@@ -1100,7 +1100,7 @@ fn object_values() {
     fails_at(
         &o("type = \"mesh\"\nfile = \"bunny.ply\"\nmaterial = \"white\""),
         "\"bunny.ply\"",
-        "only Wavefront OBJ meshes (.obj) are supported",
+        "only Wavefront OBJ (.obj) and glTF 2.0 (.gltf, .glb) models are supported",
     );
     fails_at(
         &o("type = \"mesh\"\nfile = \"nowhere/bunny.obj\"\nmaterial = \"white\""),

@@ -110,21 +110,44 @@ fn direct_light(
     }
     let mut l = Color::ZERO;
     for light in &scene.lights {
-        if let Light::Point {
-            position,
-            intensity,
-        } = light
-        {
-            l += light_from_point(
-                scene,
-                hit,
-                wo,
-                bsdf,
-                *position,
-                *position,
-                |_| *intensity,
-                stats,
-            );
+        match light {
+            Light::Point {
+                position,
+                intensity,
+            } => {
+                l += light_from_point(
+                    scene,
+                    hit,
+                    wo,
+                    bsdf,
+                    *position,
+                    *position,
+                    |_| *intensity,
+                    stats,
+                );
+            }
+            Light::Spot {
+                position,
+                direction,
+                intensity,
+                cos_inner,
+                cos_outer,
+            } => {
+                l += light_from_point(
+                    scene,
+                    hit,
+                    wo,
+                    bsdf,
+                    *position,
+                    *position,
+                    |w| *intensity * Light::spot_falloff(w.dot(*direction), *cos_inner, *cos_outer),
+                    stats,
+                );
+            }
+            Light::Directional { .. } => {
+                l += light_from_direction(scene, hit, wo, bsdf, light, stats);
+            }
+            Light::Triangle { .. } | Light::Sphere { .. } => {}
         }
     }
     for emitter in &scene.emitters {
@@ -188,6 +211,42 @@ fn light_from_point(
     }
 }
 
+/// Light reaching `hit` from a directional light, with one shadow ray.
+fn light_from_direction(
+    scene: &Scene,
+    hit: &SurfaceHit,
+    wo: Vec3A,
+    bsdf: &Bsdf,
+    light: &Light,
+    stats: &mut TraceStats,
+) -> Color {
+    let Some(ls) = light.sample_li(hit.p, glam::Vec2::ZERO) else {
+        return Color::ZERO;
+    };
+    let cos = ls.wi.dot(hit.ns);
+    if cos <= 0.0 || ls.wi.dot(hit.n) <= 0.0 {
+        return Color::ZERO;
+    }
+    let f = bsdf.eval(wo, ls.wi, hit.ns, hit.front_face);
+    if f == Color::ZERO || ls.radiance == Color::ZERO {
+        return Color::ZERO;
+    }
+    stats.rays += 1;
+    let shadow = spawn_ray_to(
+        hit.p,
+        hit.p_error,
+        hit.n,
+        ls.point,
+        Vec3A::ZERO,
+        Vec3A::ZERO,
+    );
+    if scene.occluded(&shadow) {
+        Color::ZERO
+    } else {
+        f * ls.radiance * cos
+    }
+}
+
 /// Radiant intensity (W/sr) of a group of emissive primitives towards direction `w`,
 /// seen from far away: the sum of Le A cos over its primitives.
 fn point_intensity(parts: &[Light], w: Vec3A) -> Color {
@@ -212,7 +271,7 @@ fn point_intensity(parts: &[Light], w: Vec3A) -> Color {
             Light::Sphere {
                 sphere, emission, ..
             } => *emission * (PI * sphere.radius * sphere.radius),
-            Light::Point { .. } => Color::ZERO,
+            Light::Point { .. } | Light::Spot { .. } | Light::Directional { .. } => Color::ZERO,
         })
         .sum()
 }

@@ -4,6 +4,7 @@
 use crate::Color;
 use crate::geometry::Frame;
 use crate::sampling::{cosine_hemisphere, cosine_hemisphere_pdf};
+use crate::texture::MaterialTextures;
 use glam::{Vec2, Vec3A};
 
 pub mod dielectric;
@@ -209,6 +210,8 @@ pub struct Material {
     pub emission: Color,
     /// Emits from both sides; otherwise only towards its geometric normal.
     pub two_sided_emission: bool,
+    /// Textures (base colour, emission, alpha mask); empty for most materials.
+    pub textures: MaterialTextures,
 }
 
 impl Material {
@@ -219,6 +222,7 @@ impl Material {
             bsdf,
             emission: Color::ZERO,
             two_sided_emission: false,
+            textures: MaterialTextures::default(),
         }
     }
 

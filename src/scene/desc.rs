@@ -144,7 +144,9 @@ pub struct MeshDesc {
     pub positions: Vec<Vec3>,
     /// Per-vertex shading normals (same length as `positions`), or empty.
     pub normals: Vec<Vec3>,
-    /// Per-vertex texture coordinates (same length as `positions`), or empty.
+    /// Per-vertex texture coordinates (same length as `positions`), or empty. (0, 0) is
+    /// the top-left corner of an image texture, v grows downwards (the glTF convention;
+    /// the OBJ reader flips OBJ's v).
     pub uvs: Vec<Vec2>,
     /// Triangles as indices into the vertex arrays; every index is in range.
     pub indices: Vec<[u32; 3]>,
@@ -184,6 +186,30 @@ pub struct PointLightDesc {
     pub intensity: Color,
 }
 
+/// A spot light (glTF KHR_lights_punctual `spot`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpotLightDesc {
+    /// Position.
+    pub position: Vec3,
+    /// Direction the cone points to (need not be unit length; not zero).
+    pub direction: Vec3,
+    /// Radiant intensity on the axis in W/sr per channel.
+    pub intensity: Color,
+    /// Angle from the axis where the falloff starts, in radians, in [0, outer).
+    pub inner_angle: f32,
+    /// Angle from the axis where the light ends, in radians, in (0, pi/2].
+    pub outer_angle: f32,
+}
+
+/// A directional (distant) light.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DirectionalLightDesc {
+    /// Direction the light travels in (need not be unit length; not zero).
+    pub direction: Vec3,
+    /// Irradiance on a surface facing the light, in W/m^2 per channel.
+    pub irradiance: Color,
+}
+
 /// A whole scene, validated: finite numbers, positive sizes, indices in range.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SceneDesc {
@@ -197,8 +223,15 @@ pub struct SceneDesc {
     pub objects: Vec<ObjectDesc>,
     /// Point lights.
     pub point_lights: Vec<PointLightDesc>,
+    /// Spot lights.
+    pub spot_lights: Vec<SpotLightDesc>,
+    /// Directional lights.
+    pub directional_lights: Vec<DirectionalLightDesc>,
     /// Constant radiance of everything a ray that leaves the scene sees.
     pub background: Color,
+    /// What loading left out or approximated (unsupported glTF extensions of included
+    /// models, ...), one line each, for the user to see. Empty for most scenes.
+    pub warnings: Vec<String>,
 }
 
 impl MeshDesc {

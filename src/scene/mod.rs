@@ -6,9 +6,12 @@ pub mod builtin;
 pub mod desc;
 pub mod file;
 pub mod generate;
+pub mod gltf_import;
+pub mod import;
 pub mod obj;
 pub mod world;
 
 pub use desc::*;
 pub use file::{load_scene_file, parse_scene_str};
+pub use import::{Model, is_model_file, load_model, load_model_scene};
 pub use world::{Scene, SceneStats, SurfaceHit};

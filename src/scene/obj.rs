@@ -7,16 +7,51 @@
 //! ends, tabs and trailing comments are accepted. Vertex colours, points (`p`), polylines
 //! (`l`), smoothing groups and free-form geometry are ignored.
 //!
-//! Only the parts of MTL that caustic uses are read: `Kd` becomes a diffuse albedo (0.8 when
-//! absent) and `Ke` emission. A full importer is future work.
+//! MTL materials are mapped onto caustic's materials as `docs/import.md` describes: `Kd`,
+//! `Ks`, `Ns`, `Ni`, `d`/`Tr`, `Tf`, `illum` and `Ke` choose and parameterise a diffuse,
+//! plastic, glossy, mirror or glass material; `map_Kd` is a base-colour texture, `map_Ke`
+//! an emission texture and `map_d` an alpha-mask cut-out. Texture coordinates are flipped
+//! in v (OBJ's v points up the image; caustic's, like glTF's, down).
+//!
+//! Strict by default (scene files): a missing MTL or texture file or an undefined `usemtl`
+//! is an error. With [`ObjOptions::lenient`] (models rendered directly) each is a warning in
+//! [`ObjData::warnings`] and the material falls back (to [`fallback_material`] or to no
+//! texture).
 
 use std::cell::RefCell;
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
+use std::sync::Arc;
 
 use crate::material::{Bsdf, Material};
 use crate::scene::desc::MeshDesc;
+use crate::texture::{AlphaMask, ImageData, MaterialTextures, Texture, Wrap};
 use crate::{Color, Diagnostic, Error, Result, Vec2, Vec3};
+
+/// How to read an OBJ file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ObjOptions {
+    /// Read the `mtllib` files and map their materials; otherwise `mtllib` and `usemtl`
+    /// are ignored.
+    pub materials: bool,
+    /// Missing MTL or texture files, undecodable textures, undefined `usemtl` names and
+    /// out-of-range colours are warnings (with a fallback) rather than errors.
+    pub lenient: bool,
+}
+
+/// The material of groups whose material is unknown (lenient reading): grey diffuse.
+pub fn fallback_material() -> Material {
+    Material::new(
+        "fallback",
+        Bsdf::Diffuse {
+            albedo: Color::splat(DEFAULT_MTL_ALBEDO),
+        },
+    )
+}
+
+/// The Phong exponent of an MTL material without `Ns`.
+pub const DEFAULT_MTL_EXPONENT: f32 = 10.0;
 
 /// The albedo of an MTL material without `Kd`.
 pub const DEFAULT_MTL_ALBEDO: f32 = 0.8;
@@ -38,23 +73,45 @@ pub struct ObjMesh {
 pub struct ObjData {
     /// The groups that have at least one triangle.
     pub meshes: Vec<ObjMesh>,
-    /// MTL materials (`Kd` as diffuse albedo, `Ke` as emission), named `file.obj/name`.
+    /// MTL materials (mapped as `docs/import.md` says), named `file.obj/name`.
     /// Empty unless materials were asked for.
     pub materials: Vec<Material>,
+    /// What lenient reading let pass (missing files, unknown materials), one line each.
+    pub warnings: Vec<String>,
 }
 
 /// Reads and parses the OBJ file at `path`. With `load_materials`, its `mtllib` files are
 /// read too (relative to the OBJ file) and every `usemtl` must name one of their materials;
 /// without, `mtllib` and `usemtl` are ignored.
 pub fn load_obj(path: &Path, load_materials: bool) -> Result<ObjData> {
+    let options = ObjOptions {
+        materials: load_materials,
+        lenient: false,
+    };
+    load_obj_with(path, &options)
+}
+
+/// Reads and parses the OBJ file at `path` with `options`.
+pub fn load_obj_with(path: &Path, options: &ObjOptions) -> Result<ObjData> {
     let bytes = std::fs::read(path)
         .map_err(|e| Diagnostic::whole_file(path, format!("cannot read the OBJ file: {e}")))?;
-    parse_obj(&bytes, path, load_materials)
+    parse_obj_with(&bytes, path, options)
 }
 
 /// Parses OBJ data read from `path` (used in messages and to find `mtllib` files); see
 /// [`load_obj`].
 pub fn parse_obj(bytes: &[u8], path: &Path, load_materials: bool) -> Result<ObjData> {
+    let options = ObjOptions {
+        materials: load_materials,
+        lenient: false,
+    };
+    parse_obj_with(bytes, path, &options)
+}
+
+/// Parses OBJ data read from `path` with `options`; see [`load_obj_with`].
+pub fn parse_obj_with(bytes: &[u8], path: &Path, options: &ObjOptions) -> Result<ObjData> {
+    let load_materials = options.materials;
+    let lenient = options.lenient;
     let text = utf8(bytes, path, "OBJ")?;
     let scan = scan_obj(text, path)?;
     let dir = path.parent().unwrap_or(Path::new("")).to_path_buf();
@@ -64,6 +121,7 @@ pub fn parse_obj(bytes: &[u8], path: &Path, load_materials: bool) -> Result<ObjD
     let failure: RefCell<Option<Error>> = RefCell::new(None);
     let calls = RefCell::new(0usize);
     let mtl_infos: RefCell<Vec<MtlInfo>> = RefCell::new(Vec::new());
+    let warnings: RefCell<Vec<String>> = RefCell::new(Vec::new());
     let loader = |_: &Path| -> tobj::MTLLoadResult {
         let index = {
             let mut c = calls.borrow_mut();
@@ -83,6 +141,14 @@ pub fn parse_obj(bytes: &[u8], path: &Path, load_materials: bool) -> Result<ObjD
                     .collect();
                 mtl_infos.borrow_mut().extend(infos);
                 Ok((materials, map))
+            }
+            Err(Error::Input(d)) if lenient && d.message.starts_with("cannot read the MTL") => {
+                warnings.borrow_mut().push(format!(
+                    "{}: {}; its materials fall back to grey diffuse",
+                    location(&d),
+                    d.message
+                ));
+                Ok((Vec::new(), Default::default()))
             }
             Err(e) => {
                 *failure.borrow_mut() = Some(e);
@@ -118,14 +184,26 @@ pub fn parse_obj(bytes: &[u8], path: &Path, load_materials: bool) -> Result<ObjD
         }
     };
 
-    let mut data = ObjData::default();
+    let mut data = ObjData {
+        warnings: warnings.into_inner(),
+        ..Default::default()
+    };
     if load_materials {
         let materials = materials.unwrap_or_default();
         let infos = mtl_infos.into_inner();
+        let mut images = HashMap::new();
         for (i, m) in materials.iter().enumerate() {
-            data.materials
-                .push(convert_material(m, infos.get(i), path)?);
+            let mut convert = MaterialConversion {
+                info: infos.get(i),
+                obj_path: path,
+                lenient,
+                images: &mut images,
+                warnings: &mut data.warnings,
+            };
+            let material = convert.material(m)?;
+            data.materials.push(material);
         }
+        let mut reported = Vec::new();
         for (name, offset) in &scan.usemtl {
             if !materials.iter().any(|m| &m.name == name) {
                 let msg = if scan.mtllibs.is_empty() {
@@ -133,7 +211,18 @@ pub fn parse_obj(bytes: &[u8], path: &Path, load_materials: bool) -> Result<ObjD
                 } else {
                     format!("material `{name}` is not defined in this file's MTL libraries")
                 };
-                return Err(Diagnostic::at_offset(path, text, *offset, msg).into());
+                let d = Diagnostic::at_offset(path, text, *offset, msg);
+                if !lenient {
+                    return Err(d.into());
+                }
+                if !reported.contains(name) {
+                    reported.push(name.clone());
+                    data.warnings.push(format!(
+                        "{}: {}; its faces use the fallback grey diffuse material",
+                        location(&d),
+                        d.message
+                    ));
+                }
             }
         }
     }
@@ -184,7 +273,7 @@ fn convert_mesh(m: &tobj::Mesh) -> MeshDesc {
     let mut uvs: Vec<Vec2> = m
         .texcoords
         .chunks_exact(2)
-        .map(|p| Vec2::new(p[0], p[1]))
+        .map(|p| Vec2::new(p[0], 1.0 - p[1]))
         .collect();
     if uvs.len() != n {
         uvs.clear();
@@ -503,7 +592,13 @@ fn scan_mtl(source: &Rc<(PathBuf, String)>) -> Result<(Vec<MtlInfo>, String)> {
                         _ => {}
                     }
                 }
-                "Ns" | "Ni" | "d" => {
+                "Tf" => {
+                    if !matches!(args.len(), 1 | 3) {
+                        return Err(err(kw_at, "expected `Tf r g b` (or `Tf x`)".into()));
+                    }
+                    numbers(args, &err)?;
+                }
+                "Ns" | "Ni" | "d" | "Tr" => {
                     if args.is_empty() {
                         return Err(err(kw_at, format!("expected a number after `{kw}`")));
                     }
@@ -527,42 +622,210 @@ fn scan_mtl(source: &Rc<(PathBuf, String)>) -> Result<(Vec<MtlInfo>, String)> {
     Ok((infos, clean))
 }
 
-fn convert_material(
-    m: &tobj::Material,
-    info: Option<&MtlInfo>,
-    obj_path: &Path,
-) -> Result<Material> {
-    let err = |at: fn(&MtlInfo) -> Option<usize>, msg: String| -> Error {
-        match info {
+/// Where a diagnostic points, as `file:line:column`, for warnings.
+fn location(d: &Diagnostic) -> String {
+    if d.line > 0 {
+        format!("{}:{}:{}", d.file.display(), d.line, d.column)
+    } else {
+        d.file.display().to_string()
+    }
+}
+
+/// The state of turning MTL materials into caustic materials.
+struct MaterialConversion<'a> {
+    info: Option<&'a MtlInfo>,
+    obj_path: &'a Path,
+    lenient: bool,
+    /// Images decoded so far, by path: each is decoded once.
+    images: &'a mut HashMap<PathBuf, Arc<ImageData>>,
+    warnings: &'a mut Vec<String>,
+}
+
+impl MaterialConversion<'_> {
+    fn error(&self, at: Option<usize>, msg: String) -> Error {
+        match self.info {
             Some(info) => {
-                let at = at(info).unwrap_or(info.newmtl_at);
+                let at = at.unwrap_or(info.newmtl_at);
                 Diagnostic::at_offset(&info.source.0, &info.source.1, at, msg).into()
             }
-            None => Diagnostic::whole_file(obj_path, msg).into(),
+            None => Diagnostic::whole_file(self.obj_path, msg).into(),
         }
+    }
+
+    /// A colour that must be in [0, 1]: an error, or clamped with a warning when lenient.
+    fn unit(&mut self, c: Color, what: &str, name: &str, at: Option<usize>) -> Result<Color> {
+        if c.min_element() >= 0.0 && c.max_element() <= 1.0 {
+            return Ok(c);
+        }
+        let msg = format!("material `{name}`: {what} must be in [0, 1] per channel");
+        if !self.lenient {
+            return Err(self.error(at, msg));
+        }
+        self.warnings.push(format!("{msg}; clamped"));
+        Ok(c.clamp(Color::ZERO, Color::ONE))
+    }
+
+    /// The texture of a `map_*` statement, resolved against the MTL file's folder.
+    fn texture(&mut self, spec: &str, srgb: bool, name: &str) -> Result<Option<Arc<Texture>>> {
+        let dir = match self.info {
+            Some(info) => info
+                .source
+                .0
+                .parent()
+                .unwrap_or(Path::new(""))
+                .to_path_buf(),
+            None => self
+                .obj_path
+                .parent()
+                .unwrap_or(Path::new(""))
+                .to_path_buf(),
+        };
+        // Options such as `-s 1 1 1` or `-bm 0.5` may come first: the file is the last word
+        // unless the whole text names a file (names with spaces).
+        let whole = dir.join(spec);
+        let file = if whole.is_file() {
+            whole
+        } else {
+            dir.join(spec.split_whitespace().last().unwrap_or(spec))
+        };
+        let image = match self.images.get(&file) {
+            Some(i) => i.clone(),
+            None => match ImageData::load(&file) {
+                Ok(i) => {
+                    let i = Arc::new(i);
+                    self.images.insert(file.clone(), i.clone());
+                    i
+                }
+                Err(why) => {
+                    let msg = format!("material `{name}`: texture {}: {why}", file.display());
+                    if !self.lenient {
+                        return Err(self.error(None, msg));
+                    }
+                    self.warnings
+                        .push(format!("{msg}; the material is used without it"));
+                    return Ok(None);
+                }
+            },
+        };
+        Ok(Some(Arc::new(Texture::new(image, srgb, [Wrap::Repeat; 2]))))
+    }
+
+    /// Maps one MTL material (see `docs/import.md`).
+    fn material(&mut self, m: &tobj::Material) -> Result<Material> {
+        let name = m.name.as_str();
+        let kd_at = self.info.and_then(|i| i.kd_at);
+        let ke_at = self.info.and_then(|i| i.ke_at);
+        let textured = m.diffuse_texture.is_some();
+        let default_kd = if textured { 1.0 } else { DEFAULT_MTL_ALBEDO };
+        let kd = m.diffuse.map_or(Color::splat(default_kd), Color::from);
+        let kd = self.unit(kd, "Kd (diffuse albedo)", name, kd_at)?;
+        let ks = m.specular.map_or(Color::ZERO, Color::from);
+        let ks = self.unit(ks, "Ks (specular reflectance)", name, None)?;
+        let ns = m.shininess.unwrap_or(DEFAULT_MTL_EXPONENT).max(0.0);
+        let ni = m.optical_density.filter(|n| *n > 0.0).unwrap_or(1.5);
+        let param = |k: &str| -> Option<Vec<f32>> {
+            m.unknown_param.get(k).map(|v| {
+                v.split_whitespace()
+                    .filter_map(|t| t.parse::<f32>().ok())
+                    .collect()
+            })
+        };
+        let tr = param("Tr").and_then(|v| v.first().copied());
+        let d = m
+            .dissolve
+            .or(tr.map(|t| 1.0 - t))
+            .unwrap_or(1.0)
+            .clamp(0.0, 1.0);
+        let tf = param("Tf").map(|v| match v.as_slice() {
+            [x] => Color::splat(*x),
+            [r, g, b] => Color::new(*r, *g, *b),
+            _ => Color::ONE,
+        });
+        let ke = m.emissive.map_or(Color::ZERO, Color::from);
+        let ke_map = m.unknown_param.get("map_Ke").filter(|s| !s.is_empty());
+        let ke = if ke == Color::ZERO && ke_map.is_some() && m.emissive.is_none() {
+            Color::ONE
+        } else {
+            ke
+        };
+        if ke.min_element() < 0.0 || !ke.is_finite() {
+            let msg = format!("material `{name}`: Ke (emission) must not be negative");
+            return Err(self.error(ke_at, msg));
+        }
+        let illum = m.illumination_model;
+        let has_mask = m.dissolve_texture.is_some();
+
+        let bsdf = match illum {
+            Some(4 | 6 | 7 | 9) => glass(ni, tf),
+            _ if d < 1.0 && !has_mask => glass(ni, tf),
+            Some(3 | 5 | 8) => Bsdf::Reflective {
+                tint: if ks.max_element() > 0.0 { ks } else { kd },
+                exponent: None,
+            },
+            Some(0 | 1) => Bsdf::Diffuse { albedo: kd },
+            _ if ks.max_element() <= 0.0 => Bsdf::Diffuse { albedo: kd },
+            _ if kd.max_element() <= 0.0 && !textured => Bsdf::Reflective {
+                tint: ks,
+                exponent: Some(ns),
+            },
+            _ => {
+                // Energy conservation: kd + ks <= 1 per channel.
+                let sum = (kd + ks).max_element();
+                let scale = if sum > 1.0 { 1.0 / sum } else { 1.0 };
+                Bsdf::Plastic {
+                    kd: kd * scale,
+                    ks: ks * scale,
+                    exponent: ns,
+                }
+            }
+        };
+
+        let mut textures = MaterialTextures::default();
+        if let Some(spec) = &m.diffuse_texture {
+            textures.base_color = self.texture(spec, true, name)?;
+        }
+        if let Some(spec) = ke_map {
+            textures.emission = self.texture(spec, true, name)?;
+        }
+        if let Some(spec) = &m.dissolve_texture
+            && let Some(t) = self.texture(spec, false, name)?
+        {
+            let channel = if t.image.has_alpha { 3 } else { 0 };
+            textures.alpha = Some(AlphaMask {
+                texture: Some(t),
+                channel,
+                factor: d,
+                cutoff: 0.5,
+            });
+        }
+        let file = self
+            .obj_path
+            .file_name()
+            .map_or_else(String::new, |f| f.to_string_lossy().into_owned());
+        Ok(Material {
+            name: format!("{file}/{name}"),
+            bsdf,
+            emission: ke,
+            two_sided_emission: false,
+            textures,
+        })
+    }
+}
+
+/// Smooth glass of index `ior`; a coloured `Tf` becomes an absorption coefficient per unit
+/// length, -ln(Tf / max(Tf)) (the brightest channel passes unabsorbed, so a grey `Tf` is
+/// clear glass).
+fn glass(ior: f32, tf: Option<Color>) -> Bsdf {
+    let absorption = match tf {
+        Some(tf) if tf.max_element() > 0.0 && tf.min_element() < tf.max_element() => {
+            let rel = (tf / tf.max_element()).max(Color::splat(1e-3));
+            -Color::new(rel.x.ln(), rel.y.ln(), rel.z.ln())
+        }
+        _ => Color::ZERO,
     };
-    let kd = m
-        .diffuse
-        .map_or(Color::splat(DEFAULT_MTL_ALBEDO), Color::from);
-    if kd.min_element() < 0.0 || kd.max_element() > 1.0 {
-        let msg = format!(
-            "material `{}`: Kd (diffuse albedo) must be in [0, 1] per channel",
-            m.name
-        );
-        return Err(err(|i| i.kd_at, msg));
+    Bsdf::Transmissive {
+        ior,
+        exponent: None,
+        absorption,
     }
-    let ke = m.emissive.map_or(Color::ZERO, Color::from);
-    if ke.min_element() < 0.0 {
-        let msg = format!("material `{}`: Ke (emission) must not be negative", m.name);
-        return Err(err(|i| i.ke_at, msg));
-    }
-    let file = obj_path
-        .file_name()
-        .map_or_else(String::new, |f| f.to_string_lossy().into_owned());
-    Ok(Material {
-        name: format!("{file}/{}", m.name),
-        bsdf: Bsdf::Diffuse { albedo: kd },
-        emission: ke,
-        two_sided_emission: false,
-    })
 }

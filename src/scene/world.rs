@@ -6,8 +6,10 @@ use crate::Color;
 use crate::accel::{Accel, Hit, Shape};
 use crate::camera::Camera;
 use crate::geometry::{Bounds, Ray, Sphere, Triangle};
-use crate::light::{EmitterObject, Light, LightSampler};
+use crate::light::{EmitterObject, Light, LightSample, LightSampler};
 use crate::material::{Bsdf, Material};
+use crate::sampling::uniform_triangle;
+use crate::texture::Texture;
 use glam::{Vec2, Vec3A};
 
 /// What a primitive belongs to.
@@ -63,6 +65,10 @@ pub struct SceneStats {
     pub area_lights: usize,
     /// Point lights.
     pub point_lights: usize,
+    /// Spot lights.
+    pub spot_lights: usize,
+    /// Directional lights.
+    pub directional_lights: usize,
     /// Materials.
     pub materials: usize,
     /// World bounds of the geometry.
@@ -77,7 +83,7 @@ pub struct Scene {
     pub render: RenderSettings,
     /// Materials, by index.
     pub materials: Vec<Material>,
-    /// Every light: point lights, then emissive primitives.
+    /// Every light: point lights, spot lights, emissive primitives, directional lights.
     pub lights: Vec<Light>,
     /// Chooses lights by power.
     pub light_sampler: LightSampler,
@@ -90,6 +96,8 @@ pub struct Scene {
     meshes: Vec<MeshShading>,
     /// For each primitive, its index in `lights` (or `u32::MAX`).
     light_of_prim: Vec<u32>,
+    /// True if some material has an alpha mask: rays then test coverage at each hit.
+    alpha_tested: bool,
     stats: SceneStats,
 }
 
@@ -107,6 +115,17 @@ impl Scene {
                 intensity: p.intensity,
             })
             .collect();
+        lights.extend(desc.spot_lights.iter().map(|s| {
+            let outer = s.outer_angle.clamp(1e-4, std::f32::consts::FRAC_PI_2);
+            let inner = s.inner_angle.clamp(0.0, outer);
+            Light::Spot {
+                position: s.position.into(),
+                direction: Vec3A::from(s.direction).normalize_or(Vec3A::NEG_Z),
+                intensity: s.intensity,
+                cos_inner: inner.cos(),
+                cos_outer: outer.cos(),
+            }
+        }));
         let mut emitters = Vec::new();
         let (mut triangles, mut spheres) = (0, 0);
 
@@ -156,12 +175,18 @@ impl Scene {
                         });
                         if material.is_emissive() {
                             let area = tri.area();
-                            if area > 0.0 {
+                            let emission = match &material.textures.emission {
+                                Some(t) => {
+                                    material.emission * mean_over_triangle(t, &mesh.uvs, idx)
+                                }
+                                None => material.emission,
+                            };
+                            if area > 0.0 && emission.max_element() > 0.0 {
                                 weighted_center += (tri.p[0] + tri.p[1] + tri.p[2]) / 3.0 * area;
                                 total_area += area;
                                 lights.push(Light::Triangle {
                                     tri,
-                                    emission: material.emission,
+                                    emission,
                                     two_sided: material.two_sided_emission,
                                     prim,
                                 });
@@ -191,12 +216,36 @@ impl Scene {
             }
         }
         let accel = Accel::build(&shapes);
+        let area_lights = lights.len() - desc.point_lights.len() - desc.spot_lights.len();
+        let bounds = accel.bounds();
+        let scene_radius = if bounds.is_empty() {
+            1.0
+        } else {
+            // Twice this from any point in the box is outside it.
+            0.5 * bounds.diagonal_length()
+        };
+        lights.extend(desc.directional_lights.iter().map(|d| Light::Directional {
+            direction: Vec3A::from(d.direction).normalize_or(Vec3A::NEG_Y),
+            irradiance: d.irradiance,
+            scene_radius,
+            scene_center: if bounds.is_empty() {
+                Vec3A::ZERO
+            } else {
+                0.5 * (bounds.min + bounds.max)
+            },
+        }));
+        let alpha_tested = desc
+            .objects
+            .iter()
+            .any(|o| desc.materials[o.material as usize].textures.alpha.is_some());
         let stats = SceneStats {
             objects: desc.objects.len(),
             triangles,
             spheres,
-            area_lights: lights.len() - desc.point_lights.len(),
+            area_lights,
             point_lights: desc.point_lights.len(),
+            spot_lights: desc.spot_lights.len(),
+            directional_lights: desc.directional_lights.len(),
             materials: desc.materials.len(),
             bounds: accel.bounds(),
         };
@@ -212,6 +261,7 @@ impl Scene {
             prims,
             meshes,
             light_of_prim,
+            alpha_tested,
             stats,
         }
     }
@@ -229,14 +279,120 @@ impl Scene {
     /// The nearest surface along the ray.
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<SurfaceHit> {
-        let hit = self.accel.closest_hit(ray)?;
+        let hit = if self.alpha_tested {
+            self.accel
+                .closest_hit_filtered(ray, |prim, t, b| self.opaque_at(ray, prim, t, b))?
+        } else {
+            self.accel.closest_hit(ray)?
+        };
         Some(self.surface_hit(ray, &hit))
     }
 
     /// True if something blocks the segment `(0, ray.t_max)`.
     #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
-        self.accel.occluded(ray)
+        if self.alpha_tested {
+            self.accel
+                .occluded_filtered(ray, |prim, t, b| self.opaque_at(ray, prim, t, b))
+        } else {
+            self.accel.occluded(ray)
+        }
+    }
+
+    /// The alpha test: false where the primitive's material has an alpha mask whose
+    /// coverage at the hit (`t` along `ray`, barycentrics `b`) is below its cutoff.
+    #[inline]
+    fn opaque_at(&self, ray: &Ray, prim: u32, t: f32, b: [f32; 3]) -> bool {
+        let info = self.prims[prim as usize];
+        let Some(mask) = &self.materials[info.material as usize].textures.alpha else {
+            return true;
+        };
+        let uv = match self.accel_shape(prim) {
+            Shape::Sphere(s) => sphere_uv((ray.at(t) - s.center).normalize_or_zero()),
+            Shape::Triangle(_) => self.mesh_uv(info, b),
+        };
+        mask.opaque_at(uv)
+    }
+
+    /// Texture coordinates on a mesh triangle from barycentrics.
+    #[inline]
+    fn mesh_uv(&self, info: PrimInfo, b: [f32; 3]) -> Vec2 {
+        let mesh = &self.meshes[info.mesh as usize];
+        if mesh.uvs.is_empty() {
+            return Vec2::new(b[1], b[2]);
+        }
+        let idx = mesh.indices[info.tri as usize];
+        mesh.uvs[idx[0] as usize] * b[0]
+            + mesh.uvs[idx[1] as usize] * b[1]
+            + mesh.uvs[idx[2] as usize] * b[2]
+    }
+
+    /// Approximate bytes held by the scene: primitives, BVH, shading data, lights, textures
+    /// (each image counted once). Divide by `stats().triangles` for memory per triangle.
+    pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        let meshes: usize = self
+            .meshes
+            .iter()
+            .map(|m| {
+                m.indices.capacity() * 12
+                    + m.normals.capacity() * size_of::<Vec3A>()
+                    + m.uvs.capacity() * 8
+                    + size_of::<MeshShading>()
+            })
+            .sum();
+        let mut images: Vec<*const crate::texture::ImageData> = Vec::new();
+        let mut texture_bytes = 0;
+        for m in &self.materials {
+            for image in m.textures.images() {
+                let ptr = std::sync::Arc::as_ptr(image);
+                if !images.contains(&ptr) {
+                    images.push(ptr);
+                    texture_bytes += image.memory_bytes();
+                }
+            }
+        }
+        self.accel.memory_bytes()
+            + self.prims.capacity() * size_of::<PrimInfo>()
+            + self.light_of_prim.capacity() * 4
+            + meshes
+            + self.lights.capacity() * size_of::<Light>()
+            + self.light_sampler_bytes()
+            + self.materials.capacity() * size_of::<Material>()
+            + texture_bytes
+    }
+
+    fn light_sampler_bytes(&self) -> usize {
+        // The sampler keeps a cdf and a pmf per light.
+        self.lights.len() * 8
+    }
+
+    /// Radiance that a light sample `ls` of light `light` carries, with the emission
+    /// texture of an emissive triangle looked up at the sampled point (the light itself
+    /// holds the triangle's mean, which [`Light::sample_li`] returns). For lights without
+    /// textures this is `ls.radiance`.
+    pub fn light_sample_radiance(&self, light: usize, ls: &LightSample) -> Color {
+        let Light::Triangle { tri, prim, .. } = &self.lights[light] else {
+            return ls.radiance;
+        };
+        let info = self.prims[*prim as usize];
+        let m = &self.materials[info.material as usize];
+        let Some(tex) = &m.textures.emission else {
+            return ls.radiance;
+        };
+        // Barycentrics of the sampled point.
+        let (e1, e2) = (tri.p[1] - tri.p[0], tri.p[2] - tri.p[0]);
+        let d = ls.point - tri.p[0];
+        let (d11, d12, d22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+        let det = d11 * d22 - d12 * d12;
+        if det <= 0.0 {
+            return ls.radiance;
+        }
+        let (d1, d2) = (d.dot(e1), d.dot(e2));
+        let b1 = (d22 * d1 - d12 * d2) / det;
+        let b2 = (d11 * d2 - d12 * d1) / det;
+        let uv = self.mesh_uv(info, [1.0 - b1 - b2, b1, b2]);
+        m.emission * tex.color(uv)
     }
 
     /// The material of a hit.
@@ -248,7 +404,11 @@ impl Scene {
     /// The scattering model at a hit, with any spatially varying parameter resolved there.
     #[inline]
     pub fn bsdf_at(&self, hit: &SurfaceHit) -> Bsdf {
-        self.material(hit).bsdf
+        let m = self.material(hit);
+        match &m.textures.base_color {
+            None => m.bsdf,
+            Some(t) => tinted(m.bsdf, t.color(hit.uv)),
+        }
     }
 
     /// The light index of an emissive primitive, if it is one.
@@ -262,10 +422,12 @@ impl Scene {
     #[inline]
     pub fn emitted(&self, hit: &SurfaceHit) -> Color {
         let m = self.material(hit);
-        if m.two_sided_emission || hit.front_face {
-            m.emission
-        } else {
+        if !(m.two_sided_emission || hit.front_face) {
             Color::ZERO
+        } else if let Some(t) = &m.textures.emission {
+            m.emission * t.color(hit.uv)
+        } else {
+            m.emission
         }
     }
 
@@ -275,11 +437,7 @@ impl Scene {
         let (p, p_error, ng, ns, uv) = match self.accel_shape(hit.prim) {
             Shape::Sphere(s) => {
                 let (p, err, n) = s.surface_point(ray, hit.t);
-                let uv = Vec2::new(
-                    0.5 + n.z.atan2(n.x) / std::f32::consts::TAU,
-                    n.y.clamp(-1.0, 1.0).acos() / std::f32::consts::PI,
-                );
-                (p, err, n, n, uv)
+                (p, err, n, n, sphere_uv(n))
             }
             Shape::Triangle(tri) => {
                 let (p, err) = tri.surface_point(hit.b);
@@ -329,4 +487,58 @@ impl Scene {
     fn accel_shape(&self, prim: u32) -> Shape {
         self.accel.shape(prim)
     }
+}
+
+/// Texture coordinates on a sphere at outward unit normal `n`: u around the y axis, v from
+/// the north pole (v = 0, the top row of an image) to the south pole.
+#[inline]
+fn sphere_uv(n: Vec3A) -> Vec2 {
+    Vec2::new(
+        0.5 + n.z.atan2(n.x) / std::f32::consts::TAU,
+        n.y.clamp(-1.0, 1.0).acos() / std::f32::consts::PI,
+    )
+}
+
+/// The scattering model with its reflectance multiplied by a base-colour texture value.
+#[inline]
+fn tinted(bsdf: Bsdf, c: Color) -> Bsdf {
+    let c = c.clamp(Color::ZERO, Color::ONE);
+    match bsdf {
+        Bsdf::Diffuse { albedo } => Bsdf::Diffuse { albedo: albedo * c },
+        Bsdf::Plastic { kd, ks, exponent } => Bsdf::Plastic {
+            kd: kd * c,
+            ks,
+            exponent,
+        },
+        Bsdf::Reflective { tint, exponent } => Bsdf::Reflective {
+            tint: tint * c,
+            exponent,
+        },
+        t @ Bsdf::Transmissive { .. } => t,
+    }
+}
+
+/// The mean of an emission texture over a triangle of a mesh (stratified samples, more
+/// for triangles that cover more texels); 1 when the mesh has no texture coordinates.
+fn mean_over_triangle(t: &Texture, uvs: &[crate::Vec2], idx: &[u32; 3]) -> Color {
+    let Some(uv) = idx
+        .iter()
+        .map(|&k| uvs.get(k as usize).copied())
+        .collect::<Option<Vec<_>>>()
+    else {
+        return t.color(Vec2::ZERO);
+    };
+    let texels = 0.5
+        * (uv[1] - uv[0]).perp_dot(uv[2] - uv[0]).abs()
+        * (t.image.width as f32 * t.image.height as f32);
+    let m = (texels.sqrt().ceil() as usize).clamp(1, 8);
+    let mut sum = Color::ZERO;
+    for i in 0..m {
+        for j in 0..m {
+            let u = Vec2::new((i as f32 + 0.5) / m as f32, (j as f32 + 0.5) / m as f32);
+            let b = uniform_triangle(u);
+            sum += t.color(uv[0] * b[0] + uv[1] * b[1] + uv[2] * b[2]);
+        }
+    }
+    sum / (m * m) as f32
 }

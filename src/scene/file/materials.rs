@@ -98,6 +98,7 @@ impl<'a> Parser<'a> {
             bsdf,
             emission,
             two_sided_emission: two_sided.unwrap_or(false),
+            textures: Default::default(),
         })
     }
 

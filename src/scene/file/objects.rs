@@ -12,7 +12,7 @@ use super::tables::{LIGHT_TYPES, MeshIn, OBJECT_TYPES, PointLightIn, PolygonIn, 
 use super::values::show;
 use super::{MAX_COORDINATE, Parser};
 use crate::scene::desc::{MeshDesc, ObjectDesc, PointLightDesc, SceneDesc, ShapeDesc};
-use crate::scene::obj;
+use crate::scene::{gltf_import, obj};
 use crate::{Diagnostic, Error, Result, Vec3};
 
 impl<'a> Parser<'a> {
@@ -153,15 +153,41 @@ impl<'a> Parser<'a> {
         let ext = Path::new(file)
             .extension()
             .map(|e| e.to_string_lossy().to_ascii_lowercase());
-        if ext.as_deref() != Some("obj") {
+        if !matches!(ext.as_deref(), Some("obj" | "gltf" | "glb")) {
             let msg = format!(
-                "{p}.file: only Wavefront OBJ meshes (.obj) are supported, found \"{file}\""
+                "{p}.file: only Wavefront OBJ (.obj) and glTF 2.0 (.gltf, .glb) models are \
+                 supported, found \"{file}\""
             );
             return Err(self.error(&file_span, msg));
         }
         let material = match &m.material {
             Some(name) => Some(self.material_index(name, names, p)?),
             None => None,
+        };
+        // Per-material overrides, by the model's material name.
+        let mut overrides: Vec<(String, u32, Spanned<String>, bool)> = Vec::new();
+        if let Some(map) = &m.materials {
+            if let Some(all) = &m.material {
+                let msg = format!(
+                    "{p}: give either `material` (for the whole model) or `materials` (per \
+                     model material), not both"
+                );
+                return Err(self.error(&all.span(), msg));
+            }
+            for (model_name, scene_name) in map.get_ref() {
+                let path = format!("{p}.materials.{}", super::key_repr(model_name));
+                let index = self.material_index(scene_name, names, &path)?;
+                overrides.push((model_name.clone(), index, scene_name.clone(), false));
+            }
+        }
+        let overrides = std::cell::RefCell::new(overrides);
+        // The scene material that overrides the model's material `model_name`, if any.
+        let override_of = |model_name: &str| -> Option<u32> {
+            let short = model_name.rsplit('/').next().unwrap_or(model_name);
+            let mut o = overrides.borrow_mut();
+            let hit = o.iter_mut().find(|e| e.0 == model_name || e.0 == short)?;
+            hit.3 = true;
+            Some(hit.1)
         };
         let resolved = self.file.parent().unwrap_or(Path::new("")).join(file);
         let bytes = std::fs::read(&resolved).map_err(|e| {
@@ -187,11 +213,78 @@ impl<'a> Parser<'a> {
                 other => other,
             }
         };
-        let data = obj::parse_obj(&bytes, &resolved, material.is_none()).map_err(note)?;
-
         let transform = self.transform(&m, p)?;
         let smooth = m.smooth.unwrap_or(true);
         let base = m.name.clone().unwrap_or(path.clone());
+        let limit = Vec3::splat(MAX_COORDINATE);
+        let out_of_range = |mesh: &MeshDesc| -> Option<Error> {
+            if mesh.positions.iter().all(|v| v.abs().cmple(limit).all()) {
+                return None;
+            }
+            let span = (m.scale.as_ref().map(|s| s.span()))
+                .or(m.translate.as_ref().map(|t| t.span()))
+                .unwrap_or(file_span.clone());
+            let msg =
+                format!("{p}: the transformed mesh has coordinates beyond +-{MAX_COORDINATE:e}");
+            Some(self.error(&span, msg))
+        };
+        let unused_overrides = || -> Result<()> {
+            match overrides.borrow().iter().find(|e| !e.3) {
+                Some((name, _, value, _)) => {
+                    let msg = format!(
+                        "{p}.materials: the model \"{file}\" has no material named \"{name}\" \
+                         (or none of its faces use it)"
+                    );
+                    Err(self.error(&value.span(), msg))
+                }
+                None => Ok(()),
+            }
+        };
+
+        if ext.as_deref() != Some("obj") {
+            let model = gltf_import::parse_gltf(&bytes, &resolved).map_err(note)?;
+            for w in &model.warnings {
+                scene.warnings.push(format!(
+                    "{w} (mesh of {p}, {}:{}:{})",
+                    here.file.display(),
+                    here.line,
+                    here.column
+                ));
+            }
+            let mut model_index: HashMap<u32, u32> = HashMap::new();
+            for (k, object) in model.objects.into_iter().enumerate() {
+                let ShapeDesc::Mesh(mut mesh) = object.shape else {
+                    continue;
+                };
+                let own = &model.materials[object.material as usize];
+                let mat = match material.or_else(|| override_of(&own.name)) {
+                    Some(i) => i,
+                    None => *model_index.entry(object.material).or_insert_with(|| {
+                        scene.materials.push(own.clone());
+                        u32::try_from(scene.materials.len() - 1).unwrap_or(u32::MAX)
+                    }),
+                };
+                if !smooth {
+                    mesh.normals.clear();
+                }
+                transform.apply(&mut mesh);
+                if let Some(e) = out_of_range(&mesh) {
+                    return Err(e);
+                }
+                scene.objects.push(ObjectDesc {
+                    name: if k == 0 && m.name.is_some() {
+                        base.clone()
+                    } else {
+                        format!("{base}/{}", object.name)
+                    },
+                    shape: ShapeDesc::Mesh(mesh),
+                    material: mat,
+                });
+            }
+            return unused_overrides();
+        }
+
+        let data = obj::parse_obj(&bytes, &resolved, material.is_none()).map_err(note)?;
 
         // One object per material: the scene's, or each MTL material used.
         let mut groups: Vec<(u32, String, Vec<&obj::ObjMesh>)> = Vec::new();
@@ -199,6 +292,9 @@ impl<'a> Parser<'a> {
         for mesh in &data.meshes {
             let mat = match (material, mesh.material) {
                 (Some(i), _) => i,
+                (None, Some(k)) if override_of(&data.materials[k].name).is_some() => {
+                    override_of(&data.materials[k].name).unwrap_or_default()
+                }
                 (None, Some(k)) => match mtl_index.get(&k) {
                     Some(&i) => i,
                     None => {
@@ -239,15 +335,8 @@ impl<'a> Parser<'a> {
                 merged.normals.clear();
             }
             transform.apply(&mut merged);
-            let limit = Vec3::splat(MAX_COORDINATE);
-            if !merged.positions.iter().all(|v| v.abs().cmple(limit).all()) {
-                let span = (m.scale.as_ref().map(|s| s.span()))
-                    .or(m.translate.as_ref().map(|t| t.span()))
-                    .unwrap_or(file_span.clone());
-                let msg = format!(
-                    "{p}: the transformed mesh has coordinates beyond +-{MAX_COORDINATE:e}"
-                );
-                return Err(self.error(&span, msg));
+            if let Some(e) = out_of_range(&merged) {
+                return Err(e);
             }
             scene.objects.push(ObjectDesc {
                 name,
@@ -255,7 +344,7 @@ impl<'a> Parser<'a> {
                 material,
             });
         }
-        Ok(())
+        unused_overrides()
     }
 
     fn transform(&self, m: &MeshIn, p: &str) -> Result<Transform> {

@@ -164,6 +164,8 @@ pub(super) struct MeshIn {
     _type: IgnoredAny,
     pub(super) file: Spanned<String>,
     pub(super) material: Option<Spanned<String>>,
+    /// Per-material overrides: the model's material name to a scene material name.
+    pub(super) materials: Option<Spanned<std::collections::BTreeMap<String, Spanned<String>>>>,
     pub(super) name: Option<String>,
     pub(super) smooth: Option<bool>,
     pub(super) scale: Option<Spanned<Rgb>>,

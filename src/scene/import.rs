@@ -1,0 +1,234 @@
+//! Model files (glTF 2.0 `.gltf`/`.glb`, Wavefront `.obj`) as scenes: [`load_model`]
+//! reads one into a [`Model`] (geometry, materials, and the model's own cameras and
+//! lights); [`load_model_scene`] makes a whole renderable [`SceneDesc`] of it, adding a
+//! camera that frames the model and default lighting when the file has none.
+//! `docs/import.md` describes the mappings.
+
+use std::path::Path;
+use std::time::Instant;
+
+use super::desc::{
+    CameraDesc, DirectionalLightDesc, IntegratorKind, ObjectDesc, PointLightDesc, SceneDesc,
+    ShapeDesc, SpotLightDesc,
+};
+use super::gltf_import;
+use super::obj::{self, ObjOptions};
+use crate::material::Material;
+use crate::{Color, Diagnostic, Result, Vec3};
+
+/// The contents of a model file, in the model's own (world) coordinates.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Model {
+    /// Materials; objects refer to them by index.
+    pub materials: Vec<Material>,
+    /// Triangle meshes (one per glTF primitive or OBJ group).
+    pub objects: Vec<ObjectDesc>,
+    /// The model's first perspective camera, if it has one.
+    pub camera: Option<CameraDesc>,
+    /// Point lights (glTF KHR_lights_punctual).
+    pub point_lights: Vec<PointLightDesc>,
+    /// Spot lights.
+    pub spot_lights: Vec<SpotLightDesc>,
+    /// Directional lights.
+    pub directional_lights: Vec<DirectionalLightDesc>,
+    /// What was left out or approximated, one line each (unsupported extensions, missing
+    /// files, ...).
+    pub warnings: Vec<String>,
+}
+
+/// The kinds of model file, by extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelFormat {
+    /// Wavefront OBJ (+ MTL).
+    Obj,
+    /// glTF 2.0, JSON or binary.
+    Gltf,
+}
+
+impl ModelFormat {
+    /// The format a path's extension names (case-insensitive), if it is a model file.
+    pub fn from_path(path: &Path) -> Option<Self> {
+        let ext = path.extension()?.to_string_lossy().to_ascii_lowercase();
+        match ext.as_str() {
+            "obj" => Some(ModelFormat::Obj),
+            "gltf" | "glb" => Some(ModelFormat::Gltf),
+            _ => None,
+        }
+    }
+}
+
+/// True if `path` names a model file (`.obj`, `.gltf`, `.glb`) rather than a scene file.
+pub fn is_model_file(path: &Path) -> bool {
+    ModelFormat::from_path(path).is_some()
+}
+
+/// Reads a model file. OBJ files are read leniently: missing MTL or texture files and
+/// unknown materials are warnings, and faces without a material get a grey diffuse one.
+pub fn load_model(path: &Path) -> Result<Model> {
+    match ModelFormat::from_path(path) {
+        Some(ModelFormat::Gltf) => gltf_import::load_gltf(path),
+        Some(ModelFormat::Obj) => load_obj_model(path),
+        None => Err(Diagnostic::whole_file(
+            path,
+            "not a model file: expected a .gltf, .glb or .obj extension",
+        )
+        .into()),
+    }
+}
+
+fn load_obj_model(path: &Path) -> Result<Model> {
+    let options = ObjOptions {
+        materials: true,
+        lenient: true,
+    };
+    let data = obj::load_obj_with(path, &options)?;
+    let mut model = Model {
+        materials: data.materials,
+        warnings: data.warnings,
+        ..Default::default()
+    };
+    let mut fallback = None;
+    for m in data.meshes {
+        let material = match m.material {
+            Some(k) => k as u32,
+            None => *fallback.get_or_insert_with(|| {
+                model.materials.push(obj::fallback_material());
+                (model.materials.len() - 1) as u32
+            }),
+        };
+        model.objects.push(ObjectDesc {
+            name: m.name,
+            shape: ShapeDesc::Mesh(m.mesh),
+            material,
+        });
+    }
+    Ok(model)
+}
+
+/// Radiance of the default environment (background) when a model has no lights.
+pub const DEFAULT_BACKGROUND: f32 = 0.25;
+/// Irradiance of the default key light when a model has no lights.
+pub const DEFAULT_KEY_IRRADIANCE: f32 = 2.5;
+/// Direction the default key light travels in: from the upper left front, down.
+pub const DEFAULT_KEY_DIRECTION: Vec3 = Vec3::new(0.45, -0.8, -0.4);
+/// Horizontal field of view of the framing camera, in degrees.
+pub const FRAMING_FOV: f32 = 40.0;
+/// Image side of the framing camera, in pixels.
+pub const FRAMING_SIZE: u32 = 512;
+
+/// Reads a model file into a whole scene: the model's camera when it has one (otherwise
+/// one that frames the model, looking along -z), its lights when it has any (point, spot,
+/// directional or emissive materials; otherwise a constant environment of radiance
+/// [`DEFAULT_BACKGROUND`] and a directional key light), rendered by the path tracer.
+/// Returns the scene and the lines to show the user: the model's warnings, then what was
+/// added and how long loading took.
+pub fn load_model_scene(path: &Path) -> Result<(SceneDesc, Vec<String>)> {
+    let start = Instant::now();
+    let model = load_model(path)?;
+    let mut log = model.warnings;
+    if model.objects.is_empty() {
+        return Err(Diagnostic::whole_file(path, "the model has no triangles to render").into());
+    }
+    let mut desc = SceneDesc {
+        materials: model.materials,
+        objects: model.objects,
+        point_lights: model.point_lights,
+        spot_lights: model.spot_lights,
+        directional_lights: model.directional_lights,
+        ..Default::default()
+    };
+    desc.render.integrator = IntegratorKind::Path;
+    desc.render.spp = 64;
+    let (min, max) = bounds(&desc.objects);
+    let name = path.display();
+    match model.camera {
+        Some(c) => {
+            log.push(format!("{name}: using the model's camera"));
+            desc.camera = c;
+        }
+        None => {
+            desc.camera = framing_camera(min, max);
+            log.push(format!(
+                "{name}: the model has no camera; framing it from +z (eye {:?}, {} deg)",
+                desc.camera.eye.to_array(),
+                FRAMING_FOV
+            ));
+        }
+    }
+    let emissive = desc
+        .objects
+        .iter()
+        .any(|o| desc.materials[o.material as usize].is_emissive());
+    let punctual = desc.point_lights.len() + desc.spot_lights.len() + desc.directional_lights.len();
+    if punctual == 0 && !emissive {
+        desc.background = Color::splat(DEFAULT_BACKGROUND);
+        desc.directional_lights.push(DirectionalLightDesc {
+            direction: DEFAULT_KEY_DIRECTION,
+            irradiance: Color::splat(DEFAULT_KEY_IRRADIANCE),
+        });
+        log.push(format!(
+            "{name}: the model has no lights; added a default environment (background radiance \
+             {DEFAULT_BACKGROUND}) and a directional key light (irradiance \
+             {DEFAULT_KEY_IRRADIANCE}, from the upper left front)"
+        ));
+    } else {
+        log.push(format!(
+            "{name}: using the model's lights ({punctual} punctual{})",
+            if emissive { ", emissive surfaces" } else { "" }
+        ));
+    }
+    let triangles: usize = desc
+        .objects
+        .iter()
+        .map(|o| match &o.shape {
+            ShapeDesc::Mesh(m) => m.indices.len(),
+            ShapeDesc::Sphere { .. } => 0,
+        })
+        .sum();
+    log.push(format!(
+        "{name}: loaded {triangles} triangles, {} materials in {:.3} s",
+        desc.materials.len(),
+        start.elapsed().as_secs_f64()
+    ));
+    Ok((desc, log))
+}
+
+/// Bounds of every vertex and sphere.
+fn bounds(objects: &[ObjectDesc]) -> (Vec3, Vec3) {
+    let (mut min, mut max) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for o in objects {
+        match &o.shape {
+            ShapeDesc::Mesh(m) => {
+                for p in &m.positions {
+                    min = min.min(*p);
+                    max = max.max(*p);
+                }
+            }
+            ShapeDesc::Sphere { center, radius } => {
+                min = min.min(*center - Vec3::splat(*radius));
+                max = max.max(*center + Vec3::splat(*radius));
+            }
+        }
+    }
+    (min, max)
+}
+
+/// A square camera on the +z side of the box `min`..`max`, looking along -z at its centre,
+/// just far enough that the box's front face fits the view with a 5 % margin... and the
+/// whole box fits in depth.
+pub fn framing_camera(min: Vec3, max: Vec3) -> CameraDesc {
+    let center = 0.5 * (min + max);
+    let half = (0.5 * (max - min)).max(Vec3::splat(1e-6));
+    let tan = (FRAMING_FOV.to_radians() * 0.5).tan();
+    let distance = half.x.max(half.y) / tan * 1.05 + half.z;
+    let eye = center + Vec3::Z * distance;
+    CameraDesc {
+        eye,
+        look_at: center,
+        up: Vec3::Y,
+        fov_x_degrees: FRAMING_FOV,
+        width: FRAMING_SIZE,
+        height: FRAMING_SIZE,
+        ..Default::default()
+    }
+}
