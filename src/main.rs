@@ -24,6 +24,8 @@ enum Command {
         /// The scene file.
         scene: PathBuf,
     },
+    /// Run the benchmark suite (BVH rays/s, integrator samples/s).
+    Bench(cli::bench::BenchArgs),
     /// Combine the parts of a split render (`render --part I/N -o part.cstate`).
     Merge(cli::merge::MergeArgs),
 }
@@ -34,6 +36,7 @@ fn main() -> ExitCode {
         Command::Render(args) => cli::render::run(&args),
         Command::Check { scene } => cli::check::run(&scene).map(|()| 0),
         Command::Merge(args) => cli::merge::run(&args).map(|()| 0),
+        Command::Bench(args) => cli::bench::run(&args).map(|()| 0),
     };
     match result {
         Ok(code) => ExitCode::from(code),

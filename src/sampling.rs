@@ -282,12 +282,18 @@ mod tests {
             let mean = sum / total;
             // Standard error of a uniform coordinate's mean: 1/sqrt(12 N); allow 5 of them.
             let tol = 5.0 / (12.0 * total).sqrt();
-            assert!((mean - Vec2::splat(0.5)).abs().max_element() < tol, "spp {spp}: {mean}");
+            assert!(
+                (mean - Vec2::splat(0.5)).abs().max_element() < tol,
+                "spp {spp}: {mean}"
+            );
             for b in bands {
                 let share = b as f32 / total;
                 // Binomial standard error of a 1/6 share, 5 of them.
                 let tol = 5.0 * (1.0 / 6.0 * 5.0 / 6.0 / total).sqrt();
-                assert!((share - 1.0 / 6.0).abs() < tol, "spp {spp}: bands {bands:?}");
+                assert!(
+                    (share - 1.0 / 6.0).abs() < tol,
+                    "spp {spp}: bands {bands:?}"
+                );
             }
         }
     }

@@ -1,5 +1,6 @@
 //! The subcommands of the `caustic` binary.
 
+pub mod bench;
 pub mod check;
 pub mod merge;
 pub mod output;

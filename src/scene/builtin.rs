@@ -16,6 +16,18 @@ pub fn cornell_spheres() -> SceneDesc {
     .expect("the built-in scene is valid (tested)")
 }
 
+/// The text of `scenes/cornell-diffuse.toml`.
+pub const CORNELL_DIFFUSE_TOML: &str = include_str!("../../scenes/cornell-diffuse.toml");
+
+/// The canonical cornell-diffuse scene (two white spheres in the Cornell box).
+pub fn cornell_diffuse() -> SceneDesc {
+    parse_scene_str(
+        CORNELL_DIFFUSE_TOML,
+        Path::new("<built-in>/cornell-diffuse.toml"),
+    )
+    .expect("the built-in scene is valid (tested)")
+}
+
 #[cfg(test)]
 mod tests {
     #[test]
@@ -23,5 +35,6 @@ mod tests {
         let desc = super::cornell_spheres();
         assert_eq!(desc.objects.len(), 8);
         assert_eq!(desc.camera.width, 256);
+        assert_eq!(super::cornell_diffuse().objects.len(), 8);
     }
 }

@@ -87,6 +87,47 @@ pub fn bumpy_sphere(subdivisions: u32) -> MeshDesc {
     mesh
 }
 
+/// A bumpy UV sphere with about `triangles` triangles (2 rings x segments, segments =
+/// 2 rings), for benchmarks that need a given size.
+pub fn bumpy_uv_sphere(triangles: u32) -> MeshDesc {
+    let rings = ((triangles as f32 / 4.0).sqrt().round() as u32).max(2);
+    let segments = 2 * rings;
+    let mut positions = Vec::with_capacity(((rings + 1) * segments) as usize);
+    for r in 0..=rings {
+        let theta = std::f32::consts::PI * r as f32 / rings as f32;
+        for s in 0..segments {
+            let phi = std::f32::consts::TAU * s as f32 / segments as f32;
+            let p = Vec3::new(
+                theta.sin() * phi.cos(),
+                theta.cos(),
+                theta.sin() * phi.sin(),
+            );
+            let bump = 0.15 * (7.0 * p.x).sin() * (5.0 * p.y).cos() + 0.1 * (9.0 * p.z).sin();
+            positions.push(p * (1.0 + bump));
+        }
+    }
+    let at = |r: u32, s: u32| r * segments + s % segments;
+    let mut indices = Vec::with_capacity((2 * rings * segments) as usize);
+    for r in 0..rings {
+        for s in 0..segments {
+            // Triangles at the poles degenerate to zero area; keep the mesh simple and
+            // skip them.
+            if r > 0 {
+                indices.push([at(r, s), at(r, s + 1), at(r + 1, s)]);
+            }
+            if r + 1 < rings {
+                indices.push([at(r, s + 1), at(r + 1, s + 1), at(r + 1, s)]);
+            }
+        }
+    }
+    MeshDesc {
+        positions,
+        normals: Vec::new(),
+        uvs: Vec::new(),
+        indices,
+    }
+}
+
 /// A flat grid of `n` x `n` quads (2 n^2 triangles) over [-1, 1]^2 in the plane y = 0,
 /// facing +y.
 pub fn grid(n: u32) -> MeshDesc {
@@ -133,6 +174,15 @@ mod tests {
             }
         }
         assert!(edges.values().all(|&c| c == 2), "every edge shared by two");
+    }
+
+    #[test]
+    fn bumpy_uv_sphere_has_about_the_asked_size() {
+        for n in [10_000u32, 100_000] {
+            let m = bumpy_uv_sphere(n);
+            let got = m.indices.len() as f32;
+            assert!((got / n as f32 - 1.0).abs() < 0.05, "{n}: {got}");
+        }
     }
 
     #[test]
