@@ -8,7 +8,7 @@
 use crate::Color;
 use crate::geometry::Frame;
 use crate::geometry::{Ray, Sphere, Triangle};
-use crate::sampling::{uniform_cone, uniform_sphere, uniform_triangle};
+use crate::sampling::{uniform_cone_1mc, uniform_sphere, uniform_triangle};
 use glam::{Vec2, Vec3A};
 use std::f32::consts::PI;
 
@@ -255,7 +255,9 @@ impl Light {
                 let sin2_max = r2 / dist2;
                 let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
                 let axis = to_center / dist2.sqrt();
-                let wi = Frame::from_normal(axis).to_world(uniform_cone(u, cos_max));
+                // Sample with the same 1 - cos_max as the pdf, without cancellation.
+                let one_minus_cos = sin2_max / (1.0 + cos_max);
+                let wi = Frame::from_normal(axis).to_world(uniform_cone_1mc(u, one_minus_cos));
                 let ray = Ray::new(p, wi);
                 let t = sphere.intersect(&ray)?;
                 let (point, point_error, normal) = sphere.surface_point(&ray, t);
@@ -405,4 +407,113 @@ pub struct EmitterObject {
     pub center: Vec3A,
     /// Range of this object's primitives in [`crate::scene::Scene::lights`].
     pub lights: std::ops::Range<usize>,
+}
+
+/// A ray leaving a light, for photon emission ([`Light::sample_le`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EmissionSample {
+    /// The point on the light.
+    pub point: Vec3A,
+    /// Its floating-point error bound.
+    pub point_error: Vec3A,
+    /// The geometric normal on the side the light leaves (zero for point lights).
+    pub normal: Vec3A,
+    /// Unit direction of the emitted light.
+    pub dir: Vec3A,
+}
+
+impl Light {
+    /// A ray of emitted light: a point uniform over the light's area from `u_area` and a
+    /// direction from `u_dir`, cosine-distributed about the normal on the emitting side
+    /// (two-sided lights choose the side with `u_dir.x < 0.5`; point lights emit uniformly
+    /// over the sphere and ignore `u_area`). The density of these rays is proportional to
+    /// the emitted radiance times the cosine, so each of `n` rays drawn with stratified
+    /// `(u_area, u_dir)` carries [`Light::power`]` / n`. Both maps preserve measure: a cell
+    /// of `[0, 1)^2 x [0, 1)^2` holds the share of the light's power equal to its volume.
+    pub fn sample_le(&self, u_area: Vec2, u_dir: Vec2) -> EmissionSample {
+        let (point, point_error, outward, two_sided) = match self {
+            Light::Point { position, .. } => {
+                return EmissionSample {
+                    point: *position,
+                    point_error: Vec3A::ZERO,
+                    normal: Vec3A::ZERO,
+                    dir: uniform_sphere(u_dir),
+                };
+            }
+            Light::Spot {
+                position,
+                direction,
+                cos_inner,
+                cos_outer,
+                ..
+            } => {
+                // cos theta with density proportional to the falloff: the ramp (ci - co)/3
+                // of the mass, with t^2 density (inverse cdf cbrt), then the flat core.
+                let (ci, co) = (*cos_inner, *cos_outer);
+                let ramp = (ci - co) / 3.0;
+                let p_ramp = ramp / (ramp + (1.0 - ci)).max(1e-12);
+                let cos = if u_dir.x < p_ramp {
+                    co + (ci - co) * (u_dir.x / p_ramp).cbrt()
+                } else {
+                    ci + (1.0 - ci) * (u_dir.x - p_ramp) / (1.0 - p_ramp).max(1e-12)
+                };
+                let cos = cos.clamp(-1.0, 1.0);
+                let sin = (1.0 - cos * cos).max(0.0).sqrt();
+                let phi = std::f32::consts::TAU * u_dir.y;
+                let local = Vec3A::new(sin * phi.cos(), sin * phi.sin(), cos);
+                return EmissionSample {
+                    point: *position,
+                    point_error: Vec3A::ZERO,
+                    normal: Vec3A::ZERO,
+                    dir: Frame::from_normal(*direction).to_world(local).normalize(),
+                };
+            }
+            Light::Directional {
+                direction,
+                scene_radius,
+                scene_center,
+                ..
+            } => {
+                // A disk of the scene's radius across the light, upstream of the scene.
+                let d = crate::sampling::uniform_disk(u_area) * *scene_radius;
+                let frame = Frame::from_normal(*direction);
+                let point = *scene_center - *direction * *scene_radius
+                    + frame.to_world(Vec3A::new(d.x, d.y, 0.0));
+                return EmissionSample {
+                    point,
+                    point_error: Vec3A::ZERO,
+                    normal: *direction,
+                    dir: *direction,
+                };
+            }
+            Light::Triangle { tri, two_sided, .. } => {
+                let (p, err) = tri.surface_point(uniform_triangle(u_area));
+                (p, err, tri.cross().normalize_or_zero(), *two_sided)
+            }
+            Light::Sphere {
+                sphere, two_sided, ..
+            } => {
+                let n = uniform_sphere(u_area);
+                let local = n * sphere.radius;
+                let p = sphere.center + local;
+                let err = crate::geometry::gamma(6) * (sphere.center.abs() + local.abs());
+                (p, err, n, *two_sided)
+            }
+        };
+        let (normal, u) = if two_sided && u_dir.x >= 0.5 {
+            (-outward, Vec2::new(2.0 * u_dir.x - 1.0, u_dir.y))
+        } else if two_sided {
+            (outward, Vec2::new(2.0 * u_dir.x, u_dir.y))
+        } else {
+            (outward, u_dir)
+        };
+        let u = u.min(Vec2::splat(1.0 - f32::EPSILON / 2.0));
+        let dir = Frame::from_normal(normal).to_world(crate::sampling::cosine_hemisphere(u));
+        EmissionSample {
+            point,
+            point_error,
+            normal,
+            dir: dir.normalize(),
+        }
+    }
 }

@@ -2,13 +2,14 @@
 //! module per method.
 
 pub mod path;
+pub mod photon;
 pub mod whitted;
 
 use crate::Color;
+use crate::Result;
 use crate::geometry::Ray;
 use crate::sampling::Sampler;
 use crate::scene::{IntegratorKind, Scene};
-use crate::{Diagnostic, Result};
 
 /// Counters each worker keeps while tracing (summed for the report at the end).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -24,6 +25,8 @@ pub enum Integrator {
     Whitted(whitted::Whitted),
     /// Monte Carlo path tracing.
     Path(path::PathTracer),
+    /// Photon mapping with final gathering (the maps are built by [`Integrator::new`]).
+    Photon(photon::PhotonMapper),
 }
 
 impl Integrator {
@@ -34,11 +37,10 @@ impl Integrator {
                 max_depth: scene.render.whitted.max_depth,
             })),
             IntegratorKind::Path => Ok(Integrator::Path(path::PathTracer::new(&scene.render.path))),
-            IntegratorKind::Photon => Err(Diagnostic::command_line(format!(
-                "the '{}' integrator is not implemented yet; available: whitted, path",
-                kind.name()
-            ))
-            .into()),
+            IntegratorKind::Photon => Ok(Integrator::Photon(photon::PhotonMapper::new(
+                scene,
+                &scene.render.photon,
+            ))),
         }
     }
 
@@ -54,6 +56,7 @@ impl Integrator {
         match self {
             Integrator::Whitted(w) => w.li(scene, ray, sampler, stats),
             Integrator::Path(p) => p.li(scene, ray, sampler, stats),
+            Integrator::Photon(p) => p.li(scene, ray, sampler, stats),
         }
     }
 }

@@ -74,6 +74,90 @@ impl Default for PathSettings {
     }
 }
 
+/// The filter that weights photons in a radiance estimate by their distance (Jensen 2001).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PhotonFilter {
+    /// Every photon in the disc counts the same.
+    Box,
+    /// Weight 1 - d / (1.1 r), normalised by 1 - 2 / (3 * 1.1): sharper caustics.
+    #[default]
+    Cone,
+    /// Jensen's normalised Gaussian (alpha = 0.918, beta = 1.953).
+    Gaussian,
+}
+
+impl PhotonFilter {
+    /// The name used in scene files.
+    pub fn name(self) -> &'static str {
+        match self {
+            PhotonFilter::Box => "box",
+            PhotonFilter::Cone => "cone",
+            PhotonFilter::Gaussian => "gaussian",
+        }
+    }
+
+    /// Parses a name as written in scene files.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "box" => Some(PhotonFilter::Box),
+            "cone" => Some(PhotonFilter::Cone),
+            "gaussian" => Some(PhotonFilter::Gaussian),
+            _ => None,
+        }
+    }
+
+    /// Every filter name, for error messages.
+    pub const NAMES: [&'static str; 3] = ["box", "cone", "gaussian"];
+}
+
+/// Settings of the photon mapper.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PhotonSettings {
+    /// Photons emitted for the global map (and the direct and shadow photons).
+    pub global_photons: u32,
+    /// Photons emitted for the caustic map, aimed at specular objects.
+    pub caustic_photons: u32,
+    /// Photons per irradiance estimate of the global map.
+    pub global_k: u32,
+    /// Photons per radiance estimate of the caustic map.
+    pub caustic_k: u32,
+    /// Largest search radius of the global map; `None` is 1/10 of the scene's bounding-box
+    /// diagonal.
+    pub global_radius: Option<f32>,
+    /// Largest search radius of the caustic map; `None` is 1/50 of the scene's bounding-box
+    /// diagonal.
+    pub caustic_radius: Option<f32>,
+    /// Final-gather rays per camera hit (per pixel sample).
+    pub gather_rays: u32,
+    /// Filter of the caustic estimate.
+    pub filter: PhotonFilter,
+    /// Light samples per camera hit.
+    pub shadow_rays: u32,
+    /// Use shadow photons to skip shadow rays at final-gather hits whose neighbourhood is
+    /// all lit or all in shadow.
+    pub shadow_photons: bool,
+    /// Specular bounces followed from the camera and along a gather ray.
+    pub max_depth: u32,
+}
+
+impl Default for PhotonSettings {
+    fn default() -> Self {
+        PhotonSettings {
+            global_photons: 200_000,
+            caustic_photons: 200_000,
+            global_k: 64,
+            caustic_k: 64,
+            global_radius: None,
+            caustic_radius: None,
+            gather_rays: 16,
+            filter: PhotonFilter::Cone,
+            shadow_rays: 1,
+            shadow_photons: false,
+            max_depth: 16,
+        }
+    }
+}
+
 /// Render settings: integrator, sample count, seed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RenderSettings {
@@ -87,6 +171,8 @@ pub struct RenderSettings {
     pub whitted: WhittedSettings,
     /// Path tracer settings.
     pub path: PathSettings,
+    /// Photon mapper settings.
+    pub photon: PhotonSettings,
 }
 
 impl Default for RenderSettings {
@@ -97,6 +183,7 @@ impl Default for RenderSettings {
             seed: 0,
             whitted: WhittedSettings::default(),
             path: PathSettings::default(),
+            photon: PhotonSettings::default(),
         }
     }
 }

@@ -27,7 +27,8 @@ use toml::Spanned;
 use toml::de::{DeTable, DeValue, ValueDeserializer};
 
 use crate::scene::desc::{
-    CameraDesc, IntegratorKind, PathSettings, RenderSettings, SceneDesc, WhittedSettings,
+    CameraDesc, IntegratorKind, PathSettings, PhotonFilter, PhotonSettings, RenderSettings,
+    SceneDesc, WhittedSettings,
 };
 use crate::{Color, Diagnostic, Error, Result, Vec3};
 use tables::{CameraIn, SettingsIn};
@@ -42,8 +43,16 @@ pub const MAX_WHITTED_DEPTH: u32 = 1000;
 /// The largest magnitude of a coordinate (and of a sphere radius): larger ones would
 /// overflow `f32` in areas and intersection tests.
 pub const MAX_COORDINATE: f32 = 1e15;
-/// The largest `[path] shadow_rays`.
+/// The largest `[path] shadow_rays` (and `[photon] shadow_rays`).
 pub const MAX_SHADOW_RAYS: u32 = 1024;
+/// The largest `[photon] global_photons` and `caustic_photons`.
+pub const MAX_PHOTONS: u32 = 100_000_000;
+/// The largest `[photon] global_k` and `caustic_k`.
+pub const MAX_PHOTON_K: u32 = 4096;
+/// The largest `[photon] gather_rays`.
+pub const MAX_GATHER_RAYS: u32 = 4096;
+/// The largest `[photon] max_depth`.
+pub const MAX_PHOTON_DEPTH: u32 = 1000;
 
 /// Reads and parses the scene file at `path`. An unreadable, non-UTF-8 or empty file is an
 /// [`Error::Input`] like any other problem in it.
@@ -446,6 +455,67 @@ impl<'a> Parser<'a> {
             path.shadow_rays = self.u32(d, "path.shadow_rays", 1, MAX_SHADOW_RAYS)?;
         }
         out.path = path;
+        out.photon = self.photon(&s.photon)?;
         Ok((out, background))
+    }
+
+    fn photon(&self, p: &tables::PhotonIn) -> Result<PhotonSettings> {
+        let mut out = PhotonSettings::default();
+        if let Some(n) = &p.global_photons {
+            out.global_photons = self.u32(n, "photon.global_photons", 0, MAX_PHOTONS)?;
+        }
+        if let Some(n) = &p.caustic_photons {
+            out.caustic_photons = self.u32(n, "photon.caustic_photons", 0, MAX_PHOTONS)?;
+        }
+        if let Some(k) = &p.global_k {
+            out.global_k = self.u32(k, "photon.global_k", 1, MAX_PHOTON_K)?;
+        }
+        if let Some(k) = &p.caustic_k {
+            out.caustic_k = self.u32(k, "photon.caustic_k", 1, MAX_PHOTON_K)?;
+        }
+        for (r, name, slot) in [
+            (
+                &p.global_radius,
+                "photon.global_radius",
+                &mut out.global_radius,
+            ),
+            (
+                &p.caustic_radius,
+                "photon.caustic_radius",
+                &mut out.caustic_radius,
+            ),
+        ] {
+            if let Some(r) = r {
+                let v = r.get_ref().0;
+                if v <= 0.0 {
+                    let msg = format!("{name} must be > 0, found {v}");
+                    return Err(self.error(&r.span(), msg));
+                }
+                *slot = Some(v);
+            }
+        }
+        if let Some(n) = &p.gather_rays {
+            out.gather_rays = self.u32(n, "photon.gather_rays", 0, MAX_GATHER_RAYS)?;
+        }
+        if let Some(name) = &p.filter {
+            out.filter = PhotonFilter::from_name(name.get_ref()).ok_or_else(|| {
+                let msg = format!(
+                    "photon.filter: unknown filter \"{}\"; expected one of {}",
+                    name.get_ref(),
+                    one_of(&PhotonFilter::NAMES)
+                );
+                self.error(&name.span(), msg)
+            })?;
+        }
+        if let Some(n) = &p.shadow_rays {
+            out.shadow_rays = self.u32(n, "photon.shadow_rays", 1, MAX_SHADOW_RAYS)?;
+        }
+        if let Some(b) = p.shadow_photons {
+            out.shadow_photons = b;
+        }
+        if let Some(d) = &p.max_depth {
+            out.max_depth = self.u32(d, "photon.max_depth", 0, MAX_PHOTON_DEPTH)?;
+        }
+        Ok(out)
     }
 }

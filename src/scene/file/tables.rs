@@ -19,6 +19,8 @@ pub(super) struct SettingsIn {
     pub(super) whitted: WhittedIn,
     #[serde(default)]
     pub(super) path: PathIn,
+    #[serde(default)]
+    pub(super) photon: PhotonIn,
     #[serde(rename = "materials")]
     _materials: Option<IgnoredAny>,
     #[serde(rename = "objects")]
@@ -61,6 +63,22 @@ pub(super) struct PathIn {
     pub(super) max_depth: Option<Spanned<Int>>,
     pub(super) rr_start: Option<Spanned<Int>>,
     pub(super) shadow_rays: Option<Spanned<Int>>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub(super) struct PhotonIn {
+    pub(super) global_photons: Option<Spanned<Int>>,
+    pub(super) caustic_photons: Option<Spanned<Int>>,
+    pub(super) global_k: Option<Spanned<Int>>,
+    pub(super) caustic_k: Option<Spanned<Int>>,
+    pub(super) global_radius: Option<Spanned<Num>>,
+    pub(super) caustic_radius: Option<Spanned<Num>>,
+    pub(super) gather_rays: Option<Spanned<Int>>,
+    pub(super) filter: Option<Spanned<String>>,
+    pub(super) shadow_rays: Option<Spanned<Int>>,
+    pub(super) shadow_photons: Option<bool>,
+    pub(super) max_depth: Option<Spanned<Int>>,
 }
 
 /// Material types, as written after `type =`.

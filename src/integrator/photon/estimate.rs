@@ -1,0 +1,168 @@
+//! Density estimates from a photon map (ERRATA's radiance estimate):
+//! `L(x, w) ~= 1/(pi r^2) sum_p f(x, w_p, w) Phi_p`, `r` the radius of the disc holding the
+//! k nearest photons, optionally weighted by a cone or Gaussian filter with its
+//! normalisation (Jensen 2001).
+//!
+//! The search is a *disc* on the query's surface, not a sphere (the report's figure 16
+//! artifact): a photon counts only if the normal stored with it agrees with the query's
+//! (`dot >= 0.9`, so photons of the other wall at a corner, or of the other side of a thin
+//! surface, are not gathered), and photons are ranked by a distance that stretches the
+//! normal direction by [`PLANE_STRETCH`], so that the photons found lie in a flat
+//! ellipsoid, within `r / PLANE_STRETCH` of the tangent plane. Their projections lie in the
+//! disc of radius `r`, whose area is the estimate's denominator.
+
+use super::kdtree::{KdTree, KnnHeap};
+use super::store::{IrradiancePoint, Photon};
+use crate::Color;
+use crate::material::Bsdf;
+use crate::scene::PhotonFilter;
+use glam::Vec3A;
+use std::f32::consts::PI;
+
+/// Smallest cosine between a photon's normal and the query's.
+pub const NORMAL_AGREEMENT: f32 = 0.9;
+/// The search ellipsoid is this many times thinner along the normal than across.
+pub const PLANE_STRETCH: f32 = 5.0;
+/// Jensen's cone filter constant.
+const CONE_K: f32 = 1.1;
+const GAUSS_ALPHA: f32 = 0.918;
+const GAUSS_BETA: f32 = 1.953;
+
+/// The ranking distance of a photon at `p` with normal `np` from a query at `x` with
+/// normal `n`, or `None` if it is not on the query's surface.
+#[inline(always)]
+pub fn disc_key(p: Vec3A, np: Vec3A, x: Vec3A, n: Vec3A, d2: f32) -> Option<f32> {
+    if np.dot(n) < NORMAL_AGREEMENT {
+        return None;
+    }
+    let h = (p - x).dot(n);
+    Some(d2 + (PLANE_STRETCH * PLANE_STRETCH - 1.0) * h * h)
+}
+
+/// Weight of a photon at squared distance `d2` in a disc of squared radius `r2`, and the
+/// filter's normalisation (divide the sum by it).
+#[inline]
+fn filter_weight(filter: PhotonFilter, d2: f32, r2: f32) -> f32 {
+    match filter {
+        PhotonFilter::Box => 1.0,
+        PhotonFilter::Cone => (1.0 - (d2 / r2).sqrt() / CONE_K).max(0.0),
+        PhotonFilter::Gaussian => {
+            GAUSS_ALPHA
+                * (1.0
+                    - (1.0 - (-GAUSS_BETA * d2 / (2.0 * r2)).exp()) / (1.0 - (-GAUSS_BETA).exp()))
+        }
+    }
+}
+
+#[inline]
+fn filter_norm(filter: PhotonFilter) -> f32 {
+    match filter {
+        PhotonFilter::Box | PhotonFilter::Gaussian => 1.0,
+        PhotonFilter::Cone => 1.0 - 2.0 / (3.0 * CONE_K),
+    }
+}
+
+/// A query point: where, its geometric normal, and the BSDF and directions there.
+#[derive(Debug, Clone, Copy)]
+pub struct Query<'a> {
+    /// The point.
+    pub p: Vec3A,
+    /// Geometric normal on the side of `wo`.
+    pub n: Vec3A,
+    /// Shading normal on the same side.
+    pub ns: Vec3A,
+    /// Whether that side is the outside of the surface.
+    pub front_face: bool,
+    /// Direction towards the viewer.
+    pub wo: Vec3A,
+    /// The BSDF.
+    pub bsdf: &'a Bsdf,
+}
+
+/// Radiance leaving `q` towards `q.wo` by the photons of `map` (the heap's capacity is k).
+pub fn radiance(
+    map: &KdTree<Photon>,
+    heap: &mut KnnHeap,
+    q: &Query,
+    max_radius2: f32,
+    filter: PhotonFilter,
+) -> Color {
+    map.knn(q.p.into(), max_radius2, heap, |ph, d2| {
+        disc_key(ph.pos(), ph.normal(), q.p, q.n, d2)
+    });
+    if heap.is_empty() {
+        return Color::ZERO;
+    }
+    let r2 = heap.radius2();
+    let mut sum = Color::ZERO;
+    for &(d2, i) in heap.entries() {
+        let ph = &map.items()[i as usize];
+        let f = q.bsdf.eval(q.wo, ph.wi(), q.ns, q.front_face);
+        sum += f * ph.power() * filter_weight(filter, d2, r2);
+    }
+    sum / (PI * r2 * filter_norm(filter))
+}
+
+/// Irradiance at the point `p` of normal `n` by the photons of `map`: the sum of their
+/// powers over the disc's area. Also the disc's radius.
+pub fn irradiance(
+    map: &KdTree<Photon>,
+    heap: &mut KnnHeap,
+    p: Vec3A,
+    n: Vec3A,
+    max_radius2: f32,
+) -> (Color, f32) {
+    map.knn(p.into(), max_radius2, heap, |ph, d2| {
+        disc_key(ph.pos(), ph.normal(), p, n, d2)
+    });
+    if heap.is_empty() {
+        return (Color::ZERO, max_radius2.sqrt());
+    }
+    let r2 = heap.radius2();
+    let sum: Color = heap
+        .entries()
+        .iter()
+        .map(|&(_, i)| map.items()[i as usize].power())
+        .sum();
+    (sum / (PI * r2), r2.sqrt())
+}
+
+/// The precomputed irradiance point nearest to `p` on the surface of normal `n`.
+#[inline]
+pub fn lookup_irradiance(
+    points: &KdTree<IrradiancePoint>,
+    p: Vec3A,
+    n: Vec3A,
+    max_radius2: f32,
+) -> Option<&IrradiancePoint> {
+    let (i, _) = points.nearest(p.into(), max_radius2, |ip, d2| {
+        disc_key(Vec3A::from(ip.position), ip.normal(), p, n, d2)
+    })?;
+    Some(&points.items()[i])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each filter, integrated over the unit disc with its normalisation, gives 1 (its
+    /// estimate of a uniform photon density is unbiased).
+    #[test]
+    fn filters_are_normalised() {
+        for filter in [
+            PhotonFilter::Box,
+            PhotonFilter::Cone,
+            PhotonFilter::Gaussian,
+        ] {
+            let n = 4000;
+            let mut integral = 0.0f64;
+            for i in 0..n {
+                let r = (i as f64 + 0.5) / n as f64;
+                let w = filter_weight(filter, (r * r) as f32, 1.0) as f64;
+                integral += w * 2.0 * std::f64::consts::PI * r / n as f64;
+            }
+            let value = integral / std::f64::consts::PI / filter_norm(filter) as f64;
+            assert!((value - 1.0).abs() < 2e-3, "{filter:?}: {value}");
+        }
+    }
+}

@@ -1,0 +1,327 @@
+//! A kd-tree over a flat array of points (the report's "Kd-tree and nearest neighbor
+//! search", as ERRATA corrects it): no pointers, built in O(n log n) by median selection,
+//! queried for the k nearest points within a maximum radius with a bounded max-heap.
+//!
+//! Layout: the tree over `items[lo..hi]` has its root at the median `m = lo + (hi - lo) / 2`,
+//! its left subtree over `items[lo..m]` and its right subtree over `items[m + 1..hi]`. Every
+//! point of the left subtree is at most the root's coordinate on the root's split axis,
+//! every point of the right subtree at least. The split axis (the longest side of the range's
+//! bounding box) is kept in the item itself ([`KdPoint::set_axis`]), so a photon pays one
+//! byte for it. Ranges of at most [`LEAF_SIZE`] points are leaves, scanned in full.
+
+use rayon::join;
+
+/// Ranges this small are not split: a query scans them.
+pub const LEAF_SIZE: usize = 6;
+
+/// Ranges larger than this are built on two threads.
+const PARALLEL_BUILD: usize = 1 << 14;
+
+/// A point the tree can hold.
+pub trait KdPoint: Send {
+    /// Its position.
+    fn position(&self) -> [f32; 3];
+    /// The split axis stored by [`KdPoint::set_axis`] (0, 1 or 2).
+    fn axis(&self) -> usize;
+    /// Stores the split axis of the node this item is the root of.
+    fn set_axis(&mut self, axis: usize);
+}
+
+/// A kd-tree over `T`, owning its items in tree order.
+#[derive(Debug, Clone)]
+pub struct KdTree<T> {
+    items: Vec<T>,
+}
+
+impl<T> Default for KdTree<T> {
+    fn default() -> Self {
+        KdTree { items: Vec::new() }
+    }
+}
+
+impl<T: KdPoint> KdTree<T> {
+    /// Builds the tree (reorders `items`). Deterministic: the result depends only on the
+    /// input order, not on the number of threads.
+    pub fn build(mut items: Vec<T>) -> Self {
+        build_range(&mut items);
+        KdTree { items }
+    }
+
+    /// The items, in tree order.
+    pub fn items(&self) -> &[T] {
+        &self.items
+    }
+
+    /// Number of items.
+    pub fn len(&self) -> usize {
+        self.items.len()
+    }
+
+    /// True if the tree holds nothing.
+    pub fn is_empty(&self) -> bool {
+        self.items.is_empty()
+    }
+
+    /// The at most `heap.capacity()` nearest items to `q` within `sqrt(max_dist2)`, into
+    /// `heap` (cleared first; unordered). `key(item, dist2)` rejects an item (`None`) or
+    /// gives the squared distance it is ranked by, which must be at least `dist2` (e.g. a
+    /// metric that stretches one direction, for a disc-shaped search).
+    #[inline]
+    pub fn knn<F>(&self, q: [f32; 3], max_dist2: f32, heap: &mut KnnHeap, key: F)
+    where
+        F: Fn(&T, f32) -> Option<f32>,
+    {
+        heap.clear(max_dist2);
+        if heap.k == 0 || self.items.is_empty() {
+            return;
+        }
+        self.search(0, self.items.len(), q, heap, &key);
+    }
+
+    /// The nearest item within `sqrt(max_dist2)` by `key` (as for [`KdTree::knn`]): its
+    /// index and ranking distance.
+    #[inline]
+    pub fn nearest<F>(&self, q: [f32; 3], max_dist2: f32, key: F) -> Option<(usize, f32)>
+    where
+        F: Fn(&T, f32) -> Option<f32>,
+    {
+        let mut best = (usize::MAX, max_dist2);
+        if !self.items.is_empty() {
+            self.search_nearest(0, self.items.len(), q, &mut best, &key);
+        }
+        (best.0 != usize::MAX).then_some(best)
+    }
+
+    fn search<F>(&self, lo: usize, hi: usize, q: [f32; 3], heap: &mut KnnHeap, accept: &F)
+    where
+        F: Fn(&T, f32) -> Option<f32>,
+    {
+        if hi - lo <= LEAF_SIZE {
+            for i in lo..hi {
+                self.consider(i, q, heap, accept);
+            }
+            return;
+        }
+        let m = lo + (hi - lo) / 2;
+        let node = &self.items[m];
+        let axis = node.axis();
+        let diff = q[axis] - node.position()[axis];
+        let (near, far) = if diff < 0.0 {
+            ((lo, m), (m + 1, hi))
+        } else {
+            ((m + 1, hi), (lo, m))
+        };
+        self.search(near.0, near.1, q, heap, accept);
+        self.consider(m, q, heap, accept);
+        if diff * diff < heap.bound {
+            self.search(far.0, far.1, q, heap, accept);
+        }
+    }
+
+    #[inline(always)]
+    fn consider<F>(&self, i: usize, q: [f32; 3], heap: &mut KnnHeap, accept: &F)
+    where
+        F: Fn(&T, f32) -> Option<f32>,
+    {
+        let item = &self.items[i];
+        let d2 = dist2(item.position(), q);
+        if d2 < heap.bound
+            && let Some(k) = accept(item, d2)
+            && k < heap.bound
+        {
+            heap.push(k, i as u32);
+        }
+    }
+
+    fn search_nearest<F>(
+        &self,
+        lo: usize,
+        hi: usize,
+        q: [f32; 3],
+        best: &mut (usize, f32),
+        accept: &F,
+    ) where
+        F: Fn(&T, f32) -> Option<f32>,
+    {
+        if hi - lo <= LEAF_SIZE {
+            for i in lo..hi {
+                let d2 = dist2(self.items[i].position(), q);
+                if d2 < best.1
+                    && let Some(k) = accept(&self.items[i], d2)
+                    && k < best.1
+                {
+                    *best = (i, k);
+                }
+            }
+            return;
+        }
+        let m = lo + (hi - lo) / 2;
+        let node = &self.items[m];
+        let axis = node.axis();
+        let diff = q[axis] - node.position()[axis];
+        let (near, far) = if diff < 0.0 {
+            ((lo, m), (m + 1, hi))
+        } else {
+            ((m + 1, hi), (lo, m))
+        };
+        self.search_nearest(near.0, near.1, q, best, accept);
+        let d2 = dist2(node.position(), q);
+        if d2 < best.1
+            && let Some(k) = accept(node, d2)
+            && k < best.1
+        {
+            *best = (m, k);
+        }
+        if diff * diff < best.1 {
+            self.search_nearest(far.0, far.1, q, best, accept);
+        }
+    }
+}
+
+#[inline(always)]
+fn dist2(a: [f32; 3], b: [f32; 3]) -> f32 {
+    let (x, y, z) = (a[0] - b[0], a[1] - b[1], a[2] - b[2]);
+    x * x + y * y + z * z
+}
+
+fn build_range<T: KdPoint>(items: &mut [T]) {
+    let n = items.len();
+    if n <= LEAF_SIZE {
+        return;
+    }
+    let mut lo = [f32::INFINITY; 3];
+    let mut hi = [f32::NEG_INFINITY; 3];
+    for item in items.iter() {
+        let p = item.position();
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    let extent = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+    let axis = if extent[0] >= extent[1] && extent[0] >= extent[2] {
+        0
+    } else if extent[1] >= extent[2] {
+        1
+    } else {
+        2
+    };
+    let m = n / 2;
+    items.select_nth_unstable_by(m, |a, b| a.position()[axis].total_cmp(&b.position()[axis]));
+    items[m].set_axis(axis);
+    let (left, rest) = items.split_at_mut(m);
+    let right = &mut rest[1..];
+    if n > PARALLEL_BUILD {
+        join(|| build_range(left), || build_range(right));
+    } else {
+        build_range(left);
+        build_range(right);
+    }
+}
+
+/// A bounded max-heap of (squared distance, index) holding the k best candidates; reuse
+/// one per thread to keep queries free of allocation.
+#[derive(Debug, Clone)]
+pub struct KnnHeap {
+    k: usize,
+    entries: Vec<(f32, u32)>,
+    /// Squared search radius: the query's limit until the heap is full, then the largest
+    /// squared distance held.
+    bound: f32,
+    max_dist2: f32,
+}
+
+impl KnnHeap {
+    /// A heap for `k` neighbours.
+    pub fn new(k: usize) -> Self {
+        KnnHeap {
+            k,
+            entries: Vec::with_capacity(k),
+            bound: 0.0,
+            max_dist2: 0.0,
+        }
+    }
+
+    /// The k it was made for.
+    pub fn capacity(&self) -> usize {
+        self.k
+    }
+
+    fn clear(&mut self, max_dist2: f32) {
+        self.entries.clear();
+        self.bound = max_dist2;
+        self.max_dist2 = max_dist2;
+    }
+
+    /// The neighbours found: (squared distance, item index), in no order.
+    pub fn entries(&self) -> &[(f32, u32)] {
+        &self.entries
+    }
+
+    /// Number found.
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    /// True if none was found.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// True when k neighbours were found.
+    pub fn is_full(&self) -> bool {
+        self.entries.len() == self.k
+    }
+
+    /// The squared radius of the search disc: the k-th distance when k were found, else
+    /// the search limit (the whole disc of the limit was searched).
+    pub fn radius2(&self) -> f32 {
+        if self.is_full() {
+            self.entries[0].0
+        } else {
+            self.max_dist2
+        }
+    }
+
+    #[inline]
+    fn push(&mut self, d2: f32, index: u32) {
+        let e = &mut self.entries;
+        if e.len() < self.k {
+            // Sift up.
+            e.push((d2, index));
+            let mut i = e.len() - 1;
+            while i > 0 {
+                let parent = (i - 1) / 2;
+                if e[parent].0 >= e[i].0 {
+                    break;
+                }
+                e.swap(parent, i);
+                i = parent;
+            }
+            if e.len() == self.k {
+                self.bound = e[0].0;
+            }
+            return;
+        }
+        // Full: replace the farthest and sift down.
+        e[0] = (d2, index);
+        let n = e.len();
+        let mut i = 0;
+        loop {
+            let (l, r) = (2 * i + 1, 2 * i + 2);
+            let mut largest = i;
+            if l < n && e[l].0 > e[largest].0 {
+                largest = l;
+            }
+            if r < n && e[r].0 > e[largest].0 {
+                largest = r;
+            }
+            if largest == i {
+                break;
+            }
+            e.swap(i, largest);
+            i = largest;
+        }
+        self.bound = e[0].0;
+    }
+}

@@ -1,0 +1,293 @@
+//! Photon mapping (report: "Photon mapping", "Kd-tree and nearest neighbor search"; Jensen
+//! 1996, with ERRATA's corrections): an emission pass builds a global, a caustic and a
+//! visibility (direct and shadow photon) map once, then each camera ray is rendered with
+//! direct light by shadow rays, specular surfaces by tracing, caustics from the caustic map
+//! and indirect light by final gathering over irradiance precomputed at photon positions
+//! (Christensen 1999).
+//!
+//! - [`emit`]: photon tracing (projection maps in [`projection`]).
+//! - [`kdtree`]: the flat kd-tree and its k-nearest query.
+//! - [`store`]: the 32-byte photon and the irradiance point.
+//! - [`estimate`]: radiance and irradiance estimates (disc search, filters).
+//! - [`gather`]: the rendering pass.
+
+pub mod emit;
+pub mod estimate;
+pub mod gather;
+pub mod kdtree;
+pub mod projection;
+pub mod store;
+
+use crate::scene::{PhotonSettings, Scene};
+use glam::{Vec2, Vec3A};
+use kdtree::{KdTree, KnnHeap};
+use rayon::prelude::*;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use store::{IrradiancePoint, Photon, PhotonKind};
+
+/// Irradiance is precomputed at every this-many-th photon of the global map.
+pub const IRRADIANCE_STRIDE: usize = 4;
+/// Area cells per side of a light's projection map.
+pub const PROJECTION_AREA_CELLS: u32 = 8;
+/// Direction cells per side of a light's projection map.
+pub const PROJECTION_DIR_CELLS: u32 = 64;
+
+/// Counts and timings of the photon pass.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PhotonStats {
+    /// Photons emitted for the global map.
+    pub global_emitted: u64,
+    /// Photons emitted for the caustic map.
+    pub caustic_emitted: u64,
+    /// Share of the lights' power aimed at specular objects (power-weighted over lights).
+    pub caustic_fraction: f64,
+    /// Time spent tracing photons.
+    pub emit_time: Duration,
+    /// Time spent building the kd-trees.
+    pub build_time: Duration,
+    /// Time spent precomputing irradiance.
+    pub irradiance_time: Duration,
+}
+
+/// The photon maps of a scene.
+#[derive(Debug, Clone, Default)]
+pub struct PhotonMaps {
+    /// Photons after at least one bounce, at non-delta surfaces.
+    pub global: KdTree<Photon>,
+    /// Photons after one or more specular bounces.
+    pub caustic: KdTree<Photon>,
+    /// Direct photons (first hits) and shadow photons (behind first hits).
+    pub visibility: KdTree<Photon>,
+    /// Irradiance precomputed at every [`IRRADIANCE_STRIDE`]-th global photon.
+    pub irradiance: KdTree<IrradiancePoint>,
+    /// Largest search radius in the global map (and for irradiance points).
+    pub global_radius: f32,
+    /// Largest search radius in the caustic map.
+    pub caustic_radius: f32,
+    /// Counts and timings.
+    pub stats: PhotonStats,
+}
+
+impl PhotonMaps {
+    /// Traces the photons of `scene` and builds the maps (on every rayon thread; the result
+    /// depends only on the scene, the settings and `seed`).
+    pub fn build(scene: &Scene, settings: &PhotonSettings, seed: u64) -> PhotonMaps {
+        let start = Instant::now();
+        let emitted = emit::emit(
+            scene,
+            seed,
+            settings.global_photons as u64,
+            settings.caustic_photons as u64,
+            PROJECTION_AREA_CELLS,
+            PROJECTION_DIR_CELLS,
+        );
+        let emit_time = start.elapsed();
+        let diagonal = scene
+            .stats()
+            .bounds
+            .diagonal_length()
+            .max(f32::MIN_POSITIVE);
+        let global_radius = settings.global_radius.unwrap_or(diagonal / 10.0);
+        let caustic_radius = settings.caustic_radius.unwrap_or(diagonal / 50.0);
+        let start = Instant::now();
+        let (global, (caustic, visibility)) = rayon::join(
+            || KdTree::build(emitted.global),
+            || {
+                rayon::join(
+                    || KdTree::build(emitted.caustic),
+                    || KdTree::build(emitted.visibility),
+                )
+            },
+        );
+        let build_time = start.elapsed();
+        let start = Instant::now();
+        let irradiance = precompute_irradiance(&global, settings.global_k as usize, global_radius);
+        let irradiance_time = start.elapsed();
+        let total_power: f64 = scene
+            .lights
+            .iter()
+            .map(|l| l.power().element_sum() as f64)
+            .sum();
+        let aimed: f64 = scene
+            .lights
+            .iter()
+            .zip(&emitted.caustic_fraction)
+            .map(|(l, f)| l.power().element_sum() as f64 * f)
+            .sum();
+        PhotonMaps {
+            global,
+            caustic,
+            visibility,
+            irradiance,
+            global_radius,
+            caustic_radius,
+            stats: PhotonStats {
+                global_emitted: emitted.global_emitted.iter().sum(),
+                caustic_emitted: emitted.caustic_emitted.iter().sum(),
+                caustic_fraction: if total_power > 0.0 {
+                    aimed / total_power
+                } else {
+                    0.0
+                },
+                emit_time,
+                build_time,
+                irradiance_time,
+            },
+        }
+    }
+
+    /// Bytes the maps take.
+    pub fn memory_bytes(&self) -> usize {
+        (self.global.len() + self.caustic.len() + self.visibility.len())
+            * std::mem::size_of::<Photon>()
+            + self.irradiance.len() * std::mem::size_of::<IrradiancePoint>()
+    }
+}
+
+/// Irradiance at every [`IRRADIANCE_STRIDE`]-th photon of `global`, from its `k` nearest.
+fn precompute_irradiance(
+    global: &KdTree<Photon>,
+    k: usize,
+    max_radius: f32,
+) -> KdTree<IrradiancePoint> {
+    let max_r2 = max_radius * max_radius;
+    let points: Vec<IrradiancePoint> = global
+        .items()
+        .par_iter()
+        .step_by(IRRADIANCE_STRIDE)
+        .map_init(
+            || KnnHeap::new(k.max(1)),
+            |heap, ph| {
+                let n = ph.normal().normalize();
+                let (e, r) = estimate::irradiance(global, heap, ph.pos(), n, max_r2);
+                IrradiancePoint::new(ph.pos(), e, r, n)
+            },
+        )
+        .collect();
+    KdTree::build(points)
+}
+
+/// The photon-mapping integrator: its settings and the maps built for one scene.
+#[derive(Debug, Clone)]
+pub struct PhotonMapper {
+    /// Settings.
+    pub settings: PhotonSettings,
+    maps: Arc<PhotonMaps>,
+}
+
+impl PhotonMapper {
+    /// Traces the photons of `scene` (seeded by the scene's seed) and builds the maps.
+    pub fn new(scene: &Scene, settings: &PhotonSettings) -> Self {
+        let maps = PhotonMaps::build(scene, settings, scene.render.seed);
+        PhotonMapper {
+            settings: settings.clone(),
+            maps: Arc::new(maps),
+        }
+    }
+
+    /// The maps.
+    pub fn maps(&self) -> &PhotonMaps {
+        &self.maps
+    }
+}
+
+/// The stored photons drawn over a black image as `scene.camera` sees them (the report's
+/// figure 15): global and direct photons white, shadow photons red, caustic photons cyan,
+/// each as one pixel where it is visible from the camera. Linear RGB, row-major, `width` x
+/// `height` (the camera's aspect ratio is kept by scaling its film).
+pub fn draw_photons(scene: &Scene, maps: &PhotonMaps, width: u32, height: u32) -> Vec<f32> {
+    let mut image = vec![0.0f32; width as usize * height as usize * 3];
+    let Some(projector) = Projector::new(scene) else {
+        return image;
+    };
+    let layers: [(&[Photon], [f32; 3], Option<PhotonKind>); 4] = [
+        (
+            maps.visibility.items(),
+            [1.0, 1.0, 1.0],
+            Some(PhotonKind::Direct),
+        ),
+        (maps.global.items(), [1.0, 1.0, 1.0], None),
+        (
+            maps.visibility.items(),
+            [1.0, 0.1, 0.1],
+            Some(PhotonKind::Shadow),
+        ),
+        (maps.caustic.items(), [0.1, 0.8, 1.0], None),
+    ];
+    let sx = width as f32 / scene.camera.width() as f32;
+    let sy = height as f32 / scene.camera.height() as f32;
+    for (photons, color, kind) in layers {
+        let pixels: Vec<Option<usize>> = photons
+            .par_iter()
+            .map(|ph| {
+                if kind.is_some_and(|k| ph.kind() != k) {
+                    return None;
+                }
+                let film = projector.project(scene, ph.pos(), ph.normal())?;
+                let (x, y) = ((film.x * sx) as i64, (film.y * sy) as i64);
+                if x < 0 || y < 0 || x >= width as i64 || y >= height as i64 {
+                    return None;
+                }
+                Some((y as usize * width as usize + x as usize) * 3)
+            })
+            .collect();
+        for i in pixels.into_iter().flatten() {
+            image[i..i + 3].copy_from_slice(&color);
+        }
+    }
+    image
+}
+
+/// Projects world points onto the film of a scene's camera (through the lens centre),
+/// recovered from the camera's own rays.
+struct Projector {
+    eye: Vec3A,
+    forward: Vec3A,
+    right: Vec3A,
+    down: Vec3A,
+    center: Vec2,
+}
+
+impl Projector {
+    fn new(scene: &Scene) -> Option<Self> {
+        let cam = &scene.camera;
+        let lens = Vec2::splat(0.5);
+        let center = Vec2::new(cam.width() as f32, cam.height() as f32) * 0.5;
+        let r0 = cam.generate_ray(center, lens);
+        let rx = cam.generate_ray(center + Vec2::X, lens);
+        let ry = cam.generate_ray(center + Vec2::Y, lens);
+        let forward = r0.dir.normalize();
+        // The pinhole ray through film point c + d is along forward + d.x right + d.y down.
+        let right = rx.dir / rx.dir.dot(forward) - forward;
+        let down = ry.dir / ry.dir.dot(forward) - forward;
+        if right.length_squared() == 0.0 || down.length_squared() == 0.0 {
+            return None;
+        }
+        Some(Projector {
+            eye: r0.origin,
+            forward,
+            right,
+            down,
+            center,
+        })
+    }
+
+    /// Film position of `p` if the camera sees it (nothing in between, facing the camera).
+    fn project(&self, scene: &Scene, p: Vec3A, n: Vec3A) -> Option<Vec2> {
+        let v = p - self.eye;
+        let depth = v.dot(self.forward);
+        if depth <= 0.0 || v.dot(n) >= 0.0 {
+            return None;
+        }
+        let q = v / depth - self.forward;
+        let film = self.center
+            + Vec2::new(
+                q.dot(self.right) / self.right.length_squared(),
+                q.dot(self.down) / self.down.length_squared(),
+            );
+        let mut ray = crate::geometry::Ray::new(self.eye, v);
+        ray.t_max = 1.0 - 1e-3;
+        (!scene.occluded(&ray)).then_some(film)
+    }
+}

@@ -1,0 +1,553 @@
+//! The photon mapper: its kd-tree against brute force, the power of the emitted photons,
+//! agreement with a converged path tracer on cornell-diffuse (image mean and every 4x4
+//! block, corners and edges included), consistency (the error falls as photons are added)
+//! and determinism.
+
+mod common;
+
+use caustic::Color;
+use caustic::film::Film;
+use caustic::integrator::Integrator;
+use caustic::integrator::photon::emit::{allocate, emission};
+use caustic::integrator::photon::kdtree::{KdPoint, KdTree, KnnHeap};
+use caustic::integrator::photon::store::PhotonKind;
+use caustic::integrator::photon::{PhotonMaps, draw_photons};
+use caustic::render::{RenderRequest, render};
+use caustic::scene::{IntegratorKind, Scene, SceneDesc};
+use glam::Vec3A;
+use proptest::prelude::*;
+use std::f32::consts::PI;
+use std::sync::OnceLock;
+
+// ---------------------------------------------------------------------------------------
+// kd-tree
+
+#[derive(Debug, Clone, Copy)]
+struct Pt {
+    p: [f32; 3],
+    id: u32,
+    axis: u8,
+}
+
+impl KdPoint for Pt {
+    fn position(&self) -> [f32; 3] {
+        self.p
+    }
+    fn axis(&self) -> usize {
+        self.axis as usize
+    }
+    fn set_axis(&mut self, axis: usize) {
+        self.axis = axis as u8;
+    }
+}
+
+fn d2(a: [f32; 3], b: [f32; 3]) -> f32 {
+    (0..3).map(|i| (a[i] - b[i]) * (a[i] - b[i])).sum()
+}
+
+/// The k smallest squared distances within the limit, by brute force, ascending.
+fn brute(points: &[[f32; 3]], q: [f32; 3], k: usize, max_d2: f32) -> Vec<f32> {
+    let mut d: Vec<f32> = points
+        .iter()
+        .map(|p| d2(*p, q))
+        .filter(|&d| d < max_d2)
+        .collect();
+    d.sort_by(f32::total_cmp);
+    d.truncate(k);
+    d
+}
+
+fn point() -> impl Strategy<Value = [f32; 3]> {
+    // A coarse grid as well as continuous values, so that ties and duplicates occur.
+    prop_oneof![
+        prop::array::uniform3(-10.0f32..10.0),
+        prop::array::uniform3((-4i32..4).prop_map(|i| i as f32 * 0.5)),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    #[test]
+    fn knn_equals_brute_force(
+        points in prop::collection::vec(point(), 0..400),
+        queries in prop::collection::vec(point(), 1..8),
+        k in 1usize..40,
+        radius in prop_oneof![Just(f32::INFINITY), 0.1f32..8.0],
+    ) {
+        let items: Vec<Pt> = points
+            .iter()
+            .enumerate()
+            .map(|(i, &p)| Pt { p, id: i as u32, axis: 0 })
+            .collect();
+        let tree = KdTree::build(items);
+        prop_assert_eq!(tree.len(), points.len());
+        let max_d2 = radius * radius;
+        let mut heap = KnnHeap::new(k);
+        for q in queries {
+            tree.knn(q, max_d2, &mut heap, |_, d2| Some(d2));
+            let mut got: Vec<f32> = heap.entries().iter().map(|e| e.0).collect();
+            got.sort_by(f32::total_cmp);
+            prop_assert_eq!(&got, &brute(&points, q, k, max_d2));
+            // The entries name the points they measure.
+            for &(d, i) in heap.entries() {
+                let item = &tree.items()[i as usize];
+                prop_assert_eq!(d, d2(item.p, q));
+                prop_assert_eq!(item.p, points[item.id as usize]);
+            }
+            // The nearest-point query agrees with k = 1.
+            let nearest = tree.nearest(q, max_d2, |_, d2| Some(d2)).map(|(_, d)| d);
+            prop_assert_eq!(nearest, brute(&points, q, 1, max_d2).first().copied());
+        }
+    }
+
+    #[test]
+    fn knn_with_a_filter_equals_brute_force(
+        points in prop::collection::vec(point(), 0..300),
+        q in point(),
+        k in 1usize..20,
+    ) {
+        // Only points with an even id count, ranked by a stretched distance (as the disc
+        // search ranks photons off the tangent plane).
+        let items: Vec<Pt> = points
+            .iter()
+            .enumerate()
+            .map(|(i, &p)| Pt { p, id: i as u32, axis: 0 })
+            .collect();
+        let tree = KdTree::build(items);
+        let key = |p: [f32; 3]| d2(p, q) + 3.0 * (p[1] - q[1]) * (p[1] - q[1]);
+        let mut heap = KnnHeap::new(k);
+        tree.knn(q, 25.0, &mut heap, |pt, _| (pt.id % 2 == 0).then(|| key(pt.p)));
+        let mut got: Vec<f32> = heap.entries().iter().map(|e| e.0).collect();
+        got.sort_by(f32::total_cmp);
+        let mut want: Vec<f32> = points
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| i % 2 == 0)
+            .map(|(_, p)| key(*p))
+            .filter(|&d| d < 25.0)
+            .collect();
+        want.sort_by(f32::total_cmp);
+        want.truncate(k);
+        prop_assert_eq!(got, want);
+    }
+
+    #[test]
+    fn allocation_is_proportional_and_complete(
+        weights in prop::collection::vec(prop_oneof![Just(0.0f64), 0.001f64..100.0], 1..20),
+        n in 0u64..100_000,
+    ) {
+        let counts = allocate(&weights, n);
+        let positive = weights.iter().filter(|w| **w > 0.0).count() as u64;
+        let total: u64 = counts.iter().sum();
+        if n == 0 || positive == 0 {
+            prop_assert_eq!(total, 0);
+        } else {
+            prop_assert!(total >= n && total <= n.max(positive) + positive);
+            let sum: f64 = weights.iter().sum();
+            for (c, w) in counts.iter().zip(&weights) {
+                prop_assert_eq!(*c == 0, *w == 0.0);
+                prop_assert!((*c as f64 - w / sum * n as f64).abs() <= 1.0 + 1e-9);
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Emission
+
+/// cornell-diffuse with a front wall: every photon that leaves the light lands somewhere.
+fn closed_cornell(width: u32, height: u32) -> SceneDesc {
+    let mut desc = common::cornell(false, width, height);
+    desc.objects.push(common::object(
+        "front",
+        common::quad(
+            [[-1., 0., 1.], [1., 0., 1.], [1., 2., 1.], [-1., 2., 1.]],
+            [0., 0., -1.],
+        ),
+        0,
+    ));
+    desc
+}
+
+#[test]
+fn emitted_photons_carry_the_lights_power() {
+    let scene = Scene::build(&common::cornell(false, 8, 8));
+    // The quad light: two one-sided triangles, Le = (17, 12, 4), area 0.5 x 0.5.
+    let expected = Color::new(17.0, 12.0, 4.0) * (PI * 0.25);
+    let total: Color = scene.lights.iter().map(|l| l.power()).sum();
+    assert!((total - expected).abs().max_element() < 1e-4 * expected.max_element());
+    for n in [1u64, 7, 1000, 65_537] {
+        let photons = emission(&scene, 3, n);
+        assert!(photons.len() as u64 >= n && photons.len() as u64 <= n + 2);
+        let sum = photons.iter().fold([0.0f64; 3], |s, (_, _, p)| {
+            [s[0] + p.x as f64, s[1] + p.y as f64, s[2] + p.z as f64]
+        });
+        for c in 0..3 {
+            let rel = (sum[c] - expected[c] as f64).abs() / expected[c] as f64;
+            assert!(
+                rel < 1e-5,
+                "n = {n}: channel {c}: {} vs {}",
+                sum[c],
+                expected[c]
+            );
+        }
+    }
+    // Cosine-distributed about the light's normal (-y): E[cos] = 2/3, E[cos^2] = 1/2;
+    // uniform over the light: mean point at its centre, mean x^2 = 0.25^2 / 3.
+    let photons = emission(&scene, 3, 100_000);
+    let n = photons.len() as f64;
+    let (mut c1, mut c2, mut px, mut pz, mut px2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for (_, ray, _) in &photons {
+        let cos = -ray.dir.normalize().y as f64;
+        assert!(cos > 0.0);
+        c1 += cos;
+        c2 += cos * cos;
+        px += ray.origin.x as f64;
+        pz += ray.origin.z as f64;
+        px2 += (ray.origin.x as f64).powi(2);
+        assert!(ray.origin.x.abs() <= 0.2501 && ray.origin.z.abs() <= 0.2501);
+    }
+    // Stratified: far tighter than the 1/sqrt(n) of independent samples.
+    assert!((c1 / n - 2.0 / 3.0).abs() < 1e-3, "E[cos] = {}", c1 / n);
+    assert!((c2 / n - 0.5).abs() < 1e-3, "E[cos^2] = {}", c2 / n);
+    assert!((px / n).abs() < 1e-3 && (pz / n).abs() < 1e-3);
+    assert!((px2 / n - 0.0625 / 3.0).abs() < 1e-4);
+}
+
+#[test]
+fn in_a_closed_box_the_direct_photons_carry_all_the_power() {
+    let mut desc = closed_cornell(8, 8);
+    desc.render.photon.global_photons = 20_000;
+    desc.render.photon.caustic_photons = 0;
+    let scene = Scene::build(&desc);
+    let maps = PhotonMaps::build(&scene, &desc.render.photon, 1);
+    let direct: Vec<_> = maps
+        .visibility
+        .items()
+        .iter()
+        .filter(|p| p.kind() == PhotonKind::Direct)
+        .collect();
+    assert_eq!(direct.len() as u64, maps.stats.global_emitted);
+    let sum: Color = direct.iter().map(|p| p.power()).sum();
+    let expected: Color = scene.lights.iter().map(|l| l.power()).sum();
+    assert!(
+        (sum - expected).abs().max_element() < 1e-3 * expected.max_element(),
+        "{sum} vs {expected}"
+    );
+    // Russian roulette divides by the largest channel of the albedo: a bounce never raises a
+    // photon's largest channel (grey walls keep the power as it is).
+    let p0 = direct[0].power().max_element();
+    let most = maps
+        .global
+        .items()
+        .iter()
+        .map(|p| p.power().max_element())
+        .fold(0.0, f32::max);
+    assert!(most <= p0 * 1.0001, "{most} vs {p0}");
+    assert!(maps.caustic.is_empty());
+}
+
+#[test]
+fn caustic_photons_are_aimed_at_the_spheres_and_stored_behind_them() {
+    let mut desc = common::cornell(true, 8, 8);
+    desc.render.photon.global_photons = 1000;
+    desc.render.photon.caustic_photons = 50_000;
+    let scene = Scene::build(&desc);
+    let maps = PhotonMaps::build(&scene, &desc.render.photon, 1);
+    let f = maps.stats.caustic_fraction;
+    // Each sphere subtends about 5 % of the light's cosine-weighted hemisphere; the map's
+    // cells are coarser than that but must cover it and not the whole hemisphere.
+    assert!(f > 0.08 && f < 0.4, "covered fraction {f}");
+    // Most aimed photons reach a sphere and then a wall.
+    assert!(
+        maps.caustic.len() > 20_000,
+        "{} caustic photons",
+        maps.caustic.len()
+    );
+    // The glass sphere's caustic: a bright spot on the floor under it.
+    let under_glass = maps
+        .caustic
+        .items()
+        .iter()
+        .filter(|p| p.position[1] < 1e-3 && (p.pos() - Vec3A::new(0.45, 0.0, 0.25)).length() < 0.3)
+        .count();
+    assert!(under_glass > 2_000, "{under_glass} under the glass sphere");
+    // Caustic photons cannot land on specular surfaces (the floor touches the spheres).
+    for p in maps.caustic.items().iter().filter(|p| p.position[1] > 1e-3) {
+        let on_sphere = [Vec3A::new(-0.45, 0.4, -0.3), Vec3A::new(0.45, 0.4, 0.25)]
+            .iter()
+            .any(|c| ((p.pos() - *c).length() - 0.4).abs() < 1e-3);
+        assert!(!on_sphere);
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Agreement with the path tracer on cornell-diffuse
+
+const W: u32 = 32;
+const H: u32 = 32;
+const BLOCK: u32 = 4;
+const SEEDS: u64 = 4;
+
+fn render_desc(desc: &SceneDesc, spp: u32, seed: u64, threads: usize) -> Film {
+    let mut desc = desc.clone();
+    desc.render.seed = seed;
+    let scene = Scene::build(&desc);
+    let integrator = Integrator::new(&scene, desc.render.integrator).unwrap();
+    let mut film = Film::new(desc.camera.width, desc.camera.height);
+    let request = RenderRequest {
+        spp,
+        samples: 0..spp,
+        seed,
+        threads: Some(threads),
+    };
+    render(&scene, &integrator, &request, &mut film, &|_| {}).unwrap();
+    film
+}
+
+/// Mean and standard error of each 4x4 block's mean (and of the whole image, last) over
+/// `SEEDS` independent renders, per channel.
+struct Stats {
+    mean: Vec<[f64; 3]>,
+    se: Vec<[f64; 3]>,
+    /// The largest red value of a pixel in the block, over the renders.
+    max: Vec<f64>,
+}
+
+fn block_stats(films: &[Film]) -> Stats {
+    let nb = (W / BLOCK * H / BLOCK) as usize;
+    let per_film: Vec<Vec<[f64; 3]>> = films
+        .iter()
+        .map(|f| {
+            let mut b = vec![[0.0f64; 3]; nb + 1];
+            for y in 0..H {
+                for x in 0..W {
+                    let i = ((y / BLOCK) * (W / BLOCK) + x / BLOCK) as usize;
+                    let p = f.pixel_f64(x, y);
+                    for c in 0..3 {
+                        b[i][c] += p[c] / (BLOCK * BLOCK) as f64;
+                        b[nb][c] += p[c] / (W * H) as f64;
+                    }
+                }
+            }
+            b
+        })
+        .collect();
+    let mut max = vec![0.0f64; nb + 1];
+    for f in films {
+        for y in 0..H {
+            for x in 0..W {
+                let i = ((y / BLOCK) * (W / BLOCK) + x / BLOCK) as usize;
+                max[i] = max[i].max(f.pixel_f64(x, y)[0]);
+            }
+        }
+    }
+    let n = films.len() as f64;
+    let mut mean = vec![[0.0; 3]; nb + 1];
+    let mut se = vec![[0.0; 3]; nb + 1];
+    for i in 0..=nb {
+        for c in 0..3 {
+            let m = per_film.iter().map(|b| b[i][c]).sum::<f64>() / n;
+            let var = per_film.iter().map(|b| (b[i][c] - m).powi(2)).sum::<f64>() / (n - 1.0);
+            mean[i][c] = m;
+            se[i][c] = (var / n).sqrt();
+        }
+    }
+    Stats { mean, se, max }
+}
+
+/// Path-traced cornell-diffuse, `SEEDS` renders of 256 spp at 32 x 32.
+fn reference() -> &'static Stats {
+    static REF: OnceLock<Stats> = OnceLock::new();
+    REF.get_or_init(|| {
+        let mut desc = common::cornell(false, W, H);
+        desc.render.integrator = IntegratorKind::Path;
+        let films: Vec<Film> = (0..SEEDS)
+            .map(|s| render_desc(&desc, 256, 100 + s, 2))
+            .collect();
+        block_stats(&films)
+    })
+}
+
+fn photon_desc() -> SceneDesc {
+    let mut desc = common::cornell(false, W, H);
+    desc.render.integrator = IntegratorKind::Photon;
+    desc.render.photon.global_photons = 100_000;
+    desc
+}
+
+#[test]
+fn final_gathering_agrees_with_the_path_tracer_on_cornell_diffuse() {
+    let reference = reference();
+    let desc = photon_desc();
+    // Each seed traces its own photon maps: the spread covers the maps' noise too.
+    let films: Vec<Film> = (0..SEEDS)
+        .map(|s| render_desc(&desc, 4, 200 + s, 2))
+        .collect();
+    let pm = block_stats(&films);
+    let nb = pm.mean.len() - 1;
+
+    // The image mean, per channel, within 2 %.
+    for c in 0..3 {
+        let (a, b) = (pm.mean[nb][c], reference.mean[nb][c]);
+        assert!(
+            (a - b).abs() < 0.02 * b,
+            "channel {c}: photon {a:.5} vs path {b:.5} ({:+.2} %)",
+            100.0 * (a / b - 1.0)
+        );
+    }
+
+    // Every 4x4 block (the corners and edges of the box among them) within the noise of
+    // both estimates (4 sigma) plus a bias budget of 4 % of the block's value for what
+    // density estimation is allowed to blur (the photon map's kernel is a disc of about
+    // 0.1 of the box, seen only through final gathering).
+    let mut worst = (0.0f64, 0usize, 0usize);
+    for i in 0..nb {
+        for c in 0..3 {
+            let (a, b) = (pm.mean[i][c], reference.mean[i][c]);
+            let sigma = (pm.se[i][c].powi(2) + reference.se[i][c].powi(2)).sqrt();
+            let allowed = 4.0 * sigma + 0.04 * b + 1e-4;
+            let excess = (a - b).abs() / allowed;
+            if excess > worst.0 {
+                worst = (excess, i, c);
+            }
+        }
+    }
+    let (excess, i, c) = worst;
+    eprintln!(
+        "worst block {i} (x {}, y {}) channel {c}: photon {:.4} path {:.4}, {:.2} of the tolerance",
+        i % (W / BLOCK) as usize,
+        i / (W / BLOCK) as usize,
+        pm.mean[i][c],
+        reference.mean[i][c],
+        excess
+    );
+    assert!(
+        excess <= 1.0,
+        "block {i} channel {c} is off by {excess:.2} x its tolerance"
+    );
+}
+
+/// Root-mean-square error of the blocks against the reference, relative to its mean; blocks
+/// that see the light and their neighbours are left out (their error is the pixel-coverage
+/// noise of the light's edge at few samples per pixel, the same for every photon count).
+fn block_rmse(films: &[Film]) -> f64 {
+    let s = block_stats(films);
+    let reference = reference();
+    let nb = s.mean.len() - 1;
+    let mut sum = 0.0;
+    let mut count = 0;
+    let bw = (W / BLOCK) as i64;
+    let near_light = |i: usize| {
+        let (x, y) = (i as i64 % bw, i as i64 / bw);
+        (-1..=1).any(|dy| {
+            (-1..=1).any(|dx| {
+                let (u, v) = (x + dx, y + dy);
+                (0..bw).contains(&u)
+                    && (0..bw).contains(&v)
+                    && reference.max[(v * bw + u) as usize] > 1.5
+            })
+        })
+    };
+    for i in (0..nb).filter(|&i| !near_light(i)) {
+        for c in 0..3 {
+            sum += (s.mean[i][c] - reference.mean[i][c]).powi(2);
+            count += 1;
+        }
+    }
+    let m = (0..3).map(|c| reference.mean[nb][c]).sum::<f64>() / 3.0;
+    (sum / count as f64).sqrt() / m
+}
+
+#[test]
+fn with_k_fixed_the_error_falls_as_photons_are_added() {
+    // The global map seen directly (no final gathering), k = 16: bias and noise both shrink
+    // with the photon count (a consistent estimator).
+    let mut errors = Vec::new();
+    for photons in [5_000u32, 20_000, 80_000] {
+        let mut desc = photon_desc();
+        desc.render.photon.global_photons = photons;
+        desc.render.photon.global_k = 16;
+        desc.render.photon.gather_rays = 0;
+        let films: Vec<Film> = (0..2).map(|s| render_desc(&desc, 4, 300 + s, 2)).collect();
+        errors.push((photons, block_rmse(&films)));
+    }
+    eprintln!("photons -> relative block RMSE: {errors:?}");
+    for w in errors.windows(2) {
+        assert!(w[1].1 < 0.85 * w[0].1, "the error did not fall: {errors:?}");
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Determinism and the photon picture
+
+#[test]
+fn same_seed_same_image_on_one_and_two_threads() {
+    let mut desc = common::cornell(true, 24, 16);
+    desc.render.integrator = IntegratorKind::Photon;
+    desc.render.photon.global_photons = 20_000;
+    desc.render.photon.caustic_photons = 20_000;
+    desc.render.photon.gather_rays = 4;
+    desc.render.seed = 5;
+    let scene = Scene::build(&desc);
+    let build = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| Integrator::new(&scene, IntegratorKind::Photon).unwrap())
+    };
+    let (one, two) = (build(1), build(2));
+    let (Integrator::Photon(a), Integrator::Photon(b)) = (&one, &two) else {
+        panic!("not a photon mapper");
+    };
+    for (x, y) in [
+        (a.maps().global.items(), b.maps().global.items()),
+        (a.maps().caustic.items(), b.maps().caustic.items()),
+        (a.maps().visibility.items(), b.maps().visibility.items()),
+    ] {
+        assert_eq!(x, y);
+    }
+    let image = |integrator: &Integrator, threads: usize| {
+        let mut film = Film::new(24, 16);
+        let request = RenderRequest {
+            spp: 2,
+            samples: 0..2,
+            seed: 5,
+            threads: Some(threads),
+        };
+        render(&scene, integrator, &request, &mut film, &|_| {}).unwrap();
+        film.to_rgb_f32()
+    };
+    let reference = image(&one, 1);
+    assert!(reference.iter().any(|v| *v > 0.0));
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&reference), bits(&image(&two, 2)));
+    assert_eq!(bits(&reference), bits(&image(&one, 2)));
+}
+
+#[test]
+fn the_photon_picture_shows_each_kind_in_its_colour() {
+    let mut desc = common::cornell(true, 64, 64);
+    desc.render.photon.global_photons = 20_000;
+    desc.render.photon.caustic_photons = 20_000;
+    let scene = Scene::build(&desc);
+    let maps = PhotonMaps::build(&scene, &desc.render.photon, 1);
+    let image = draw_photons(&scene, &maps, 64, 64);
+    assert_eq!(image.len(), 64 * 64 * 3);
+    let count = |rgb: [f32; 3]| image.chunks(3).filter(|p| *p == rgb).count();
+    let (white, red, cyan) = (
+        count([1.0; 3]),
+        count([1.0, 0.1, 0.1]),
+        count([0.1, 0.8, 1.0]),
+    );
+    assert!(white > 500 && red > 20 && cyan > 20, "{white} {red} {cyan}");
+    // Shadow photons lie under the spheres: the lower half of the image.
+    let red_low = image
+        .chunks(3)
+        .enumerate()
+        .filter(|(i, p)| *p == [1.0, 0.1, 0.1] && i / 64 >= 32)
+        .count();
+    assert!(red_low * 2 > red, "{red_low} of {red} red pixels low");
+}
