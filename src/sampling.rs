@@ -44,7 +44,9 @@ pub fn permute(i: u32, len: u32, key: u64) -> u32 {
         x = x.wrapping_mul((key >> 32) | 1) & mask;
         x ^= x >> half;
         if x < len as u64 {
-            return x as u32;
+            // Cycle walking alone favours small outputs for some lengths; a keyed rotation
+            // (still a bijection) makes every output equally likely over keys.
+            return ((x + mix64(key) % len as u64) % len as u64) as u32;
         }
     }
 }
@@ -191,8 +193,16 @@ pub fn uniform_sphere(u: Vec2) -> Vec3A {
 /// pdf = 1/(2 pi (1 - cos_max)).
 #[inline]
 pub fn uniform_cone(u: Vec2, cos_max: f32) -> Vec3A {
-    let cos_theta = 1.0 - u.x * (1.0 - cos_max);
-    let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
+    uniform_cone_1mc(u, 1.0 - cos_max)
+}
+
+/// [`uniform_cone`] given `1 - cos_max` directly, which keeps narrow cones precise:
+/// with x = 1 - cos(theta), sin(theta) = sqrt(x (2 - x)) does not cancel near the axis.
+#[inline]
+pub fn uniform_cone_1mc(u: Vec2, one_minus_cos_max: f32) -> Vec3A {
+    let x = u.x * one_minus_cos_max;
+    let cos_theta = 1.0 - x;
+    let sin_theta = (x * (2.0 - x)).max(0.0).sqrt();
     let phi = TAU * u.y;
     Vec3A::new(sin_theta * phi.cos(), sin_theta * phi.sin(), cos_theta)
 }
