@@ -679,7 +679,8 @@ fn gltf_cameras_lights_and_default_lighting() {
     let p = write(&dir, "bare.gltf", g.json(Some(&g.data_uri()), &bare));
     let (desc, log) = load_model_scene(&p).unwrap();
     assert!(
-        log.iter().any(|l| l.contains("no camera; framing")),
+        log.iter()
+            .any(|l| l.contains("no camera; framing it from the upper")),
         "{log:?}"
     );
     assert!(
@@ -689,7 +690,7 @@ fn gltf_cameras_lights_and_default_lighting() {
     assert!(desc.background.max_element() > 0.0);
     assert_eq!(desc.directional_lights.len(), 1);
     assert_eq!(desc.camera.look_at, Vec3::new(0.5, 0.5, 0.0));
-    assert!(desc.camera.eye.z > 1.0);
+    assert!(desc.camera.eye.z > 1.0 && desc.camera.eye.y > 1.0);
     assert_eq!(desc.render.integrator, IntegratorKind::Path);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -117,7 +117,8 @@ pub const FRAMING_FOV: f32 = 40.0;
 pub const FRAMING_SIZE: u32 = 512;
 
 /// Reads a model file into a whole scene: the model's camera when it has one (otherwise
-/// one that frames the model, looking along -z), its lights when it has any (point, spot,
+/// one that frames the model: along -z for a model with lights, from the upper front
+/// right for one without), its lights when it has any (point, spot,
 /// directional or emissive materials; otherwise a constant environment of radiance
 /// [`DEFAULT_BACKGROUND`] and a directional key light), rendered by the path tracer.
 /// Returns the scene and the lines to show the user: the model's warnings, then what was
@@ -141,26 +142,34 @@ pub fn load_model_scene(path: &Path) -> Result<(SceneDesc, Vec<String>)> {
     desc.render.spp = 64;
     let (min, max) = bounds(&desc.objects);
     let name = path.display();
+    let emissive = desc
+        .objects
+        .iter()
+        .any(|o| desc.materials[o.material as usize].is_emissive());
+    let punctual = desc.point_lights.len() + desc.spot_lights.len() + desc.directional_lights.len();
+    let lit = punctual > 0 || emissive;
     match model.camera {
         Some(c) => {
             log.push(format!("{name}: using the model's camera"));
             desc.camera = c;
         }
         None => {
-            desc.camera = framing_camera(min, max);
+            // A model with its own lights is a scene (a Cornell box): look in from the
+            // front. An unlit one is an object: a three-quarter view from above.
+            desc.camera = if lit {
+                framing_camera(min, max)
+            } else {
+                framing_camera_above(min, max)
+            };
             log.push(format!(
-                "{name}: the model has no camera; framing it from +z (eye {:?}, {} deg)",
+                "{name}: the model has no camera; framing it from {} (eye {:?}, {} deg)",
+                if lit { "+z" } else { "the upper front right" },
                 desc.camera.eye.to_array(),
                 FRAMING_FOV
             ));
         }
     }
-    let emissive = desc
-        .objects
-        .iter()
-        .any(|o| desc.materials[o.material as usize].is_emissive());
-    let punctual = desc.point_lights.len() + desc.spot_lights.len() + desc.directional_lights.len();
-    if punctual == 0 && !emissive {
+    if !lit {
         desc.background = Color::splat(DEFAULT_BACKGROUND);
         desc.directional_lights.push(DirectionalLightDesc {
             direction: DEFAULT_KEY_DIRECTION,
@@ -213,9 +222,28 @@ fn bounds(objects: &[ObjectDesc]) -> (Vec3, Vec3) {
     (min, max)
 }
 
+/// Direction from the model to the camera of [`framing_camera_above`].
+pub const FRAMING_VIEW_ABOVE: Vec3 = Vec3::new(0.55, 0.5, 1.0);
+
+/// A square camera looking at the centre of the box `min`..`max` from along
+/// [`FRAMING_VIEW_ABOVE`], far enough that the box's bounding sphere fits the view.
+pub fn framing_camera_above(min: Vec3, max: Vec3) -> CameraDesc {
+    let center = 0.5 * (min + max);
+    let radius = (0.5 * (max - min)).length().max(1e-6);
+    let distance = radius / (FRAMING_FOV.to_radians() * 0.5).sin();
+    CameraDesc {
+        eye: center + FRAMING_VIEW_ABOVE.normalize() * distance,
+        look_at: center,
+        up: Vec3::Y,
+        fov_x_degrees: FRAMING_FOV,
+        width: FRAMING_SIZE,
+        height: FRAMING_SIZE,
+        ..Default::default()
+    }
+}
+
 /// A square camera on the +z side of the box `min`..`max`, looking along -z at its centre,
-/// just far enough that the box's front face fits the view with a 5 % margin... and the
-/// whole box fits in depth.
+/// just far enough that the box's front face fits the view with a 5 % margin.
 pub fn framing_camera(min: Vec3, max: Vec3) -> CameraDesc {
     let center = 0.5 * (min + max);
     let half = (0.5 * (max - min)).max(Vec3::splat(1e-6));
