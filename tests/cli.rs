@@ -82,26 +82,25 @@ fn every_output_format_is_written_and_quiet_prints_nothing() {
 }
 
 #[test]
-fn path_integrator_renders_and_photon_is_a_clear_error() {
+fn every_integrator_renders_and_an_unknown_one_is_a_clear_error() {
     let dir = temp_dir("integrators");
-    let o = caustic(
-        &dir,
-        &[
-            "render",
-            "--integrator",
-            "path",
-            "--width",
-            "16",
-            "--height",
-            "16",
-            "--spp",
-            "1",
-        ],
-    );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let o = caustic(&dir, &["render", "--integrator", "photon", "--spp", "1"]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("not implemented yet"), "{}", stderr(&o));
+    for integrator in ["whitted", "path", "photon"] {
+        let o = caustic(
+            &dir,
+            &[
+                "render",
+                "--integrator",
+                integrator,
+                "--width",
+                "16",
+                "--height",
+                "16",
+                "--spp",
+                "1",
+            ],
+        );
+        assert!(o.status.success(), "{integrator}: {}", stderr(&o));
+    }
     let o = caustic(&dir, &["render", "--integrator", "radiosity"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(

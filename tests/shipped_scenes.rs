@@ -29,7 +29,14 @@ fn every_shipped_scene_renders_with_every_integrator() {
         let mut desc = load_scene_file(&path).unwrap_or_else(|e| panic!("{e}"));
         desc.camera.width = 12;
         desc.camera.height = 9;
-        for kind in [IntegratorKind::Whitted, IntegratorKind::Path] {
+        // Small photon maps: this checks that the scenes work, not how they look.
+        desc.render.photon.global_photons = 5_000;
+        desc.render.photon.caustic_photons = 5_000;
+        for kind in [
+            IntegratorKind::Whitted,
+            IntegratorKind::Path,
+            IntegratorKind::Photon,
+        ] {
             desc.render.integrator = kind;
             let scene = Scene::build(&desc);
             let integrator = Integrator::new(&scene, kind).unwrap();
