@@ -19,9 +19,9 @@ struct Cli {
 enum Command {
     /// Render a scene (the built-in cornell-spheres scene when none is given).
     Render(Box<cli::render::RenderArgs>),
-    /// Validate a scene and print what it holds.
+    /// Validate a scene (or model file) and print what it holds.
     Check {
-        /// The scene file.
+        /// The scene file, or a model (.obj, .gltf, .glb).
         scene: PathBuf,
     },
     /// Run the benchmark suite (BVH rays/s, integrator samples/s).

@@ -183,3 +183,29 @@ fn the_scene_file_is_never_overwritten() {
         text
     );
 }
+
+#[test]
+fn a_model_file_renders_directly_with_a_framing_camera_and_default_light() {
+    let dir = temp_dir("model");
+    std::fs::write(
+        dir.join("tri.obj"),
+        "v -1 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 -1\nf 1 2 3\nf 1 2 4\n",
+    )
+    .unwrap();
+    let o = caustic(
+        &dir,
+        &[
+            "render", "tri.obj", "--spp", "1", "--width", "8", "--height", "8", "-o", "tri.png",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(
+        err.contains("no camera") && err.contains("no lights"),
+        "{err}"
+    );
+    assert!(dir.join("tri.png").exists());
+    let o = caustic(&dir, &["check", "tri.obj"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("bytes per triangle"));
+}

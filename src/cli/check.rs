@@ -1,14 +1,14 @@
 //! `caustic check`: validate a scene and print what it holds.
 
 use caustic::Result;
-use caustic::scene::{Scene, load_scene_file};
+use caustic::scene::Scene;
 use std::path::Path;
 use std::time::Instant;
 
 /// Loads, validates and builds the scene, then prints a summary on stdout.
 pub fn run(path: &Path) -> Result<()> {
     let start = Instant::now();
-    let desc = load_scene_file(path)?;
+    let desc = super::input::load(path, false)?;
     let load = start.elapsed();
     let start = Instant::now();
     let scene = Scene::build(&desc);
@@ -36,11 +36,24 @@ pub fn run(path: &Path) -> Result<()> {
         desc.render.seed
     );
     println!("  objects    {}", s.objects);
-    println!("  triangles  {}", s.triangles);
+    let memory = scene.memory_bytes();
+    println!(
+        "  triangles  {}{}",
+        s.triangles,
+        if s.triangles > 0 {
+            format!(
+                " ({:.1} MiB in memory, {:.0} bytes per triangle)",
+                memory as f64 / (1u64 << 20) as f64,
+                memory as f64 / s.triangles as f64
+            )
+        } else {
+            String::new()
+        }
+    );
     println!("  spheres    {}", s.spheres);
     println!(
-        "  lights     {} emissive primitives, {} point lights",
-        s.area_lights, s.point_lights
+        "  lights     {} emissive primitives, {} point, {} spot, {} directional",
+        s.area_lights, s.point_lights, s.spot_lights, s.directional_lights
     );
     let names: Vec<&str> = desc.materials.iter().map(|m| m.name.as_str()).collect();
     println!("  materials  {} ({})", s.materials, names.join(", "));

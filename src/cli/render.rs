@@ -8,7 +8,7 @@ use caustic::film::Film;
 use caustic::image_io::{PngOptions, ToneMap};
 use caustic::integrator::Integrator;
 use caustic::render::{Part, PassJob, RenderReport, pass_schedule, render_pass, thread_pool};
-use caustic::scene::{IntegratorKind, Scene, SceneDesc, builtin, load_scene_file};
+use caustic::scene::{IntegratorKind, Scene, SceneDesc, builtin};
 use caustic::{Diagnostic, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -27,7 +27,8 @@ const EXIT_SIGTERM: u8 = 143;
 /// Arguments of `caustic render`.
 #[derive(Args)]
 pub struct RenderArgs {
-    /// Scene file (TOML). Without one, renders the built-in cornell-spheres scene.
+    /// Scene file (TOML) or model (.obj, .gltf, .glb). Without one, renders the built-in
+    /// cornell-spheres scene.
     scene: Option<PathBuf>,
     /// Output file; the extension picks the format: .png, .exr, .hdr, .pfm, or .cstate
     /// (the render state, for --resume and merge). May be repeated. Default caustic.png.
@@ -129,7 +130,7 @@ fn scene_desc(args: &RenderArgs, stored: Option<&StateHeader>) -> Result<(SceneD
                 .unwrap_or_else(|_| path.clone())
                 .display()
                 .to_string();
-            (load_scene_file(path)?, name)
+            (super::input::load(path, args.quiet)?, name)
         }
         None => (builtin::cornell_spheres(), BUILT_IN.to_string()),
     };

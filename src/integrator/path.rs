@@ -192,7 +192,7 @@ impl PathTracer {
             } else {
                 power_heuristic(p_light, bsdf.pdf(wo, ls.wi, hit.ns, hit.front_face))
             };
-            sum += f * ls.radiance * (cos.abs() * weight / p_light);
+            sum += f * scene.light_sample_radiance(index, &ls) * (cos.abs() * weight / p_light);
         }
         sum / self.shadow_rays as f32
     }
