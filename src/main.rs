@@ -24,6 +24,8 @@ enum Command {
         /// The scene file, or a model (.obj, .gltf, .glb).
         scene: PathBuf,
     },
+    /// Draw the stored photons over the scene (the report's figure 15).
+    Photons(cli::photons::PhotonsArgs),
     /// Run the benchmark suite (BVH rays/s, integrator samples/s).
     Bench(cli::bench::BenchArgs),
     /// Combine the parts of a split render (`render --part I/N -o part.cstate`).
@@ -37,6 +39,7 @@ fn main() -> ExitCode {
         Command::Check { scene } => cli::check::run(&scene).map(|()| 0),
         Command::Merge(args) => cli::merge::run(&args).map(|()| 0),
         Command::Bench(args) => cli::bench::run(&args).map(|()| 0),
+        Command::Photons(args) => cli::photons::run(&args).map(|()| 0),
     };
     match result {
         Ok(code) => ExitCode::from(code),

@@ -209,3 +209,30 @@ fn a_model_file_renders_directly_with_a_framing_camera_and_default_light() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(String::from_utf8_lossy(&o.stdout).contains("bytes per triangle"));
 }
+
+#[test]
+fn photons_draws_the_photon_maps() {
+    let dir = temp_dir("photons");
+    let o = caustic(
+        &dir,
+        &[
+            "photons",
+            "--photons",
+            "2000",
+            "--shadow-photons",
+            "-o",
+            "p.png",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (w, h, rgb) = caustic::image_io::read_image(&dir.join("p.png")).unwrap();
+    assert_eq!((w, h), (256, 256));
+    let lit = rgb.chunks(3).filter(|p| p.iter().any(|&c| c > 0.5)).count();
+    assert!(lit > 500, "only {lit} photon pixels");
+    // Shadow photons are drawn red: some pixels are red and not white.
+    let red = rgb
+        .chunks(3)
+        .filter(|p| p[0] > 0.5 && p[1] < 0.1 && p[2] < 0.1)
+        .count();
+    assert!(red > 10, "no shadow photons drawn");
+}

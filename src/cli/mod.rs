@@ -5,5 +5,6 @@ pub mod check;
 pub mod input;
 pub mod merge;
 pub mod output;
+pub mod photons;
 pub mod render;
 pub mod time;
