@@ -8,6 +8,7 @@
 use crate::film::Film;
 use crate::image_io::atomic_write;
 use crate::scene::SceneDesc;
+use crate::scene::file::{MAX_IMAGE_SIDE, read_input_file};
 use crate::{Diagnostic, Result};
 use serde::{Deserialize, Serialize};
 use std::io::Write;
@@ -130,12 +131,27 @@ pub fn write_state(path: &Path, state: &RenderState) -> Result<()> {
     })
 }
 
-/// Reads a render state, with a diagnostic naming the file for anything wrong in it.
+/// The most parts a render may be split into (as `--part I/N` allows).
+pub const MAX_PARTS: u32 = 65536;
+
+/// Reads a render state, with a diagnostic naming the file for anything wrong in it (and
+/// the line and column, for the text lines at its start).
+///
+/// Nothing in the file is trusted: the sizes and part numbers are checked before anything
+/// is allocated for them, and pixels that are not finite and non-negative are refused, so
+/// that they never reach an output.
 pub fn read_state(path: &Path) -> Result<RenderState> {
     let bad =
         |what: &str| Diagnostic::whole_file(path, format!("not a caustic render state: {what}"));
-    let bytes = std::fs::read(path)
+    let bytes = read_input_file(path)
         .map_err(|e| Diagnostic::whole_file(path, format!("cannot read the render state: {e}")))?;
+    // The two text lines before the header, for line and column numbers.
+    let at_line = |line: usize, what: &str| {
+        let mut d = bad(what);
+        d.line = line;
+        d.column = 1;
+        d
+    };
     let mut rest = bytes.as_slice();
     let mut line = || -> Option<&[u8]> {
         let end = rest.iter().position(|&b| b == b'\n')?;
@@ -144,28 +160,136 @@ pub fn read_state(path: &Path) -> Result<RenderState> {
         Some(l)
     };
     if line() != Some(MAGIC.as_bytes()) {
-        return Err(bad("it does not start with the caustic-render-state line").into());
+        let what = format!("it does not start with the line `{MAGIC}`");
+        return Err(at_line(1, &what).into());
     }
     let len: usize = line()
         .and_then(|l| std::str::from_utf8(l).ok()?.trim().parse().ok())
-        .ok_or_else(|| bad("the header length is missing"))?;
+        .ok_or_else(|| at_line(2, "the second line must be the header length in bytes"))?;
     if len > rest.len() {
-        return Err(bad("it is truncated").into());
+        let what = format!(
+            "it is truncated: the header is said to be {len} bytes long, but only {} bytes follow",
+            rest.len()
+        );
+        return Err(at_line(2, &what).into());
     }
     let (header_bytes, data) = rest.split_at(len);
-    let text = std::str::from_utf8(header_bytes).map_err(|_| bad("the header is not UTF-8"))?;
-    let header: StateHeader =
-        toml::from_str(text).map_err(|e| bad(&format!("bad header: {}", e.message())))?;
-    if header.part_count == 0 || header.part_index >= header.part_count {
-        return Err(bad("its part number is out of range").into());
+    let text = std::str::from_utf8(header_bytes).map_err(|e| {
+        let valid = std::str::from_utf8(&header_bytes[..e.valid_up_to()]).unwrap_or_default();
+        let mut d = Diagnostic::at_offset(path, valid, valid.len(), "");
+        d.line += 2;
+        d.source_line = None;
+        d.message = "not a caustic render state: the header is not UTF-8".into();
+        d
+    })?;
+    // A problem in the header, at `offset` of its text (or at the line of `key`).
+    let in_header = |offset: Option<usize>, what: String| -> Diagnostic {
+        let Some(offset) = offset else {
+            return bad(&what);
+        };
+        let mut d = Diagnostic::at_offset(path, text, offset, "");
+        d.line += 2;
+        d.message = format!("not a caustic render state: {what}");
+        d
+    };
+    let key_at = |key: &str| -> Option<usize> {
+        let mut start = 0;
+        for l in text.split_inclusive('\n') {
+            let trimmed = l.trim_start();
+            if let Some(after) = trimmed.strip_prefix(key)
+                && after.trim_start().starts_with('=')
+            {
+                let value = after.trim_start()[1..].trim_start();
+                return Some(start + l.len() - value.len());
+            }
+            start += l.len();
+        }
+        None
+    };
+    let header: StateHeader = toml::from_str(text).map_err(|e| {
+        let what = format!("bad header: {}", e.message().trim());
+        in_header(e.span().map(|s| s.start), what)
+    })?;
+    let h = &header;
+    let check = |ok: bool, key: &str, what: String| -> Result<()> {
+        if ok {
+            Ok(())
+        } else {
+            Err(in_header(key_at(key), what).into())
+        }
+    };
+    for (key, n) in [("width", h.width), ("height", h.height)] {
+        check(
+            (1..=MAX_IMAGE_SIDE).contains(&n),
+            key,
+            format!("its image {key} {n} is out of range (1 to {MAX_IMAGE_SIDE})"),
+        )?;
     }
+    check(
+        h.part_count >= 1 && h.part_count <= MAX_PARTS,
+        "part_count",
+        format!(
+            "its part count {} is out of range (1 to {MAX_PARTS})",
+            h.part_count
+        ),
+    )?;
+    check(
+        h.part_index < h.part_count,
+        "part_index",
+        format!(
+            "its part number is out of range (part_index {} of part_count {})",
+            h.part_index, h.part_count
+        ),
+    )?;
+    check(h.spp >= 1, "spp", "its spp is 0".into())?;
+    check(
+        h.samples_done <= h.spp,
+        "samples_done",
+        format!(
+            "it has more samples done ({}) than the render takes ({} spp)",
+            h.samples_done, h.spp
+        ),
+    )?;
+    check(
+        h.seconds.is_finite() && h.seconds >= 0.0,
+        "seconds",
+        format!(
+            "its render time {} s is not a finite number >= 0",
+            h.seconds
+        ),
+    )?;
+    check(
+        h.exposure.is_finite(),
+        "exposure",
+        format!("its exposure {} is not a finite number", h.exposure),
+    )?;
     let film = Film::read_raw(header.width, header.height, data).ok_or_else(|| {
         bad(&format!(
-            "it is truncated or has extra bytes ({} bytes of pixels for {}x{})",
+            "it is truncated or has extra bytes ({} bytes of pixels for {}x{}, which take {})",
             data.len(),
             header.width,
-            header.height
+            header.height,
+            Film::raw_len(header.width, header.height)
         ))
     })?;
+    // Each pixel is 3 f64 sums and a u64 count; its mean must be a finite, non-negative f32.
+    let pixel_data = &data[..data.len() - 8];
+    for (i, p) in pixel_data.chunks_exact(32).enumerate() {
+        let word = |k: usize| u64::from_le_bytes(p[k * 8..k * 8 + 8].try_into().unwrap_or([0; 8]));
+        let count = word(3).max(1) as f64;
+        let sums = [0, 1, 2].map(|k| f64::from_bits(word(k)));
+        if !sums
+            .iter()
+            .all(|s| *s >= 0.0 && ((s / count) as f32).is_finite())
+        {
+            let (x, y) = (i % header.width as usize, i / header.width as usize);
+            return Err(bad(&format!(
+                "pixel ({x}, {y}) holds {sums:?} over {} samples, which is not a finite, \
+                 non-negative colour",
+                word(3)
+            ))
+            .into());
+        }
+    }
     Ok(RenderState { header, film })
 }

@@ -119,7 +119,9 @@ impl ImageData {
 
     /// Reads and decodes an image file.
     pub fn load(path: &Path) -> Result<Self, String> {
-        let bytes = std::fs::read(path).map_err(|e| format!("cannot read it: {e}"))?;
+        // Regular files only: a device such as /dev/zero would be read until memory ran out.
+        let bytes = crate::scene::file::read_input_file(path)
+            .map_err(|e| format!("cannot read it: {e}"))?;
         Self::decode(&bytes, path.display().to_string())
     }
 

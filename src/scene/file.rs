@@ -54,10 +54,22 @@ pub const MAX_GATHER_RAYS: u32 = 4096;
 /// The largest `[photon] max_depth`.
 pub const MAX_PHOTON_DEPTH: u32 = 1000;
 
+/// Reads a whole input file (a scene, a model, a render state). Only regular files (and
+/// directories, which fail with the usual error) are opened: a device such as `/dev/zero`
+/// never ends and a FIFO may block forever, so they are refused.
+pub fn read_input_file(path: &Path) -> std::io::Result<Vec<u8>> {
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() && !meta.is_dir() {
+        let msg = "not a regular file (a device, pipe or socket cannot be read as one)";
+        return Err(std::io::Error::new(std::io::ErrorKind::InvalidInput, msg));
+    }
+    std::fs::read(path)
+}
+
 /// Reads and parses the scene file at `path`. An unreadable, non-UTF-8 or empty file is an
 /// [`Error::Input`] like any other problem in it.
 pub fn load_scene_file(path: &Path) -> Result<SceneDesc> {
-    let bytes = std::fs::read(path)
+    let bytes = read_input_file(path)
         .map_err(|e| Diagnostic::whole_file(path, format!("cannot read the scene file: {e}")))?;
     let text = std::str::from_utf8(&bytes).map_err(|e| {
         let at = e.valid_up_to();

@@ -26,6 +26,7 @@ use std::sync::Arc;
 
 use crate::material::{Bsdf, Material};
 use crate::scene::desc::MeshDesc;
+use crate::scene::file::read_input_file;
 use crate::texture::{AlphaMask, ImageData, MaterialTextures, Texture, Wrap};
 use crate::{Color, Diagnostic, Error, Result, Vec2, Vec3};
 
@@ -93,7 +94,7 @@ pub fn load_obj(path: &Path, load_materials: bool) -> Result<ObjData> {
 
 /// Reads and parses the OBJ file at `path` with `options`.
 pub fn load_obj_with(path: &Path, options: &ObjOptions) -> Result<ObjData> {
-    let bytes = std::fs::read(path)
+    let bytes = read_input_file(path)
         .map_err(|e| Diagnostic::whole_file(path, format!("cannot read the OBJ file: {e}")))?;
     parse_obj_with(&bytes, path, options)
 }
@@ -247,10 +248,12 @@ pub fn parse_obj_with(bytes: &[u8], path: &Path, options: &ObjOptions) -> Result
 
 fn utf8<'a>(bytes: &'a [u8], path: &Path, what: &str) -> Result<&'a str> {
     std::str::from_utf8(bytes).map_err(|e| {
-        let valid = &bytes[..e.valid_up_to()];
-        let line = valid.iter().filter(|&&b| b == b'\n').count() + 1;
-        let mut d = Diagnostic::whole_file(path, format!("the {what} file is not UTF-8 text"));
-        d.line = line;
+        // The line and column of the first bad byte; the line itself cannot be shown.
+        let at = e.valid_up_to();
+        let valid = std::str::from_utf8(&bytes[..at]).unwrap_or_default();
+        let msg = format!("the {what} file is not UTF-8 text");
+        let mut d = Diagnostic::at_offset(path, valid, at, msg);
+        d.source_line = None;
         d.into()
     })
 }
@@ -537,7 +540,7 @@ fn load_mtl_libs(
     let mut materials = Vec::new();
     let mut infos = Vec::new();
     for file in files {
-        let bytes = std::fs::read(&file).map_err(|e| {
+        let bytes = read_input_file(&file).map_err(|e| {
             let msg = format!("cannot read the MTL file {}: {e}", file.display());
             Diagnostic::at_offset(obj_path, obj_text, *at, msg)
         })?;

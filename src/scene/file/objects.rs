@@ -190,7 +190,7 @@ impl<'a> Parser<'a> {
             Some(hit.1)
         };
         let resolved = self.file.parent().unwrap_or(Path::new("")).join(file);
-        let bytes = std::fs::read(&resolved).map_err(|e| {
+        let bytes = super::read_input_file(&resolved).map_err(|e| {
             let msg = format!(
                 "{p}.file: cannot read the mesh \"{file}\" ({}): {e}",
                 resolved.display()
