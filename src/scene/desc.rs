@@ -149,7 +149,7 @@ impl Default for PhotonSettings {
             caustic_k: 64,
             global_radius: None,
             caustic_radius: None,
-            gather_rays: 16,
+            gather_rays: 8,
             filter: PhotonFilter::Cone,
             shadow_rays: 1,
             shadow_photons: false,

@@ -127,7 +127,12 @@ pub fn irradiance(
     (sum / (PI * r2), r2.sqrt())
 }
 
-/// The precomputed irradiance point nearest to `p` on the surface of normal `n`.
+/// An irradiance lookup may return a point this many times farther than the nearest (it
+/// is still one of the nearest few; the search visits about half as many nodes).
+pub const NEAREST_SLACK: f32 = 2.0;
+
+/// A precomputed irradiance point near `p` on the surface of normal `n` (the nearest, to
+/// within [`NEAREST_SLACK`]).
 #[inline]
 pub fn lookup_irradiance(
     points: &KdTree<IrradiancePoint>,
@@ -135,7 +140,7 @@ pub fn lookup_irradiance(
     n: Vec3A,
     max_radius2: f32,
 ) -> Option<&IrradiancePoint> {
-    let (i, _) = points.nearest(p.into(), max_radius2, |ip, d2| {
+    let (i, _) = points.nearest_approx(p.into(), max_radius2, NEAREST_SLACK, |ip, d2| {
         disc_key(Vec3A::from(ip.position), ip.normal(), p, n, d2)
     })?;
     Some(&points.items()[i])

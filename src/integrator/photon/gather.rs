@@ -200,8 +200,6 @@ impl PhotonMapper {
         let Some(bs) = bsdf.sample(wo, x.ns, x.front_face, u_lobe, Vec2::new(ux, uy)) else {
             return Color::ZERO;
         };
-        let n_light = self.settings.shadow_rays.max(1) as f32;
-        let n_gather = self.settings.gather_rays as f32;
         let mut beta = bs.weight;
         let mut ray = spawn_ray(x.p, x.p_error, x.n, bs.wi);
         let mut through_delta = bs.delta;
@@ -220,7 +218,7 @@ impl PhotonMapper {
                 if !through_delta {
                     // Direct light found by the BSDF sample, weighted against light samples.
                     let p_light = light_pdf(scene, x.p, &y);
-                    let w = power_heuristic(n_gather * bs.pdf, n_light * p_light);
+                    let w = power_heuristic(bs.pdf, p_light);
                     l += beta * le * w;
                 } else if self.maps().caustic.is_empty() {
                     // No caustic map: caustics come from the gather rays.
@@ -437,12 +435,11 @@ impl PhotonMapper {
             return Color::ZERO;
         }
         let p_light = pmf * ls.pdf;
-        let n_light = self.settings.shadow_rays.max(1) as f32;
         let weight = if light.is_delta() || n_gather == 0 {
             1.0
         } else {
             let p_bsdf = bsdf.pdf(wo, ls.wi, x.ns, x.front_face);
-            power_heuristic(n_light * p_light, n_gather as f32 * p_bsdf)
+            power_heuristic(p_light, p_bsdf)
         };
         f * ls.radiance * (cos.abs() * weight / p_light)
     }

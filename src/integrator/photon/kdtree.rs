@@ -85,9 +85,27 @@ impl<T: KdPoint> KdTree<T> {
     where
         F: Fn(&T, f32) -> Option<f32>,
     {
+        self.nearest_approx(q, max_dist2, 1.0, key)
+    }
+
+    /// Like [`KdTree::nearest`], but a subtree is skipped unless it could hold an item
+    /// `slack` times nearer than the best found so far: the item returned is at most
+    /// `slack` times farther than the nearest (`slack = 1` is exact).
+    #[inline]
+    pub fn nearest_approx<F>(
+        &self,
+        q: [f32; 3],
+        max_dist2: f32,
+        slack: f32,
+        key: F,
+    ) -> Option<(usize, f32)>
+    where
+        F: Fn(&T, f32) -> Option<f32>,
+    {
         let mut best = (usize::MAX, max_dist2);
+        let shrink2 = 1.0 / (slack * slack).max(1.0);
         if !self.items.is_empty() {
-            self.search_nearest(0, self.items.len(), q, &mut best, &key);
+            self.search_nearest(0, self.items.len(), q, &mut best, shrink2, &key);
         }
         (best.0 != usize::MAX).then_some(best)
     }
@@ -139,6 +157,7 @@ impl<T: KdPoint> KdTree<T> {
         hi: usize,
         q: [f32; 3],
         best: &mut (usize, f32),
+        shrink2: f32,
         accept: &F,
     ) where
         F: Fn(&T, f32) -> Option<f32>,
@@ -164,7 +183,7 @@ impl<T: KdPoint> KdTree<T> {
         } else {
             ((m + 1, hi), (lo, m))
         };
-        self.search_nearest(near.0, near.1, q, best, accept);
+        self.search_nearest(near.0, near.1, q, best, shrink2, accept);
         let d2 = dist2(node.position(), q);
         if d2 < best.1
             && let Some(k) = accept(node, d2)
@@ -172,8 +191,8 @@ impl<T: KdPoint> KdTree<T> {
         {
             *best = (m, k);
         }
-        if diff * diff < best.1 {
-            self.search_nearest(far.0, far.1, q, best, accept);
+        if diff * diff < best.1 * shrink2 {
+            self.search_nearest(far.0, far.1, q, best, shrink2, accept);
         }
     }
 }
