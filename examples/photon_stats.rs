@@ -1,7 +1,9 @@
-//! Builds the photon maps of a scene file and prints their sizes and timings:
-//! `cargo run --release --example photon_stats -- scenes/cornell-spheres.toml`.
+//! Builds the photon maps of a scene file and prints their sizes and timings; with a second
+//! argument, also draws the stored photons there (the report's figure 15):
+//! `cargo run --release --example photon_stats -- scenes/cornell-spheres.toml [photons.png]`.
 
-use caustic::integrator::photon::PhotonMaps;
+use caustic::image_io::{PngOptions, write_image};
+use caustic::integrator::photon::{PhotonMaps, draw_photons};
 use caustic::scene::{Scene, load_scene_file};
 use std::time::Instant;
 
@@ -48,4 +50,13 @@ fn main() {
         maps.global_radius,
         maps.caustic_radius
     );
+    if let Some(out) = std::env::args().nth(2) {
+        let (w, h) = (scene.camera.width(), scene.camera.height());
+        let image = draw_photons(&scene, &maps, w, h);
+        if let Err(e) = write_image(out.as_ref(), w, h, &image, &PngOptions::default()) {
+            eprintln!("{e}");
+            std::process::exit(1);
+        }
+        println!("  drew the photons to {out}");
+    }
 }

@@ -5,8 +5,9 @@
 //! split by the last bounce of light before `x` (Jensen 1996), each path counted once:
 //!
 //! - **direct** light `L -> x`: light sampling with `shadow_rays` shadow rays, combined by
-//!   multiple importance sampling with the gather rays that hit a light (power heuristic
-//!   with sample counts);
+//!   multiple importance sampling with the gather rays that hit a light (the power
+//!   heuristic of one sample per strategy: weights that grew with the gather count would
+//!   hand the direct light to the gather rays, which rarely hit a small light);
 //! - **caustics** `L -> specular+ -> x`: the caustic map's radiance estimate at `x` (gather
 //!   rays ignore emission reached through a specular chain);
 //! - **indirect** light `L -> ... -> y -> (specular*) -> x`, `y` non-delta: final gathering,
