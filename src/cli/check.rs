@@ -2,11 +2,21 @@
 
 use caustic::Result;
 use caustic::scene::Scene;
+use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::Path;
+
+/// `writeln!` into a String (which cannot fail).
+macro_rules! outln {
+    ($out:expr, $($arg:tt)*) => {
+        writeln!($out, $($arg)*).expect("writing to a String")
+    };
+}
 use std::time::Instant;
 
 /// Loads, validates and builds the scene, then prints a summary on stdout.
 pub fn run(path: &Path) -> Result<()> {
+    let mut out = String::new();
     let start = Instant::now();
     let desc = super::input::load(path, false)?;
     let load = start.elapsed();
@@ -15,8 +25,9 @@ pub fn run(path: &Path) -> Result<()> {
     let build = start.elapsed();
     let s = scene.stats();
     let c = &desc.camera;
-    println!("{}: ok", path.display());
-    println!(
+    outln!(out, "{}: ok", path.display());
+    outln!(
+        out,
         "  camera     eye {:?} look_at {:?} fov {} deg, {}x{}{}",
         c.eye.to_array(),
         c.look_at.to_array(),
@@ -29,15 +40,17 @@ pub fn run(path: &Path) -> Result<()> {
             String::new()
         }
     );
-    println!(
+    outln!(
+        out,
         "  render     {} at {} spp, seed {}",
         desc.render.integrator.name(),
         desc.render.spp,
         desc.render.seed
     );
-    println!("  objects    {}", s.objects);
+    outln!(out, "  objects    {}", s.objects);
     let memory = scene.memory_bytes();
-    println!(
+    outln!(
+        out,
         "  triangles  {}{}",
         s.triangles,
         if s.triangles > 0 {
@@ -50,26 +63,39 @@ pub fn run(path: &Path) -> Result<()> {
             String::new()
         }
     );
-    println!("  spheres    {}", s.spheres);
-    println!(
+    outln!(out, "  spheres    {}", s.spheres);
+    outln!(
+        out,
         "  lights     {} emissive primitives, {} point, {} spot, {} directional",
-        s.area_lights, s.point_lights, s.spot_lights, s.directional_lights
+        s.area_lights,
+        s.point_lights,
+        s.spot_lights,
+        s.directional_lights
     );
     let names: Vec<&str> = desc.materials.iter().map(|m| m.name.as_str()).collect();
-    println!("  materials  {} ({})", s.materials, names.join(", "));
+    outln!(out, "  materials  {} ({})", s.materials, names.join(", "));
     if s.bounds.is_empty() {
-        println!("  bounds     empty");
+        outln!(out, "  bounds     empty");
     } else {
-        println!(
+        outln!(
+            out,
             "  bounds     {:?} to {:?}",
             s.bounds.min.to_array(),
             s.bounds.max.to_array()
         );
     }
-    println!(
+    outln!(
+        out,
         "  time       load {:.3} s, BVH build {:.3} s",
         load.as_secs_f64(),
         build.as_secs_f64()
     );
-    Ok(())
+    match std::io::stdout().write_all(out.as_bytes()) {
+        // A reader that stopped early (`| head`) is not an error.
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(caustic::Error::Output {
+            path: "<stdout>".into(),
+            source: e,
+        }),
+        _ => Ok(()),
+    }
 }

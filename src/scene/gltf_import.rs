@@ -48,7 +48,7 @@ pub fn phong_exponent(roughness: f32) -> f32 {
 
 /// Reads a `.gltf` or `.glb` file.
 pub fn load_gltf(path: &Path) -> Result<Model> {
-    let bytes = std::fs::read(path)
+    let bytes = crate::scene::file::read_input_file(path)
         .map_err(|e| Diagnostic::whole_file(path, format!("cannot read the glTF file: {e}")))?;
     parse_gltf(&bytes, path)
 }
@@ -870,7 +870,8 @@ fn read_uri(uri: &str, dir: &Path) -> std::result::Result<Vec<u8>, String> {
     let decoded = percent_decode(uri);
     let name = String::from_utf8_lossy(&decoded).into_owned();
     let file = dir.join(name);
-    std::fs::read(&file).map_err(|e| format!("cannot read {}: {e}", file.display()))
+    crate::scene::file::read_input_file(&file)
+        .map_err(|e| format!("cannot read {}: {e}", file.display()))
 }
 
 fn percent_decode(s: &str) -> Vec<u8> {
