@@ -551,3 +551,91 @@ fn the_photon_picture_shows_each_kind_in_its_colour() {
         .count();
     assert!(red_low * 2 > red, "{red_low} of {red} red pixels low");
 }
+
+// ---------------------------------------------------------------------------------------
+// The [photon] table of scene files
+
+const CAMERA: &str = "
+[camera]
+eye = [0, 1, 3]
+look_at = [0, 1, 0]
+fov = 40
+width = 16
+height = 16
+";
+
+fn parse(photon: &str) -> caustic::Result<SceneDesc> {
+    let text = format!("{CAMERA}\n[photon]\n{photon}\n");
+    caustic::scene::parse_scene_str(&text, std::path::Path::new("test.toml"))
+}
+
+fn error_of(photon: &str) -> (usize, String) {
+    match parse(photon) {
+        Err(caustic::Error::Input(d)) => (d.line, d.message),
+        other => panic!("expected an input error for {photon:?}, got {other:?}"),
+    }
+}
+
+#[test]
+fn the_photon_table_is_read_and_checked() {
+    use caustic::scene::{PhotonFilter, PhotonSettings};
+    let defaults = parse("").unwrap().render.photon;
+    assert_eq!(defaults, PhotonSettings::default());
+    let s = parse(
+        "global_photons = 1000\ncaustic_photons = 0\nglobal_k = 10\ncaustic_k = 20\n\
+         global_radius = 0.5\ncaustic_radius = 0.1\ngather_rays = 0\nfilter = \"gaussian\"\n\
+         shadow_rays = 4\nshadow_photons = true\nmax_depth = 3",
+    )
+    .unwrap()
+    .render
+    .photon;
+    assert_eq!(
+        s,
+        PhotonSettings {
+            global_photons: 1000,
+            caustic_photons: 0,
+            global_k: 10,
+            caustic_k: 20,
+            global_radius: Some(0.5),
+            caustic_radius: Some(0.1),
+            gather_rays: 0,
+            filter: PhotonFilter::Gaussian,
+            shadow_rays: 4,
+            shadow_photons: true,
+            max_depth: 3,
+        }
+    );
+    // The [photon] table is on line 9 of the text, its key on line 10.
+    for (bad, needle) in [
+        ("photons = 5", "unknown field `photons`"),
+        (
+            "global_k = 0",
+            "photon.global_k must be a whole number from 1 to 4096, found 0",
+        ),
+        (
+            "caustic_radius = -1",
+            "photon.caustic_radius must be > 0, found -1",
+        ),
+        (
+            "global_radius = 0",
+            "photon.global_radius must be > 0, found 0",
+        ),
+        (
+            "filter = \"tent\"",
+            "photon.filter: unknown filter \"tent\"; expected one of \"box\", \"cone\", \"gaussian\"",
+        ),
+        ("gather_rays = 1.5", "expected a whole number"),
+        ("shadow_photons = 1", "invalid type"),
+        (
+            "global_photons = 100000001",
+            "photon.global_photons must be a whole number from 0 to 100000000",
+        ),
+    ] {
+        let (line, message) = error_of(bad);
+        assert!(message.contains(needle), "{bad}: {message}");
+        assert!(
+            line == 10 || (line == 9 && needle.starts_with("unknown")),
+            "{bad}: line {line}"
+        );
+    }
+}
