@@ -132,7 +132,9 @@ impl Accel {
     }
 
     fn obvhs_ray(ray: &Ray) -> obvhs::ray::Ray {
-        obvhs::ray::Ray::new(ray.origin, ray.dir, 0.0, ray.t_max)
+        // A direction component of -0.0 makes obvhs's traversal miss everything (its inverse
+        // is -inf); adding +0.0 turns it into +0.0 and changes nothing else.
+        obvhs::ray::Ray::new(ray.origin, ray.dir + Vec3A::ZERO, 0.0, ray.t_max)
     }
 
     /// The nearest hit in `(0, ray.t_max)`.
