@@ -639,3 +639,25 @@ fn the_photon_table_is_read_and_checked() {
         );
     }
 }
+
+/// The coverage probes of the estimates cast rays straight along the normal, whose other
+/// components are -0.0 as often as +0.0: the BVH must not miss them.
+#[test]
+fn rays_with_negative_zero_components_hit() {
+    use caustic::geometry::Ray;
+    let scene = Scene::build(&common::cornell(false, 8, 8));
+    for d in [
+        [-0.0f32, -0.003, -0.0],
+        [0.0, -0.003, -0.0],
+        [-0.0, -0.003, 0.0],
+        [0.0, -0.003, 0.0],
+    ] {
+        let ray = Ray {
+            origin: Vec3A::new(0.01, 0.003, 0.02),
+            dir: d.into(),
+            t_max: 2.0,
+        };
+        assert_eq!(scene.intersect(&ray).map(|h| h.t), Some(1.0), "{d:?}");
+        assert!(scene.occluded(&ray), "{d:?}");
+    }
+}

@@ -9,15 +9,17 @@
 //! surface, are not gathered), and photons are ranked by a distance that stretches the
 //! normal direction by [`PLANE_STRETCH`], so that the photons found lie in a flat
 //! ellipsoid, within `r / PLANE_STRETCH` of the tangent plane. Their projections lie in the
-//! disc of radius `r`, whose area is the estimate's denominator.
+//! disc of radius `r`, whose area on the surface ([`coverage`]) is the estimate's
+//! denominator.
 
 use super::kdtree::{KdTree, KnnHeap};
 use super::store::{IrradiancePoint, Photon};
 use crate::Color;
+use crate::geometry::{Frame, Ray};
 use crate::material::Bsdf;
-use crate::scene::PhotonFilter;
+use crate::scene::{PhotonFilter, Scene};
 use glam::Vec3A;
-use std::f32::consts::PI;
+use std::f32::consts::{PI, TAU};
 
 /// Smallest cosine between a photon's normal and the query's.
 pub const NORMAL_AGREEMENT: f32 = 0.9;
@@ -80,12 +82,15 @@ pub struct Query<'a> {
 }
 
 /// Radiance leaving `q` towards `q.wo` by the photons of `map` (the heap's capacity is k).
+/// With `scene`, the area of a full disc is corrected where the surface ends
+/// ([`coverage`]).
 pub fn radiance(
     map: &KdTree<Photon>,
     heap: &mut KnnHeap,
     q: &Query,
     max_radius2: f32,
     filter: PhotonFilter,
+    scene: Option<&Scene>,
 ) -> Color {
     map.knn(q.p.into(), max_radius2, heap, |ph, d2| {
         disc_key(ph.pos(), ph.normal(), q.p, q.n, d2)
@@ -100,12 +105,21 @@ pub fn radiance(
         let f = q.bsdf.eval(q.wo, ph.wi(), q.ns, q.front_face);
         sum += f * ph.power() * filter_weight(filter, d2, r2);
     }
-    sum / (PI * r2 * filter_norm(filter))
+    // Only full discs are corrected: a sparse region (fewer than k photons within the
+    // largest radius) is dim, and its empty sectors would each cost two probe rays.
+    let share = match scene {
+        Some(s) if heap.is_full() => coverage(s, map, heap, q.p, q.n, r2),
+        _ => 1.0,
+    };
+    let area = PI * r2 * share;
+    sum / (area * filter_norm(filter))
 }
 
 /// Irradiance at the point `p` of normal `n` by the photons of `map`: the sum of their
-/// powers over the disc's area. Also the disc's radius.
+/// powers over the area of the disc that lies on the surface ([`coverage`]). Also the
+/// disc's radius.
 pub fn irradiance(
+    scene: &Scene,
     map: &KdTree<Photon>,
     heap: &mut KnnHeap,
     p: Vec3A,
@@ -124,7 +138,73 @@ pub fn irradiance(
         .iter()
         .map(|&(_, i)| map.items()[i as usize].power())
         .sum();
-    (sum / (PI * r2), r2.sqrt())
+    let area = PI * r2 * coverage(scene, map, heap, p, n, r2);
+    (sum / area, r2.sqrt())
+}
+
+/// Angular sectors of the disc tested by [`coverage`].
+pub const SECTORS: u32 = 8;
+
+/// The share of the search disc about `p` (normal `n`, squared radius `r2`) that lies on the
+/// surface, in eighths: near a wall corner or the edge of a surface half the disc holds no
+/// photons because there is no surface there, and dividing by the whole disc's area would
+/// darken the edge by up to half (the report's figure 16). A sector counts if one of the
+/// found photons lies in it (in the outer ring, `r/2 .. r`, where an interior sector holds
+/// about 6 of 64 photons); an empty sector is probed with two short rays, along the surface
+/// from `p` to a point `3r/4` out and down onto the surface there: it counts if the surface
+/// goes on unobstructed. So a shadow or a caustic's edge (surface, but no light) is not
+/// mistaken for the surface's end.
+pub fn coverage(
+    scene: &Scene,
+    map: &KdTree<Photon>,
+    heap: &KnnHeap,
+    p: Vec3A,
+    n: Vec3A,
+    r2: f32,
+) -> f32 {
+    let frame = Frame::from_normal(n);
+    let mut occupied = 0u32;
+    for &(d2, i) in heap.entries() {
+        if d2 < 0.25 * r2 {
+            continue;
+        }
+        let d = map.items()[i as usize].pos() - p;
+        let angle = d.dot(frame.t).atan2(d.dot(frame.s));
+        let sector = ((angle / TAU + 0.5) * SECTORS as f32) as u32 % SECTORS;
+        occupied |= 1 << sector;
+    }
+    if occupied.count_ones() == SECTORS {
+        return 1.0;
+    }
+    let r = r2.sqrt();
+    let lift = n * (0.1 * r);
+    let start = p + n * (1e-4 * r + 1e-6 * p.abs().max_element());
+    let mut covered = occupied.count_ones();
+    for sector in (0..SECTORS).filter(|s| occupied & (1 << s) == 0) {
+        let angle = ((sector as f32 + 0.5) / SECTORS as f32 - 0.5) * TAU;
+        let dir = frame.s * angle.cos() + frame.t * angle.sin();
+        let along = Ray {
+            origin: start,
+            dir: dir * (0.75 * r),
+            t_max: 1.0,
+        };
+        if scene.occluded(&along) {
+            continue;
+        }
+        let q = p + dir * (0.75 * r);
+        let down = Ray {
+            origin: q + lift,
+            dir: -lift,
+            t_max: 2.0,
+        };
+        if scene
+            .intersect(&down)
+            .is_some_and(|h| h.n.dot(n).abs() >= NORMAL_AGREEMENT)
+        {
+            covered += 1;
+        }
+    }
+    (covered.max(1) as f32) / SECTORS as f32
 }
 
 /// An irradiance lookup may return a point this many times farther than the nearest (it

@@ -151,7 +151,7 @@ impl PhotonMapper {
         }
 
         // ---- caustics from the caustic map
-        l += self.caustics(x, wo, bsdf, &mut scratch);
+        l += self.caustics(scene, x, wo, bsdf, &mut scratch);
 
         // ---- indirect light by final gathering
         if n_gather > 0 {
@@ -180,7 +180,14 @@ impl PhotonMapper {
                 bsdf,
             };
             let r2 = maps.global_radius * maps.global_radius;
-            l += estimate::radiance(&maps.global, heap, &q, r2, self.settings.filter);
+            l += estimate::radiance(
+                &maps.global,
+                heap,
+                &q,
+                r2,
+                self.settings.filter,
+                Some(scene),
+            );
         }
         l
     }
@@ -280,7 +287,7 @@ impl PhotonMapper {
         let radius = irradiance.map_or(maps.global_radius, |ip| ip.radius);
         if level < MAX_SECONDARY && distance < SHORT_GATHER * radius {
             // Caustics at y from the caustic map, the rest by another bounce.
-            l += self.caustics(y, wo, bsdf, scratch);
+            l += self.caustics(scene, y, wo, bsdf, scratch);
             return l + self.secondary(scene, y, wo, bsdf, level, rng, scratch, stats);
         }
         match (diffuse_albedo, irradiance) {
@@ -299,15 +306,28 @@ impl PhotonMapper {
                     wo,
                     bsdf,
                 };
-                l +=
-                    estimate::radiance(&maps.global, heap, &q, r2, crate::scene::PhotonFilter::Box);
+                l += estimate::radiance(
+                    &maps.global,
+                    heap,
+                    &q,
+                    r2,
+                    crate::scene::PhotonFilter::Box,
+                    Some(scene),
+                );
             }
         }
         l
     }
 
     /// Radiance leaving `x` towards `wo` by the caustic map.
-    fn caustics(&self, x: &SurfaceHit, wo: Vec3A, bsdf: &Bsdf, scratch: &mut Scratch) -> Color {
+    fn caustics(
+        &self,
+        scene: &Scene,
+        x: &SurfaceHit,
+        wo: Vec3A,
+        bsdf: &Bsdf,
+        scratch: &mut Scratch,
+    ) -> Color {
         let maps = self.maps();
         if maps.caustic.is_empty() {
             return Color::ZERO;
@@ -327,6 +347,7 @@ impl PhotonMapper {
             &q,
             r2,
             self.settings.filter,
+            Some(scene),
         )
     }
 

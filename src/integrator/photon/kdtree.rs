@@ -28,9 +28,18 @@ pub trait KdPoint: Send {
 }
 
 /// A kd-tree over `T`, owning its items in tree order.
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct KdTree<T> {
     items: Vec<T>,
+}
+
+/// Shows the size only: a photon map holds millions of items.
+impl<T> std::fmt::Debug for KdTree<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("KdTree")
+            .field("len", &self.items.len())
+            .finish_non_exhaustive()
+    }
 }
 
 impl<T> Default for KdTree<T> {

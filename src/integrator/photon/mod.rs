@@ -102,7 +102,8 @@ impl PhotonMaps {
         );
         let build_time = start.elapsed();
         let start = Instant::now();
-        let irradiance = precompute_irradiance(&global, settings.global_k as usize, global_radius);
+        let irradiance =
+            precompute_irradiance(scene, &global, settings.global_k as usize, global_radius);
         let irradiance_time = start.elapsed();
         let total_power: f64 = scene
             .lights
@@ -147,6 +148,7 @@ impl PhotonMaps {
 
 /// Irradiance at every [`IRRADIANCE_STRIDE`]-th photon of `global`, from its `k` nearest.
 fn precompute_irradiance(
+    scene: &Scene,
     global: &KdTree<Photon>,
     k: usize,
     max_radius: f32,
@@ -160,7 +162,7 @@ fn precompute_irradiance(
             || KnnHeap::new(k.max(1)),
             |heap, ph| {
                 let n = ph.normal().normalize();
-                let (e, r) = estimate::irradiance(global, heap, ph.pos(), n, max_r2);
+                let (e, r) = estimate::irradiance(scene, global, heap, ph.pos(), n, max_r2);
                 IrradiancePoint::new(ph.pos(), e, r, n)
             },
         )
