@@ -527,8 +527,8 @@ fn unknown_keys() {
     );
     fails_at(
         &format!("{CAMERA}[photon]\nphotons = 3\n"),
-        "photon]",
-        "unknown field `photon`",
+        "photons",
+        "photon: unknown field `photons`, expected one of `global_photons`",
     );
     fails_at(
         &format!("{CAMERA}[materials.a]\ntype = \"mirror\"\nalbedo = 1\n"),
