@@ -59,8 +59,16 @@ fn filter_weight(filter: PhotonFilter, d2: f32, r2: f32) -> f32 {
 #[inline]
 fn filter_norm(filter: PhotonFilter) -> f32 {
     match filter {
-        PhotonFilter::Box | PhotonFilter::Gaussian => 1.0,
+        PhotonFilter::Box => 1.0,
         PhotonFilter::Cone => 1.0 - 2.0 / (3.0 * CONE_K),
+        // Jensen's Gaussian weights, as published, average not 1 but this over the disc
+        // (about 0.531): the integral of alpha (1 - (1 - e^(-beta x / 2)) / (1 - e^(-beta)))
+        // for x = d^2 / r^2 from 0 to 1.
+        PhotonFilter::Gaussian => {
+            let e = (-GAUSS_BETA).exp();
+            let e_half = (-GAUSS_BETA / 2.0).exp();
+            GAUSS_ALPHA * (1.0 - (1.0 - 2.0 / GAUSS_BETA * (1.0 - e_half)) / (1.0 - e))
+        }
     }
 }
 

@@ -224,7 +224,8 @@ mod tests {
             assert!(p.wi().dot(v) > 0.99999, "{v} -> {}", p.wi());
             let n = p.normal();
             assert!(
-                n.dot(v) > 0.999 && (n.length() - 1.0).abs() < 0.01,
+                // 8 bits a component: the direction is right, the length within 1 %.
+                n.normalize().dot(v) > 0.999 && (n.length() - 1.0).abs() < 0.01,
                 "{v} -> {n}"
             );
         }
