@@ -371,3 +371,63 @@ fn requests_that_cannot_fit_are_refused_before_allocating() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("GiB"), "{}", stderr(&o));
 }
+
+#[test]
+fn preview_every_rewrites_the_output_while_the_render_runs() {
+    let dir = temp_dir("preview");
+    let child = spawn(
+        &dir,
+        &[
+            "render",
+            "--spp",
+            "100000",
+            "--width",
+            "12",
+            "--height",
+            "10",
+            "--integrator",
+            "path",
+            "--preview-every",
+            "50ms",
+            "-o",
+            "live.pfm",
+        ],
+    );
+    // The preview appears long before a 100000-spp render could finish.
+    wait_for(&dir.join("live.pfm"), Duration::from_secs(30));
+    let first = caustic::image_io::read_image(&dir.join("live.pfm")).unwrap();
+    let start = Instant::now();
+    let mut changed = false;
+    while start.elapsed() < Duration::from_secs(20) && !changed {
+        std::thread::sleep(Duration::from_millis(100));
+        if let Ok(now) = caustic::image_io::read_image(&dir.join("live.pfm")) {
+            changed = now != first;
+        }
+    }
+    signal(&child, "TERM");
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(143), "{}", stderr(&o));
+    assert!(changed, "the preview was never rewritten");
+}
+
+#[test]
+fn a_state_from_another_caustic_version_is_refused() {
+    let dir = temp_dir("version");
+    let o = caustic(&dir, &args(&["--spp", "2", "-o", "v.cstate"]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(dir.join("v.cstate")).unwrap();
+    let version = env!("CARGO_PKG_VERSION");
+    let old = format!("caustic_version = \"{version}\"");
+    // Same length, so the header's byte count stays right.
+    let new = format!("caustic_version = \"{}\"", "9".repeat(version.len()));
+    let at = bytes
+        .windows(old.len())
+        .position(|w| w == old.as_bytes())
+        .expect("the header names the version");
+    let mut edited = bytes.clone();
+    edited[at..at + old.len()].copy_from_slice(new.as_bytes());
+    std::fs::write(dir.join("v.cstate"), edited).unwrap();
+    let o = caustic(&dir, &["render", "--resume", "v.cstate"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("caustic version"), "{}", stderr(&o));
+}
