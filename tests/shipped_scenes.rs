@@ -58,3 +58,34 @@ fn every_shipped_scene_renders_with_every_integrator() {
         }
     }
 }
+
+#[test]
+fn the_shipped_gltf_sample_renders_with_its_camera_and_lights() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/models/cornell-box.gltf");
+    let (mut desc, notes) = caustic::scene::load_model_scene(&path).unwrap();
+    assert!(
+        notes.iter().any(|n| n.contains("model's camera")),
+        "{notes:?}"
+    );
+    assert!(desc.warnings.is_empty(), "{:?}", desc.warnings);
+    desc.camera.width = 16;
+    desc.camera.height = 16;
+    let scene = Scene::build(&desc);
+    assert!(
+        scene.stats().area_lights > 0,
+        "the emissive panel is a light"
+    );
+    let integrator = Integrator::new(&scene, IntegratorKind::Path).unwrap();
+    let mut film = Film::new(16, 16);
+    let request = RenderRequest {
+        spp: 4,
+        samples: 0..4,
+        seed: 1,
+        threads: Some(1),
+    };
+    render(&scene, &integrator, &request, &mut film, &|_| {}).unwrap();
+    // Red on the left, green on the right, as in the canonical box.
+    let (left, right) = (film.pixel(0, 8), film.pixel(15, 8));
+    assert!(left.x > 2.0 * left.y, "{left}");
+    assert!(right.y > 2.0 * right.x, "{right}");
+}
