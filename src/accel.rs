@@ -140,43 +140,13 @@ impl Accel {
     /// The nearest hit in `(0, ray.t_max)`.
     #[inline]
     pub fn closest_hit(&self, ray: &Ray) -> Option<Hit> {
-        let bvh = self.bvh.as_ref()?;
-        let shear = RayShear::new(ray.dir);
-        let mut best_b = [0.0; 3];
-        let mut rh = RayHit::none();
-        let found = bvh.ray_traverse(Self::obvhs_ray(ray), &mut rh, |r, i| {
-            let bounded = Ray {
-                t_max: r.tmax,
-                ..*ray
-            };
-            match self.shapes[i].intersect(&bounded, &shear) {
-                Some((t, b)) => {
-                    best_b = b;
-                    t
-                }
-                None => f32::INFINITY,
-            }
-        });
-        found.then(|| Hit {
-            t: rh.t,
-            prim: self.original_index[rh.primitive_id as usize],
-            b: best_b,
-        })
+        self.closest_hit_filtered(ray, |_, _, _| true)
     }
 
     /// True if anything lies on the segment `(0, ray.t_max)`; stops at the first hit.
     #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
-        let Some(bvh) = self.bvh.as_ref() else {
-            return false;
-        };
-        let shear = RayShear::new(ray.dir);
-        !bvh.ray_traverse_miss(Self::obvhs_ray(ray), |_, i| {
-            match self.shapes[i].intersect(ray, &shear) {
-                Some((t, _)) => t,
-                None => f32::INFINITY,
-            }
-        })
+        self.occluded_filtered(ray, |_, _, _| true)
     }
 
     /// The nearest hit in `(0, ray.t_max)` that `accept(prim, t, b)` accepts (the
