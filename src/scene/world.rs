@@ -411,6 +411,12 @@ impl Scene {
         }
     }
 
+    /// The material index of primitive `prim`.
+    #[inline]
+    pub fn prim_material(&self, prim: u32) -> u32 {
+        self.prims[prim as usize].material
+    }
+
     /// The light index of an emissive primitive, if it is one.
     #[inline]
     pub fn light_of_prim(&self, prim: u32) -> Option<usize> {

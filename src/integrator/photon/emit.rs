@@ -24,7 +24,7 @@
 use super::projection::{Ball, ProjectionMap};
 use super::store::{Photon, PhotonKind};
 use crate::Color;
-use crate::accel::{Hit, Shape};
+use crate::accel::Shape;
 use crate::geometry::{Ray, spawn_ray};
 use crate::light::Light;
 use crate::material::Bsdf;
@@ -122,7 +122,7 @@ pub fn specular_balls(scene: &Scene) -> Vec<Ball> {
     };
     for prim in 0..accel.len() as u32 {
         let shape = accel.shape(prim);
-        let material = prim_material(scene, prim, &shape);
+        let material = scene.prim_material(prim);
         if !scene.materials[material as usize].bsdf.is_delta() {
             flush(&mut run, &mut balls);
             continue;
@@ -148,25 +148,6 @@ pub fn specular_balls(scene: &Scene) -> Vec<Ball> {
     }
     flush(&mut run, &mut balls);
     balls
-}
-
-/// The material index of a primitive, through the scene's public hit completion.
-fn prim_material(scene: &Scene, prim: u32, shape: &Shape) -> u32 {
-    let (ray, b) = match shape {
-        Shape::Sphere(s) => (
-            Ray::new(s.center + Vec3A::X * (2.0 * s.radius), Vec3A::NEG_X),
-            [0.0; 3],
-        ),
-        Shape::Triangle(t) => {
-            let c = (t.p[0] + t.p[1] + t.p[2]) / 3.0;
-            (Ray::new(c + Vec3A::Y, Vec3A::NEG_Y), [1.0 / 3.0; 3])
-        }
-    };
-    let t = match shape {
-        Shape::Sphere(s) => s.radius,
-        Shape::Triangle(_) => 1.0,
-    };
-    scene.surface_hit(&ray, &Hit { t, prim, b }).material
 }
 
 /// Index of the light owning global photon number `i`, given the prefix sums of the counts.
