@@ -1,6 +1,7 @@
 //! Integrators: each computes the radiance arriving along a camera ray. One enum, one
 //! module per method.
 
+pub mod direct;
 pub mod path;
 pub mod photon;
 pub mod whitted;

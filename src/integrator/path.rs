@@ -5,8 +5,9 @@
 //! one is set).
 
 use super::TraceStats;
+use super::direct::{light_pdf, power_heuristic, sample_light};
 use crate::Color;
-use crate::geometry::{Ray, spawn_ray, spawn_ray_to};
+use crate::geometry::{Ray, spawn_ray};
 use crate::material::Bsdf;
 use crate::sampling::Sampler;
 use crate::scene::{PathSettings, Scene, SurfaceHit};
@@ -72,7 +73,7 @@ impl PathTracer {
                 let weight = if prev_delta {
                     1.0
                 } else {
-                    let p_light = self.light_pdf(scene, prev_p, &hit);
+                    let p_light = light_pdf(scene, prev_p, &hit);
                     power_heuristic(prev_pdf, p_light)
                 };
                 l += beta * le * weight;
@@ -134,16 +135,6 @@ impl PathTracer {
         }
     }
 
-    /// Solid-angle pdf with which light sampling at `p` would have chosen the hit point.
-    #[inline]
-    fn light_pdf(&self, scene: &Scene, p: Vec3A, hit: &SurfaceHit) -> f32 {
-        let Some(index) = scene.light_of_prim(hit.prim) else {
-            return 0.0;
-        };
-        let light = &scene.lights[index];
-        scene.light_sampler.pmf(index) * light.pdf_li(p, hit.p, hit.n)
-    }
-
     /// Light-sampled direct illumination at `hit`, MIS-weighted against BSDF sampling,
     /// averaged over `shadow_rays` samples.
     fn direct_light(
@@ -159,54 +150,15 @@ impl PathTracer {
         for _ in 0..self.shadow_rays {
             let [u_light, u_x, u_y, _] = sampler.next_4d();
             let u = glam::Vec2::new(u_x, u_y);
-            let Some((index, pmf)) = scene.light_sampler.choose(u_light) else {
+            let Some(c) = sample_light(scene, hit, wo, bsdf, u_light, u) else {
                 continue;
             };
-            let light = &scene.lights[index];
-            let Some(ls) = light.sample_li(hit.p, u) else {
-                continue;
-            };
-            let cos = ls.wi.dot(hit.ns);
-            if cos <= 0.0 && !matches!(bsdf, Bsdf::Transmissive { .. }) {
-                continue;
-            }
-            let f = bsdf.eval(wo, ls.wi, hit.ns, hit.front_face);
-            if f == Color::ZERO || ls.pdf <= 0.0 {
-                continue;
-            }
             stats.rays += 1;
-            let shadow = spawn_ray_to(
-                hit.p,
-                hit.p_error,
-                hit.n,
-                ls.point,
-                ls.point_error,
-                ls.normal,
-            );
-            if scene.occluded(&shadow) {
+            if scene.occluded(&c.shadow) {
                 continue;
             }
-            let p_light = pmf * ls.pdf;
-            let weight = if light.is_delta() {
-                1.0
-            } else {
-                power_heuristic(p_light, bsdf.pdf(wo, ls.wi, hit.ns, hit.front_face))
-            };
-            sum += f * scene.light_sample_radiance(index, &ls) * (cos.abs() * weight / p_light);
+            sum += c.weighted(c.mis_weight(bsdf, wo, hit));
         }
         sum / self.shadow_rays as f32
-    }
-}
-
-/// Veach's power heuristic (beta = 2) for one sample of each of two strategies.
-#[inline]
-fn power_heuristic(pdf_a: f32, pdf_b: f32) -> f32 {
-    let (a, b) = (pdf_a * pdf_a, pdf_b * pdf_b);
-    if a + b == 0.0 {
-        0.0
-    } else if a.is_infinite() {
-        1.0
-    } else {
-        a / (a + b)
     }
 }

@@ -32,8 +32,9 @@ use super::estimate::{self, Query, lookup_irradiance};
 use super::kdtree::KnnHeap;
 use super::store::PhotonKind;
 use crate::Color;
-use crate::geometry::{Ray, spawn_ray, spawn_ray_to};
+use crate::geometry::{Ray, spawn_ray};
 use crate::integrator::TraceStats;
+use crate::integrator::direct::{light_pdf, power_heuristic, sample_light};
 use crate::material::Bsdf;
 use crate::sampling::{Sampler, mix64};
 use crate::scene::{Scene, SurfaceHit};
@@ -436,34 +437,19 @@ impl PhotonMapper {
         n_gather: u32,
         stats: &mut TraceStats,
     ) -> Color {
-        let Some((index, pmf)) = scene.light_sampler.choose(u_light) else {
+        let Some(c) = sample_light(scene, x, wo, bsdf, u_light, u) else {
             return Color::ZERO;
         };
-        let light = &scene.lights[index];
-        let Some(ls) = light.sample_li(x.p, u) else {
-            return Color::ZERO;
-        };
-        let cos = ls.wi.dot(x.ns);
-        if cos <= 0.0 && !matches!(bsdf, Bsdf::Transmissive { .. }) {
-            return Color::ZERO;
-        }
-        let f = bsdf.eval(wo, ls.wi, x.ns, x.front_face);
-        if f == Color::ZERO || ls.pdf <= 0.0 {
-            return Color::ZERO;
-        }
         stats.rays += 1;
-        let shadow = spawn_ray_to(x.p, x.p_error, x.n, ls.point, ls.point_error, ls.normal);
-        if scene.occluded(&shadow) {
+        if scene.occluded(&c.shadow) {
             return Color::ZERO;
         }
-        let p_light = pmf * ls.pdf;
-        let weight = if light.is_delta() || n_gather == 0 {
+        let weight = if n_gather == 0 {
             1.0
         } else {
-            let p_bsdf = bsdf.pdf(wo, ls.wi, x.ns, x.front_face);
-            power_heuristic(p_light, p_bsdf)
+            c.mis_weight(bsdf, wo, x)
         };
-        f * ls.radiance * (cos.abs() * weight / p_light)
+        c.weighted(weight)
     }
 
     /// Direct light at a gather point `y` from one light sample (no MIS: gather paths do
@@ -479,33 +465,20 @@ impl PhotonMapper {
         u: Vec2,
         stats: &mut TraceStats,
     ) -> Color {
-        let Some((index, pmf)) = scene.light_sampler.choose(u_light) else {
+        let Some(c) = sample_light(scene, y, wo, bsdf, u_light, u) else {
             return Color::ZERO;
         };
-        let light = &scene.lights[index];
-        let Some(ls) = light.sample_li(y.p, u) else {
-            return Color::ZERO;
-        };
-        let cos = ls.wi.dot(y.ns);
-        if cos <= 0.0 && !matches!(bsdf, Bsdf::Transmissive { .. }) {
-            return Color::ZERO;
-        }
-        let f = bsdf.eval(wo, ls.wi, y.ns, y.front_face);
-        if f == Color::ZERO || ls.pdf <= 0.0 {
-            return Color::ZERO;
-        }
         let visible = match self.visibility_hint(y) {
             Some(v) => v,
             None => {
                 stats.rays += 1;
-                let shadow = spawn_ray_to(y.p, y.p_error, y.n, ls.point, ls.point_error, ls.normal);
-                !scene.occluded(&shadow)
+                !scene.occluded(&c.shadow)
             }
         };
         if !visible {
             return Color::ZERO;
         }
-        f * ls.radiance * (cos.abs() / (pmf * ls.pdf))
+        c.weighted(1.0)
     }
 
     /// With `shadow_photons` on: `Some(true)` where the nearest visibility photons are all
@@ -551,27 +524,5 @@ fn attenuate(bsdf: &Bsdf, hit: &SurfaceHit, ray: &Ray, beta: &mut Color) {
         && *absorption != Color::ZERO
     {
         *beta *= (-*absorption * (hit.t * ray.dir.length())).exp();
-    }
-}
-
-/// Solid-angle pdf with which light sampling at `p` would have chosen the hit point.
-#[inline]
-fn light_pdf(scene: &Scene, p: Vec3A, hit: &SurfaceHit) -> f32 {
-    let Some(index) = scene.light_of_prim(hit.prim) else {
-        return 0.0;
-    };
-    scene.light_sampler.pmf(index) * scene.lights[index].pdf_li(p, hit.p, hit.n)
-}
-
-/// Veach's power heuristic for the sample-count-weighted densities of two strategies.
-#[inline]
-fn power_heuristic(a: f32, b: f32) -> f32 {
-    let (a, b) = (a * a, b * b);
-    if a + b == 0.0 {
-        0.0
-    } else if a.is_infinite() {
-        1.0
-    } else {
-        a / (a + b)
     }
 }
