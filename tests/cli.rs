@@ -1,26 +1,9 @@
 //! The `caustic` command as a user runs it: outputs, exit codes and diagnostics.
 
+mod common;
+
+use common::cli::{caustic, stderr, temp_dir};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn caustic(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_caustic"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("caustic runs")
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("caustic-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 fn scenes_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes")
@@ -28,7 +11,7 @@ fn scenes_dir() -> PathBuf {
 
 #[test]
 fn render_without_a_scene_writes_the_default_picture_in_the_current_directory() {
-    let dir = temp_dir("default");
+    let dir = temp_dir("cli-default");
     let o = caustic(
         &dir,
         &["render", "--width", "32", "--height", "32", "--spp", "1"],
@@ -45,7 +28,7 @@ fn render_without_a_scene_writes_the_default_picture_in_the_current_directory() 
 
 #[test]
 fn every_output_format_is_written_and_quiet_prints_nothing() {
-    let dir = temp_dir("formats");
+    let dir = temp_dir("cli-formats");
     let scene = scenes_dir().join("cornell-spheres.toml");
     let o = caustic(
         &dir,
@@ -83,7 +66,7 @@ fn every_output_format_is_written_and_quiet_prints_nothing() {
 
 #[test]
 fn every_integrator_renders_and_an_unknown_one_is_a_clear_error() {
-    let dir = temp_dir("integrators");
+    let dir = temp_dir("cli-integrators");
     for integrator in ["whitted", "path", "photon"] {
         let o = caustic(
             &dir,
@@ -112,7 +95,7 @@ fn every_integrator_renders_and_an_unknown_one_is_a_clear_error() {
 
 #[test]
 fn bad_flags_exit_with_code_2() {
-    let dir = temp_dir("flags");
+    let dir = temp_dir("cli-flags");
     for args in [
         &["render", "--spp", "0"][..],
         &["render", "--width", "-3"],
@@ -130,7 +113,7 @@ fn bad_flags_exit_with_code_2() {
 
 #[test]
 fn a_bad_scene_names_file_line_and_column() {
-    let dir = temp_dir("bad-scene");
+    let dir = temp_dir("cli-bad-scene");
     let text = std::fs::read_to_string(scenes_dir().join("cornell-spheres.toml"))
         .unwrap()
         .replace("radius = 0.4", "radius = -0.4");
@@ -155,7 +138,7 @@ fn a_bad_scene_names_file_line_and_column() {
 
 #[test]
 fn check_prints_what_the_scene_holds() {
-    let dir = temp_dir("check");
+    let dir = temp_dir("cli-check");
     let scene = scenes_dir().join("cornell-spheres.toml");
     let o = caustic(&dir, &["check", scene.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -173,7 +156,7 @@ fn check_prints_what_the_scene_holds() {
 
 #[test]
 fn the_scene_file_is_never_overwritten() {
-    let dir = temp_dir("overwrite");
+    let dir = temp_dir("cli-overwrite");
     let text = std::fs::read_to_string(scenes_dir().join("cornell-spheres.toml")).unwrap();
     std::fs::write(dir.join("scene.pfm"), &text).unwrap();
     let o = caustic(&dir, &["render", "scene.pfm", "-o", "scene.pfm"]);
@@ -186,7 +169,7 @@ fn the_scene_file_is_never_overwritten() {
 
 #[test]
 fn a_model_file_renders_directly_with_a_framing_camera_and_default_light() {
-    let dir = temp_dir("model");
+    let dir = temp_dir("cli-model");
     std::fs::write(
         dir.join("tri.obj"),
         "v -1 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 -1\nf 1 2 3\nf 1 2 4\n",
@@ -212,7 +195,7 @@ fn a_model_file_renders_directly_with_a_framing_camera_and_default_light() {
 
 #[test]
 fn photons_draws_the_photon_maps() {
-    let dir = temp_dir("photons");
+    let dir = temp_dir("cli-photons");
     let o = caustic(
         &dir,
         &[

@@ -1,39 +1,13 @@
 //! Never lose a render: time limits, interrupts, checkpoints and resume, split and merge,
 //! all through the real `caustic` binary.
 
+mod common;
+
 use caustic::checkpoint::read_state;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use common::cli::{caustic, spawn, stderr, temp_dir};
+use std::path::Path;
+use std::process::{Child, Command};
 use std::time::{Duration, Instant};
-
-fn caustic(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_caustic"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("caustic runs")
-}
-
-fn spawn(dir: &Path, args: &[&str]) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_caustic"))
-        .args(args)
-        .current_dir(dir)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("caustic starts")
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("caustic-prog-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 /// The raw accumulators of a render state (sums and counts, bit for bit).
 fn film_bits(path: &Path) -> Vec<u8> {
@@ -54,7 +28,7 @@ fn args<'a>(extra: &[&'a str]) -> Vec<&'a str> {
 
 #[test]
 fn a_time_limited_render_resumed_equals_the_uninterrupted_one() {
-    let dir = temp_dir("resume");
+    let dir = temp_dir("prog-resume");
     let full = caustic(
         &dir,
         &args(&["--spp", "37", "-o", "full.cstate", "-o", "full.exr"]),
@@ -99,7 +73,7 @@ fn a_time_limited_render_resumed_equals_the_uninterrupted_one() {
 
 #[test]
 fn resume_refuses_another_render_and_says_what_differs() {
-    let dir = temp_dir("refuse");
+    let dir = temp_dir("prog-refuse");
     let o = caustic(
         &dir,
         &args(&["--spp", "4", "--seed", "1", "-o", "a.cstate"]),
@@ -126,7 +100,7 @@ fn resume_refuses_another_render_and_says_what_differs() {
 
 #[test]
 fn parts_merged_equal_the_whole_render() {
-    let dir = temp_dir("parts");
+    let dir = temp_dir("prog-parts");
     let whole = caustic(
         &dir,
         &args(&["--spp", "9", "-o", "whole.cstate", "-o", "whole.pfm"]),
@@ -253,7 +227,7 @@ fn signal(child: &Child, name: &str) {
 
 #[test]
 fn sigint_stops_within_two_seconds_writes_everything_and_resumes_exactly() {
-    let dir = temp_dir("sigint");
+    let dir = temp_dir("prog-sigint");
     let long = [
         "--spp",
         "6000",
@@ -307,7 +281,7 @@ fn sigint_stops_within_two_seconds_writes_everything_and_resumes_exactly() {
 
 #[test]
 fn sigterm_exits_143_and_a_second_interrupt_ends_at_once_without_truncated_files() {
-    let dir = temp_dir("sigterm");
+    let dir = temp_dir("prog-sigterm");
     let long = [
         "render",
         "--spp",
@@ -361,7 +335,7 @@ fn sigterm_exits_143_and_a_second_interrupt_ends_at_once_without_truncated_files
 
 #[test]
 fn requests_that_cannot_fit_are_refused_before_allocating() {
-    let dir = temp_dir("huge");
+    let dir = temp_dir("prog-huge");
     let o = caustic(
         &dir,
         &[
@@ -374,7 +348,7 @@ fn requests_that_cannot_fit_are_refused_before_allocating() {
 
 #[test]
 fn preview_every_rewrites_the_output_while_the_render_runs() {
-    let dir = temp_dir("preview");
+    let dir = temp_dir("prog-preview");
     let child = spawn(
         &dir,
         &[
@@ -412,7 +386,7 @@ fn preview_every_rewrites_the_output_while_the_render_runs() {
 
 #[test]
 fn a_state_from_another_caustic_version_is_refused() {
-    let dir = temp_dir("version");
+    let dir = temp_dir("prog-version");
     let o = caustic(&dir, &args(&["--spp", "2", "-o", "v.cstate"]));
     assert!(o.status.success(), "{}", stderr(&o));
     let bytes = std::fs::read(dir.join("v.cstate")).unwrap();

@@ -1,6 +1,10 @@
 //! Scenes built in code, shared by the integration tests (no files from ../shared).
 #![allow(dead_code)]
 
+// Only integration tests have the binary (examples include this module too).
+#[cfg(test)]
+pub mod cli;
+
 use caustic::Color;
 use caustic::material::{Bsdf, Material};
 use caustic::scene::{
