@@ -44,7 +44,7 @@ pub struct SurfaceHit {
     pub ns: Vec3A,
     /// True if the ray hit the side the surface's own normal (winding or outward) points to.
     pub front_face: bool,
-    /// Texture coordinates.
+    /// Texture coordinates (zero on a sphere whose material has no texture).
     pub uv: Vec2,
     /// Material index.
     pub material: u32,
@@ -443,7 +443,10 @@ impl Scene {
         let (p, p_error, ng, ns, uv) = match self.accel_shape(hit.prim) {
             Shape::Sphere(s) => {
                 let (p, err, n) = s.surface_point(ray, hit.t);
-                (p, err, n, n, sphere_uv(n))
+                // atan2 and acos on every hit are wasted unless a texture reads them.
+                let textured = !self.materials[info.material as usize].textures.is_empty();
+                let uv = if textured { sphere_uv(n) } else { Vec2::ZERO };
+                (p, err, n, n, uv)
             }
             Shape::Triangle(tri) => {
                 let (p, err) = tri.surface_point(hit.b);
@@ -464,14 +467,7 @@ impl Scene {
                 if ns == Vec3A::ZERO {
                     ns = ng;
                 }
-                let uv = if mesh.uvs.is_empty() {
-                    Vec2::new(hit.b[1], hit.b[2])
-                } else {
-                    mesh.uvs[idx[0] as usize] * hit.b[0]
-                        + mesh.uvs[idx[1] as usize] * hit.b[1]
-                        + mesh.uvs[idx[2] as usize] * hit.b[2]
-                };
-                (p, err, ng, ns, uv)
+                (p, err, ng, ns, self.mesh_uv(info, hit.b))
             }
         };
         let front_face = ray.dir.dot(ng) < 0.0;
