@@ -8,6 +8,8 @@
 //! them, still stratified along both axes.
 
 use glam::{Vec2, Vec3A};
+
+mod sobol;
 use std::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI, TAU};
 
 /// The splitmix64 finaliser: a bijective 64-bit mix with good avalanche.
@@ -92,7 +94,7 @@ impl Sampler {
         let epoch = (self.sample >> 16) as u64;
         let seed = mix64(self.pattern ^ mix64(((self.set as u64) << 32) | epoch));
         self.set += 1;
-        sobol_burley::sample_4d(index, 0, seed as u32)
+        sobol::sample_4d(index, seed as u32)
     }
 
     /// The next number in [0, 1).
