@@ -47,8 +47,11 @@ pub fn permute(i: u32, len: u32, key: u64) -> u32 {
         x ^= x >> half;
         if x < len as u64 {
             // Cycle walking alone favours small outputs for some lengths; a keyed rotation
-            // (still a bijection) makes every output equally likely over keys.
-            return ((x + mix64(key) % len as u64) % len as u64) as u32;
+            // (still a bijection) makes every output equally likely over keys. The rotation
+            // is taken by multiply-shift (Lemire 2019), not `%`: divisions cost ~40 cycles.
+            let rotation = ((mix64(key) >> 32) * len as u64) >> 32;
+            let y = x + rotation;
+            return if y >= len as u64 { y - len as u64 } else { y } as u32;
         }
     }
 }
