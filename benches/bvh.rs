@@ -1,13 +1,18 @@
 //! BVH build time and rays per second (one thread) on a generated 1.3M-triangle mesh and,
-//! when `../shared/models` is present, on the Stanford bunny.
+//! when `../shared/models` is present, on the Stanford bunny; and, for small scenes (a
+//! closed room of 12 triangles with spheres in it, 14 to 64 primitives), the flat layout
+//! against the BVH (`cargo bench --bench bvh -- small`), which sets `FLAT_MAX_PRIMS`.
 //!
 //! `cargo bench --bench bvh`; the rays/s figure is criterion's throughput. `caustic bench`
 //! measures the same things with the same ray sets, as a quick fixed suite.
 
-use caustic::accel::{Accel, Shape};
+use caustic::accel::{Accel, Layout, Shape};
 use caustic::bench::{bounce_rays, mesh_shapes, primary_rays};
+use caustic::geometry::{Ray, Sphere, Triangle};
+use caustic::sampling::Sampler;
 use caustic::scene::generate::bumpy_sphere;
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
+use glam::Vec3A;
 use std::hint::black_box;
 use std::path::Path;
 
@@ -70,5 +75,77 @@ fn bvh(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bvh);
+/// A closed unit room (six quads, 12 triangles) holding `count - 12` small spheres.
+fn room(count: usize) -> Vec<Shape> {
+    let corner = |i: u32| Vec3A::new((i & 1) as f32, ((i >> 1) & 1) as f32, (i >> 2) as f32);
+    let faces = [
+        [0, 1, 3, 2],
+        [4, 6, 7, 5],
+        [0, 4, 5, 1],
+        [2, 3, 7, 6],
+        [0, 2, 6, 4],
+        [1, 5, 7, 3],
+    ];
+    let mut shapes: Vec<Shape> = faces
+        .iter()
+        .flat_map(|f| {
+            let p = f.map(corner);
+            [
+                Shape::Triangle(Triangle {
+                    p: [p[0], p[1], p[2]],
+                }),
+                Shape::Triangle(Triangle {
+                    p: [p[0], p[2], p[3]],
+                }),
+            ]
+        })
+        .collect();
+    for i in shapes.len()..count {
+        let mut s = Sampler::new(3, i as u64, 0, 1);
+        let c = Vec3A::new(s.next_1d(), s.next_1d(), s.next_1d()) * 0.8 + Vec3A::splat(0.1);
+        shapes.push(Shape::Sphere(Sphere {
+            center: c,
+            radius: 0.02 + 0.06 * s.next_1d(),
+        }));
+    }
+    shapes
+}
+
+/// Rays from random points inside the room in uniformly random directions.
+fn room_rays(count: usize) -> Vec<Ray> {
+    (0..count)
+        .map(|i| {
+            let mut s = Sampler::new(4, i as u64, 0, 1);
+            let o = Vec3A::new(s.next_1d(), s.next_1d(), s.next_1d()) * 0.98 + Vec3A::splat(0.01);
+            let d = caustic::sampling::uniform_sphere(s.next_2d());
+            Ray::new(o, d)
+        })
+        .collect()
+}
+
+fn small(c: &mut Criterion) {
+    let rays = room_rays(RAYS);
+    for count in [14, 32, 64] {
+        let shapes = room(count);
+        let mut group = c.benchmark_group(format!("small/{count}"));
+        group.sample_size(10);
+        group.throughput(Throughput::Elements(rays.len() as u64));
+        for layout in [Layout::Flat, Layout::Bvh] {
+            let accel = Accel::build_with(&shapes, layout);
+            group.bench_function(format!("{layout:?} closest hit"), |b| {
+                b.iter(|| {
+                    rays.iter()
+                        .filter(|r| accel.closest_hit(r).is_some())
+                        .count()
+                })
+            });
+            group.bench_function(format!("{layout:?} any hit"), |b| {
+                b.iter(|| rays.iter().filter(|r| accel.occluded(r)).count())
+            });
+        }
+        group.finish();
+    }
+}
+
+criterion_group!(benches, small, bvh);
 criterion_main!(benches);

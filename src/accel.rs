@@ -1,9 +1,13 @@
-//! One BVH over every primitive of a scene, spheres and triangles together: closest hit
-//! for camera and bounce rays, any hit for shadow rays. The tree is obvhs's compressed
-//! 8-wide BVH (Ylitie et al. 2017), built in parallel.
+//! One acceleration structure over every primitive of a scene, spheres and triangles
+//! together: closest hit for camera and bounce rays, any hit for shadow rays. The tree is
+//! obvhs's compressed 8-wide BVH (Ylitie et al. 2017), built in parallel; scenes of at most
+//! [`FLAT_MAX_PRIMS`] primitives use a flat array of boxes instead (see [`flat`]).
+
+pub mod flat;
 
 use crate::geometry::triangle::RayShear;
 use crate::geometry::{Bounds, Ray, Sphere, Triangle};
+use flat::FlatBoxes;
 use glam::Vec3A;
 use obvhs::aabb::Aabb;
 use obvhs::cwbvh::CwBvh;
@@ -46,11 +50,23 @@ impl Shape {
     }
 }
 
-impl Boundable for Shape {
+/// A shape with the box the BVH sees: obvhs's ray-box test does not allow for rounding, so
+/// a ray meeting a primitive within rounding of its box's face (at the edge where two walls
+/// of a closed box meet) could miss both boxes and escape. Boxes grow by `pad` on every side.
+struct PaddedShape {
+    bounds: Bounds,
+}
+
+impl Boundable for PaddedShape {
     fn aabb(&self) -> Aabb {
-        let b = self.bounds();
-        Aabb::new(b.min, b.max)
+        Aabb::new(self.bounds.min, self.bounds.max)
     }
+}
+
+/// Padding of BVH boxes in a scene with bounds `b`: 2^-20 of its largest coordinate
+/// magnitude, ~16 times the slab test's rounding of 3 ulp of a distance across the scene.
+fn box_padding(b: Bounds) -> f32 {
+    b.min.abs().max(b.max.abs()).max_element() * (1.0 / (1u32 << 20) as f32)
 }
 
 /// The closest hit of a ray.
@@ -64,9 +80,32 @@ pub struct Hit {
     pub b: [f32; 3],
 }
 
+/// Scenes with at most this many primitives get the flat layout by default. Measured with
+/// callgrind: the path tracer on cornell-spheres (14 primitives) runs 13 % fewer
+/// instructions in all; in a closed room with spheres (`cargo bench --bench bvh -- small`
+/// has the scenes), closest and any hits cost 22 % fewer instructions at 14 primitives,
+/// 28 % at 32, 19 % at 48 and 6 % at 64.
+pub const FLAT_MAX_PRIMS: usize = 64;
+
+/// How [`Accel`] organises its primitives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Layout {
+    /// The compressed 8-wide BVH.
+    Bvh,
+    /// Every box tested at once (at most [`flat::FlatBoxes::MAX`] primitives).
+    Flat,
+}
+
+/// The structure proper.
+enum Tree {
+    Empty,
+    Bvh(CwBvh),
+    Flat(FlatBoxes),
+}
+
 /// The acceleration structure; primitives are stored in BVH order for locality.
 pub struct Accel {
-    bvh: Option<CwBvh>,
+    tree: Tree,
     shapes: Vec<Shape>,
     /// BVH-order index to the caller's primitive index.
     original_index: Vec<u32>,
@@ -76,22 +115,57 @@ pub struct Accel {
 }
 
 impl Accel {
-    /// Builds the BVH over `shapes` (on all rayon threads).
+    /// Builds the structure over `shapes` (on all rayon threads), flat for small scenes.
     pub fn build(shapes: &[Shape]) -> Accel {
+        let layout = if shapes.len() <= FLAT_MAX_PRIMS {
+            Layout::Flat
+        } else {
+            Layout::Bvh
+        };
+        Self::build_with(shapes, layout)
+    }
+
+    /// Builds the structure with the given layout (`Flat` needs at most
+    /// [`flat::FlatBoxes::MAX`] primitives; beyond that it builds the BVH).
+    pub fn build_with(shapes: &[Shape], layout: Layout) -> Accel {
         let bounds = shapes
             .iter()
             .fold(Bounds::EMPTY, |b, s| b.union(s.bounds()));
+        let identity = || (0..shapes.len() as u32).collect::<Vec<_>>();
         if shapes.is_empty() {
             return Accel {
-                bvh: None,
+                tree: Tree::Empty,
                 shapes: Vec::new(),
                 original_index: Vec::new(),
                 bvh_index: Vec::new(),
                 bounds,
             };
         }
+        if layout == Layout::Flat && shapes.len() <= FlatBoxes::MAX {
+            let boxes: Vec<Bounds> = shapes.iter().map(Shape::bounds).collect();
+            return Accel {
+                tree: Tree::Flat(FlatBoxes::new(&boxes)),
+                shapes: shapes.to_vec(),
+                original_index: identity(),
+                bvh_index: identity(),
+                bounds,
+            };
+        }
+        let pad = Vec3A::splat(box_padding(bounds));
+        let padded: Vec<PaddedShape> = shapes
+            .iter()
+            .map(|s| {
+                let b = s.bounds();
+                PaddedShape {
+                    bounds: Bounds {
+                        min: b.min - pad,
+                        max: b.max + pad,
+                    },
+                }
+            })
+            .collect();
         let bvh = build_cwbvh(
-            shapes,
+            &padded,
             BvhBuildParams::medium_build(),
             &mut Duration::default(),
         );
@@ -102,11 +176,20 @@ impl Accel {
             bvh_index[i as usize] = ordered_i as u32;
         }
         Accel {
-            bvh: Some(bvh),
+            tree: Tree::Bvh(bvh),
             shapes: ordered,
             original_index,
             bvh_index,
             bounds,
+        }
+    }
+
+    /// The layout in use (`None` for an empty scene).
+    pub fn layout(&self) -> Option<Layout> {
+        match self.tree {
+            Tree::Empty => None,
+            Tree::Bvh(_) => Some(Layout::Bvh),
+            Tree::Flat(_) => Some(Layout::Flat),
         }
     }
 
@@ -158,28 +241,48 @@ impl Accel {
         ray: &Ray,
         accept: impl Fn(u32, f32, [f32; 3]) -> bool,
     ) -> Option<Hit> {
-        let bvh = self.bvh.as_ref()?;
         let shear = RayShear::new(ray.dir);
-        let mut best_b = [0.0; 3];
-        let mut rh = RayHit::none();
-        let found = bvh.ray_traverse(Self::obvhs_ray(ray), &mut rh, |r, i| {
-            let bounded = Ray {
-                t_max: r.tmax,
-                ..*ray
-            };
-            match self.shapes[i].intersect(&bounded, &shear) {
-                Some((t, b)) if accept(self.original_index[i], t, b) => {
-                    best_b = b;
-                    t
+        match &self.tree {
+            Tree::Empty => None,
+            Tree::Flat(boxes) => {
+                let mut candidates = boxes.candidates(ray);
+                let mut bounded = *ray;
+                let mut best = None;
+                while candidates != 0 {
+                    let i = candidates.trailing_zeros();
+                    candidates &= candidates - 1;
+                    if let Some((t, b)) = self.shapes[i as usize].intersect(&bounded, &shear)
+                        && accept(i, t, b)
+                    {
+                        bounded.t_max = t;
+                        best = Some(Hit { t, prim: i, b });
+                    }
                 }
-                _ => f32::INFINITY,
+                best
             }
-        });
-        found.then(|| Hit {
-            t: rh.t,
-            prim: self.original_index[rh.primitive_id as usize],
-            b: best_b,
-        })
+            Tree::Bvh(bvh) => {
+                let mut best_b = [0.0; 3];
+                let mut rh = RayHit::none();
+                let found = bvh.ray_traverse(Self::obvhs_ray(ray), &mut rh, |r, i| {
+                    let bounded = Ray {
+                        t_max: r.tmax,
+                        ..*ray
+                    };
+                    match self.shapes[i].intersect(&bounded, &shear) {
+                        Some((t, b)) if accept(self.original_index[i], t, b) => {
+                            best_b = b;
+                            t
+                        }
+                        _ => f32::INFINITY,
+                    }
+                });
+                found.then(|| Hit {
+                    t: rh.t,
+                    prim: self.original_index[rh.primitive_id as usize],
+                    b: best_b,
+                })
+            }
+        }
     }
 
     /// True if anything that `accept` accepts (see [`Accel::closest_hit_filtered`]) lies on
@@ -190,27 +293,44 @@ impl Accel {
         ray: &Ray,
         accept: impl Fn(u32, f32, [f32; 3]) -> bool,
     ) -> bool {
-        let Some(bvh) = self.bvh.as_ref() else {
-            return false;
-        };
         let shear = RayShear::new(ray.dir);
-        !bvh.ray_traverse_miss(Self::obvhs_ray(ray), |_, i| {
-            match self.shapes[i].intersect(ray, &shear) {
-                Some((t, b)) if accept(self.original_index[i], t, b) => t,
-                _ => f32::INFINITY,
+        match &self.tree {
+            Tree::Empty => false,
+            Tree::Flat(boxes) => {
+                let mut candidates = boxes.candidates(ray);
+                while candidates != 0 {
+                    let i = candidates.trailing_zeros();
+                    candidates &= candidates - 1;
+                    if let Some((t, b)) = self.shapes[i as usize].intersect(ray, &shear)
+                        && accept(i, t, b)
+                    {
+                        return true;
+                    }
+                }
+                false
             }
-        })
+            Tree::Bvh(bvh) => !bvh.ray_traverse_miss(Self::obvhs_ray(ray), |_, i| {
+                match self.shapes[i].intersect(ray, &shear) {
+                    Some((t, b)) if accept(self.original_index[i], t, b) => t,
+                    _ => f32::INFINITY,
+                }
+            }),
+        }
     }
 
     /// Bytes held by the tree and its primitives.
     pub fn memory_bytes(&self) -> usize {
-        let tree = self.bvh.as_ref().map_or(0, |b| {
-            b.nodes.capacity() * std::mem::size_of::<obvhs::cwbvh::node::CwBvhNode>()
-                + b.primitive_indices.capacity() * 4
-                + b.exact_node_aabbs
-                    .as_ref()
-                    .map_or(0, |a| a.capacity() * std::mem::size_of::<Aabb>())
-        });
+        let tree = match &self.tree {
+            Tree::Empty => 0,
+            Tree::Flat(boxes) => boxes.memory_bytes(),
+            Tree::Bvh(b) => {
+                b.nodes.capacity() * std::mem::size_of::<obvhs::cwbvh::node::CwBvhNode>()
+                    + b.primitive_indices.capacity() * 4
+                    + b.exact_node_aabbs
+                        .as_ref()
+                        .map_or(0, |a| a.capacity() * std::mem::size_of::<Aabb>())
+            }
+        };
         tree + self.shapes.capacity() * std::mem::size_of::<Shape>()
             + (self.original_index.capacity() + self.bvh_index.capacity()) * 4
     }

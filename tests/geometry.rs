@@ -1,6 +1,6 @@
 //! Ray-primitive intersection against analytic answers, and the BVH against brute force.
 
-use caustic::accel::{Accel, Shape};
+use caustic::accel::{Accel, Layout, Shape};
 use caustic::geometry::triangle::RayShear;
 use caustic::geometry::{Ray, Sphere, Triangle, spawn_ray};
 use glam::Vec3A;
@@ -199,6 +199,32 @@ fn random_shapes(seeds: &[(f32, f32, f32, f32)]) -> Vec<Shape> {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
 
+    /// The flat layout of small scenes and the BVH find the same hits.
+    #[test]
+    fn flat_layout_equals_the_bvh(
+        seeds in prop::collection::vec((-5.0f32..5.0, -5.0f32..5.0, -5.0f32..5.0, -1.0f32..1.0), 1..=64),
+        rays in prop::collection::vec((-8.0f32..8.0, -8.0f32..8.0, -8.0f32..8.0, -1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0), 32),
+    ) {
+        let shapes = random_shapes(&seeds);
+        let flat = Accel::build_with(&shapes, Layout::Flat);
+        let bvh = Accel::build_with(&shapes, Layout::Bvh);
+        prop_assert_eq!(flat.layout(), Some(Layout::Flat));
+        prop_assert_eq!(bvh.layout(), Some(Layout::Bvh));
+        for (ox, oy, oz, dx, dy, dz) in rays {
+            let dir = Vec3A::new(dx, dy, dz);
+            prop_assume!(dir.length() > 1e-3);
+            let ray = Ray::new(Vec3A::new(ox, oy, oz), dir.normalize());
+            match (flat.closest_hit(&ray), bvh.closest_hit(&ray)) {
+                (None, None) => {}
+                (Some(a), Some(b)) => {
+                    prop_assert!((a.t - b.t).abs() <= 1e-6 * a.t.max(1.0), "t {} vs {}", a.t, b.t);
+                }
+                (a, b) => prop_assert!(false, "flat {:?} vs bvh {:?}", a, b),
+            }
+            prop_assert_eq!(flat.occluded(&ray), bvh.occluded(&ray));
+        }
+    }
+
     /// The BVH's closest hit is the brute-force closest hit over every primitive.
     #[test]
     fn bvh_closest_hit_equals_brute_force(
@@ -242,4 +268,138 @@ fn empty_and_single_primitive_scenes_work() {
     let h = one.closest_hit(&ray).unwrap();
     assert_eq!(h.prim, 0);
     assert!((h.t - 4.0).abs() < 1e-5);
+}
+
+/// The six walls of the unit cube as axis-aligned quads (two triangles each), whose
+/// bounding boxes have zero thickness.
+fn closed_cube() -> Vec<Shape> {
+    let corner = |i: u32| Vec3A::new((i & 1) as f32, ((i >> 1) & 1) as f32, (i >> 2) as f32);
+    let faces = [
+        [0, 1, 3, 2],
+        [4, 6, 7, 5],
+        [0, 4, 5, 1],
+        [2, 3, 7, 6],
+        [0, 2, 6, 4],
+        [1, 5, 7, 3],
+    ];
+    faces
+        .iter()
+        .flat_map(|f| {
+            let p = f.map(corner);
+            [
+                Shape::Triangle(Triangle {
+                    p: [p[0], p[1], p[2]],
+                }),
+                Shape::Triangle(Triangle {
+                    p: [p[0], p[2], p[3]],
+                }),
+            ]
+        })
+        .collect()
+}
+
+/// Rays from inside a closed box always hit a wall, in both layouts, also when a direction
+/// component is exactly zero (of either sign) and the origin lies on a wall's plane
+/// extension: flat boxes and parallel rays must not fall between slabs.
+#[test]
+fn rays_inside_a_closed_box_always_hit_a_wall() {
+    let shapes = closed_cube();
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut next = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 40) as f32 / (1u64 << 24) as f32
+    };
+    for layout in [Layout::Flat, Layout::Bvh] {
+        let accel = Accel::build_with(&shapes, layout);
+        for i in 0..20_000 {
+            let o = Vec3A::new(
+                0.01 + 0.98 * next(),
+                0.01 + 0.98 * next(),
+                0.01 + 0.98 * next(),
+            );
+            let mut d = Vec3A::new(next() - 0.5, next() - 0.5, next() - 0.5);
+            // Every fourth ray has one or two exact zeros, with either sign.
+            if i % 4 == 0 {
+                d[i / 4 % 3] = if i % 8 == 0 { 0.0 } else { -0.0 };
+            }
+            if i % 12 == 0 {
+                d[(i / 4 + 1) % 3] = -0.0;
+            }
+            if d.length() < 1e-3 {
+                continue;
+            }
+            let ray = Ray::new(o, d);
+            assert!(
+                accel.closest_hit(&ray).is_some(),
+                "{layout:?}: {ray:?} escaped"
+            );
+            assert!(accel.occluded(&ray), "{layout:?}: {ray:?} unoccluded");
+        }
+        // Aimed exactly at an edge or a corner, where two or three walls' boxes end and
+        // rounding decides.
+        for i in 0..20_000 {
+            let o = Vec3A::new(
+                0.01 + 0.98 * next(),
+                0.01 + 0.98 * next(),
+                0.01 + 0.98 * next(),
+            );
+            let mut target = Vec3A::new(next(), next(), next());
+            target[i % 3] = (i / 3 % 2) as f32;
+            target[(i + 1) % 3] = (i / 6 % 2) as f32;
+            if i % 5 == 0 {
+                target[(i + 2) % 3] = (i / 12 % 2) as f32;
+            }
+            let ray = Ray::new(o, target - o);
+            assert!(
+                accel.closest_hit(&ray).is_some(),
+                "{layout:?}: {ray:?} escaped"
+            );
+            assert!(accel.occluded(&ray), "{layout:?}: {ray:?} unoccluded");
+        }
+        // Along the box's edges' planes: origin on the plane x = 0.5 and y = 0.5 exactly.
+        for d in [
+            Vec3A::X,
+            Vec3A::NEG_X,
+            Vec3A::Y,
+            Vec3A::NEG_Z,
+            Vec3A::new(0.0, -0.0, 1.0),
+        ] {
+            let ray = Ray::new(Vec3A::splat(0.5), d);
+            let hit = accel.closest_hit(&ray).expect("axis ray escaped");
+            assert!((hit.t - 0.5).abs() < 1e-6, "{layout:?}: t {}", hit.t);
+        }
+    }
+}
+
+/// A ray that runs exactly along a face of a primitive's box (a zero direction component,
+/// the origin on the face's plane) still reaches the primitive: 0 times infinity must not
+/// turn the slab test into a miss.
+#[test]
+fn a_ray_along_a_box_face_hits_the_edge_it_runs_along() {
+    // A floor quad over x in [0.5, 1], z in [0, 1] at y = 0, and a ray in the plane x = 0.5.
+    let p = [
+        Vec3A::new(0.5, 0.0, 0.0),
+        Vec3A::new(1.0, 0.0, 0.0),
+        Vec3A::new(1.0, 0.0, 1.0),
+        Vec3A::new(0.5, 0.0, 1.0),
+    ];
+    let shapes = [
+        Shape::Triangle(Triangle {
+            p: [p[0], p[2], p[1]],
+        }),
+        Shape::Triangle(Triangle {
+            p: [p[0], p[3], p[2]],
+        }),
+    ];
+    for layout in [Layout::Flat, Layout::Bvh] {
+        let accel = Accel::build_with(&shapes, layout);
+        for dir in [Vec3A::new(0.0, -1.0, 0.3), Vec3A::new(-0.0, -1.0, -0.2)] {
+            let ray = Ray::new(Vec3A::new(0.5, 1.0, 0.5), dir);
+            let hit = accel.closest_hit(&ray);
+            assert!(hit.is_some(), "{layout:?}: {dir} missed the edge");
+            assert!(accel.occluded(&ray), "{layout:?}: {dir} unoccluded");
+        }
+    }
 }
