@@ -69,9 +69,21 @@ impl FlatBoxes {
     #[inline]
     pub fn candidates(&self, ray: &Ray) -> u64 {
         let inv = Vec3A::ONE / ray.dir;
+        // Only an infinite inverse (a zero or subnormal direction component) can make a slab
+        // distance NaN; other rays skip the check.
+        if inv.is_finite() {
+            self.candidates_with::<false>(ray, inv)
+        } else {
+            self.candidates_with::<true>(ray, inv)
+        }
+    }
+
+    #[inline]
+    fn candidates_with<const CHECK_NAN: bool>(&self, ray: &Ray, inv: Vec3A) -> u64 {
         let mut mask = 0u64;
         for (c, chunk) in self.chunks.iter().enumerate() {
-            mask |= (chunk_hits(chunk, ray.origin, inv, ray.t_max) as u64) << (c * LANES);
+            let bits = chunk_hits::<CHECK_NAN>(chunk, ray.origin, inv, ray.t_max);
+            mask |= (bits as u64) << (c * LANES);
         }
         mask & self.valid
     }
@@ -83,16 +95,18 @@ impl FlatBoxes {
 }
 
 /// Lane bits of the boxes of `chunk` that the ray (origin `o`, inverse direction `inv`)
-/// meets in `(0, t_max)`.
+/// meets in `(0, t_max)`; with `CHECK_NAN`, also those with a NaN slab distance.
+///
+/// The far distance is grown once, after the minimum over the axes: rounding is monotonic,
+/// so that equals growing each axis's distance as pbrt does.
 #[cfg(target_arch = "x86_64")]
 #[inline]
-fn chunk_hits(chunk: &Chunk, o: Vec3A, inv: Vec3A, t_max: f32) -> u32 {
+fn chunk_hits<const CHECK_NAN: bool>(chunk: &Chunk, o: Vec3A, inv: Vec3A, t_max: f32) -> u32 {
     use std::arch::x86_64::*;
     // SAFETY: SSE is part of x86_64; the loads read 16-byte-aligned [f32; 4] arrays.
     unsafe {
-        let grow = _mm_set1_ps(1.0 + 2.0 * gamma(3));
         let mut near = _mm_setzero_ps();
-        let mut far = _mm_set1_ps(t_max);
+        let mut far = _mm_set1_ps(f32::INFINITY);
         let mut nan = _mm_setzero_ps();
         for axis in 0..3 {
             let o = _mm_set1_ps(o[axis]);
@@ -100,17 +114,23 @@ fn chunk_hits(chunk: &Chunk, o: Vec3A, inv: Vec3A, t_max: f32) -> u32 {
             let t0 = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(chunk.lo[axis].as_ptr()), o), inv);
             let t1 = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(chunk.hi[axis].as_ptr()), o), inv);
             near = _mm_max_ps(_mm_min_ps(t0, t1), near);
-            far = _mm_min_ps(_mm_mul_ps(_mm_max_ps(t0, t1), grow), far);
-            nan = _mm_or_ps(nan, _mm_cmpunord_ps(t0, t1));
+            far = _mm_min_ps(_mm_max_ps(t0, t1), far);
+            if CHECK_NAN {
+                nan = _mm_or_ps(nan, _mm_cmpunord_ps(t0, t1));
+            }
         }
-        _mm_movemask_ps(_mm_or_ps(_mm_cmple_ps(near, far), nan)) as u32
+        let grow = _mm_set1_ps(1.0 + 2.0 * gamma(3));
+        far = _mm_min_ps(_mm_mul_ps(far, grow), _mm_set1_ps(t_max));
+        let hit = _mm_cmple_ps(near, far);
+        let hit = if CHECK_NAN { _mm_or_ps(hit, nan) } else { hit };
+        _mm_movemask_ps(hit) as u32
     }
 }
 
 /// Lane bits of the boxes of `chunk` that the ray meets (portable version).
 #[cfg(not(target_arch = "x86_64"))]
 #[inline]
-fn chunk_hits(chunk: &Chunk, o: Vec3A, inv: Vec3A, t_max: f32) -> u32 {
+fn chunk_hits<const CHECK_NAN: bool>(chunk: &Chunk, o: Vec3A, inv: Vec3A, t_max: f32) -> u32 {
     let grow = 1.0 + 2.0 * gamma(3);
     let mut bits = 0;
     for lane in 0..LANES {
@@ -120,7 +140,7 @@ fn chunk_hits(chunk: &Chunk, o: Vec3A, inv: Vec3A, t_max: f32) -> u32 {
             let t1 = (chunk.hi[axis][lane] - o[axis]) * inv[axis];
             near = near.max(t0.min(t1));
             far = far.min(t0.max(t1) * grow);
-            nan |= t0.is_nan() || t1.is_nan();
+            nan |= CHECK_NAN && (t0.is_nan() || t1.is_nan());
         }
         bits |= ((near <= far || nan) as u32) << lane;
     }
