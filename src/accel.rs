@@ -100,7 +100,35 @@ pub enum Layout {
 enum Tree {
     Empty,
     Bvh(CwBvh),
-    Flat(FlatBoxes),
+    Flat {
+        boxes: FlatBoxes,
+        /// Per primitive, the triangles that a hit on it makes pointless to test.
+        partners: Vec<u64>,
+    },
+}
+
+/// For each primitive, a bit per other triangle that shares an edge with it and lies in its
+/// plane (the two halves of a quad): once one is hit, the other can only be hit at the same
+/// distance, so it need not be tested.
+fn coplanar_partners(shapes: &[Shape]) -> Vec<u64> {
+    let plane_normal = |t: &Triangle| t.cross().normalize_or_zero();
+    shapes
+        .iter()
+        .map(|a| {
+            let Shape::Triangle(a) = a else { return 0 };
+            let na = plane_normal(a);
+            let mut mask = 0u64;
+            for (j, b) in shapes.iter().enumerate() {
+                let Shape::Triangle(b) = b else { continue };
+                let shared = a.p.iter().filter(|p| b.p.contains(p)).count();
+                // Sharing exactly two corners rules out `b == a`; the normals must agree.
+                if shared == 2 && na != Vec3A::ZERO && na.dot(plane_normal(b)).abs() > 1.0 - 1e-6 {
+                    mask |= 1 << j;
+                }
+            }
+            mask
+        })
+        .collect()
 }
 
 /// The acceleration structure; primitives are stored in BVH order for locality.
@@ -144,7 +172,10 @@ impl Accel {
         if layout == Layout::Flat && shapes.len() <= FlatBoxes::MAX {
             let boxes: Vec<Bounds> = shapes.iter().map(Shape::bounds).collect();
             return Accel {
-                tree: Tree::Flat(FlatBoxes::new(&boxes)),
+                tree: Tree::Flat {
+                    boxes: FlatBoxes::new(&boxes),
+                    partners: coplanar_partners(shapes),
+                },
                 shapes: shapes.to_vec(),
                 original_index: identity(),
                 bvh_index: identity(),
@@ -189,7 +220,7 @@ impl Accel {
         match self.tree {
             Tree::Empty => None,
             Tree::Bvh(_) => Some(Layout::Bvh),
-            Tree::Flat(_) => Some(Layout::Flat),
+            Tree::Flat { .. } => Some(Layout::Flat),
         }
     }
 
@@ -244,7 +275,7 @@ impl Accel {
         let shear = RayShear::new(ray.dir);
         match &self.tree {
             Tree::Empty => None,
-            Tree::Flat(boxes) => {
+            Tree::Flat { boxes, partners } => {
                 let mut candidates = boxes.candidates(ray);
                 let mut bounded = *ray;
                 let mut best = None;
@@ -256,6 +287,7 @@ impl Accel {
                     {
                         bounded.t_max = t;
                         best = Some(Hit { t, prim: i, b });
+                        candidates &= !partners[i as usize];
                     }
                 }
                 best
@@ -296,7 +328,7 @@ impl Accel {
         let shear = RayShear::new(ray.dir);
         match &self.tree {
             Tree::Empty => false,
-            Tree::Flat(boxes) => {
+            Tree::Flat { boxes, .. } => {
                 let mut candidates = boxes.candidates(ray);
                 while candidates != 0 {
                     let i = candidates.trailing_zeros();
@@ -322,7 +354,7 @@ impl Accel {
     pub fn memory_bytes(&self) -> usize {
         let tree = match &self.tree {
             Tree::Empty => 0,
-            Tree::Flat(boxes) => boxes.memory_bytes(),
+            Tree::Flat { boxes, partners } => boxes.memory_bytes() + partners.capacity() * 8,
             Tree::Bvh(b) => {
                 b.nodes.capacity() * std::mem::size_of::<obvhs::cwbvh::node::CwBvhNode>()
                     + b.primitive_indices.capacity() * 4

@@ -298,6 +298,46 @@ fn closed_cube() -> Vec<Shape> {
         .collect()
 }
 
+/// In a closed box of quads (where the flat layout skips the second half of a quad once the
+/// first is hit), both layouts find the same wall at the same distance.
+#[test]
+fn layouts_agree_inside_a_box_of_quads() {
+    // Spheres after the walls: a wall hit must not end the search before them.
+    let mut shapes = closed_cube();
+    for k in 0..8 {
+        let c = Vec3A::new((k & 1) as f32, ((k >> 1) & 1) as f32, (k >> 2) as f32);
+        shapes.push(Shape::Sphere(Sphere {
+            center: Vec3A::splat(0.25) + 0.5 * c,
+            radius: 0.1,
+        }));
+    }
+    let flat = Accel::build_with(&shapes, Layout::Flat);
+    let bvh = Accel::build_with(&shapes, Layout::Bvh);
+    for i in 0..5000u32 {
+        let f = |k: u32| ((i * 7919 + k * 104_729) % 1000) as f32 / 1000.0;
+        let o = Vec3A::new(0.05 + 0.9 * f(1), 0.05 + 0.9 * f(2), 0.05 + 0.9 * f(3));
+        let d = Vec3A::new(f(4) - 0.5, f(5) - 0.5, f(6) - 0.5);
+        if d.length() < 1e-3 {
+            continue;
+        }
+        let ray = Ray::new(o, d);
+        let (a, b) = (
+            flat.closest_hit(&ray).unwrap(),
+            bvh.closest_hit(&ray).unwrap(),
+        );
+        assert!((a.t - b.t).abs() <= 1e-6 * a.t, "{ray:?}: {a:?} vs {b:?}");
+        // The same wall or sphere: the hit triangles' planes agree.
+        match (shapes[a.prim as usize], shapes[b.prim as usize]) {
+            (Shape::Triangle(x), Shape::Triangle(y)) => {
+                let dot = x.cross().normalize().dot(y.cross().normalize());
+                assert!(dot > 0.999, "{ray:?}: {a:?} vs {b:?}");
+            }
+            (Shape::Sphere(_), Shape::Sphere(_)) => assert_eq!(a.prim, b.prim),
+            _ => panic!("{ray:?}: {a:?} vs {b:?}"),
+        }
+    }
+}
+
 /// Rays from inside a closed box always hit a wall, in both layouts, also when a direction
 /// component is exactly zero (of either sign) and the origin lies on a wall's plane
 /// extension: flat boxes and parallel rays must not fall between slabs.
