@@ -30,6 +30,9 @@ enum Command {
     Bench(cli::bench::BenchArgs),
     /// Combine the parts of a split render (`render --part I/N -o part.cstate`).
     Merge(cli::merge::MergeArgs),
+    /// Compare integrators on a scene: images, errors against a reference, a convergence
+    /// plot and an index.html showing them.
+    Compare(Box<cli::compare::CompareArgs>),
 }
 
 fn main() -> ExitCode {
@@ -40,6 +43,7 @@ fn main() -> ExitCode {
         Command::Merge(args) => cli::merge::run(&args).map(|()| 0),
         Command::Bench(args) => cli::bench::run(&args).map(|()| 0),
         Command::Photons(args) => cli::photons::run(&args).map(|()| 0),
+        Command::Compare(args) => cli::compare::run(&args).map(|()| 0),
     };
     match result {
         Ok(code) => ExitCode::from(code),
