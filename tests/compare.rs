@@ -299,6 +299,34 @@ fn bad_input_exits_2_with_a_message_and_writes_nothing() {
         assert!(!err.contains("panicked"), "{extra:?}: {err}");
         assert!(!dir.join("out").join("index.html").exists(), "{extra:?}");
     }
+    // A reference inside the output directory, named like an output, would be overwritten.
+    std::fs::create_dir_all(dir.join("out")).unwrap();
+    let o = caustic(
+        &dir,
+        &[
+            "render",
+            &scene,
+            "--width",
+            "32",
+            "--height",
+            "24",
+            "--spp",
+            "1",
+            "-o",
+            "out/path.exr",
+            "--quiet",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let before = std::fs::read(dir.join("out/path.exr")).unwrap();
+    let o = compare(&dir, &["--reference", "out/path.exr"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("copy the reference elsewhere"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(std::fs::read(dir.join("out/path.exr")).unwrap(), before);
     let o = caustic(
         &dir,
         &["compare", &scene, "-o", "notes.txt", "--methods", "x"],

@@ -1,6 +1,7 @@
 //! `caustic compare`: render a scene with several integrators at equal samples or equal
 //! time and write images, errors against a reference, a convergence plot and index.html.
 
+use super::render::check_memory;
 use super::time::parse_duration;
 use caustic::compare::metrics::Region;
 use caustic::compare::{
@@ -179,6 +180,14 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         desc.render.seed = seed;
     }
     let (width, height) = (desc.camera.width, desc.camera.height);
+    // The film and its tiles (64 bytes a pixel), linear images of the reference, every
+    // method and a snapshot (12 each), error maps (4 each) and 8-bit pictures.
+    let images = methods.len() as u64 + 2;
+    check_memory(
+        width,
+        height,
+        64 + 12 * images + 4 * images + 3 * (images + 2),
+    )?;
     let given_reference = match &args.reference {
         Some(path) => {
             let image = Image::read(path)?;

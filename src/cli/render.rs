@@ -264,16 +264,20 @@ fn refuse_overwriting_inputs(args: &RenderArgs, outputs: &[PathBuf]) -> Result<(
 
 /// Refuses a film that cannot fit in memory, before allocating it.
 fn check_resources(desc: &SceneDesc) -> Result<()> {
-    let pixels = desc.camera.width as u64 * desc.camera.height as u64;
     // Film accumulators, an RGB copy for output, an 8-bit PNG buffer and a tile's worth of
     // slack per pixel.
-    let needed = pixels * (32 + 12 + 3 + 32);
+    check_memory(desc.camera.width, desc.camera.height, 32 + 12 + 3 + 32)
+}
+
+/// Refuses an image of `width` x `height` when `bytes_per_pixel` for each of its pixels
+/// would exceed the memory available.
+pub(super) fn check_memory(width: u32, height: u32, bytes_per_pixel: u64) -> Result<()> {
+    let needed = width as u64 * height as u64 * bytes_per_pixel;
     let limit = available_memory();
     if needed > limit {
         return Err(Diagnostic::command_line(format!(
-            "a {}x{} image needs about {:.1} GiB, more than the {:.1} GiB of memory available",
-            desc.camera.width,
-            desc.camera.height,
+            "a {width}x{height} image needs about {:.1} GiB, more than the {:.1} GiB of memory \
+             available",
             needed as f64 / (1u64 << 30) as f64,
             limit as f64 / (1u64 << 30) as f64
         ))

@@ -191,7 +191,8 @@ mod tests {
 
     #[test]
     fn relative_mse_divides_by_the_reference_squared_plus_eps() {
-        // Reference 1 and 0 with errors 1 and 0.1: (1 / 1.01 + 0.01 / 0.01) / 2 channels...
+        // Channel by channel: error 1 on a reference of 1 gives 1 / (1 + 0.01); error 0.1
+        // on a black reference gives 0.01 / (0 + 0.01) = 1; no error gives 0.
         let a = image(1, 1, vec![2.0, 0.1, 0.0]);
         let b = image(1, 1, vec![1.0, 0.0, 0.0]);
         let expected = (1.0 / 1.01 + 0.01f64 / 0.01 + 0.0) / 3.0;
