@@ -21,7 +21,7 @@ use std::time::Duration;
 /// Samples per pixel of each method when neither --spp nor --time is given.
 const DEFAULT_SPP: u32 = 16;
 /// Samples per pixel of the path-traced reference.
-const DEFAULT_REFERENCE_SPP: u32 = 512;
+const DEFAULT_REFERENCE_SPP: u32 = 1024;
 
 /// Arguments of `caustic compare`.
 #[derive(Args)]
