@@ -2,10 +2,12 @@
 //!
 //! [`Sampler`] gives the numbers of one pixel sample. Each number is a hash of (seed,
 //! pixel, sample index, dimension), so an image never depends on thread count, tile order
-//! or timing. The pixel position uses correlated multi-jittered sampling (Kensler 2013):
-//! for a square sample count that is a sqrt(spp) x sqrt(spp) jittered grid (one sample in
-//! each cell, random inside it), and for other counts the smallest such grid that holds
-//! them, still stratified along both axes.
+//! or timing. The pixel position of a square sample count is the report's jittered grid, as
+//! correlated multi-jittered sampling (Kensler 2013): sqrt(spp) x sqrt(spp) cells, one
+//! sample in each, random inside it, and one in each of the spp thin rows and columns.
+//! Other counts, and renders whose count is open (a time limit), take the first two
+//! dimensions of an Owen-scrambled Sobol sequence instead, whose every power-of-two prefix
+//! is stratified (a (0, k, 2)-net), so a render stopped after any pass is well covered.
 
 use glam::{Vec2, Vec3A};
 
@@ -116,24 +118,39 @@ impl Sampler {
     }
 
     /// The sample's position inside its pixel, in [0, 1)^2, stratified over the pixel's
-    /// `spp` samples (correlated multi-jitter).
+    /// `spp` samples: a jittered grid for square counts, Sobol otherwise.
     pub fn pixel_jitter(&mut self) -> Vec2 {
-        let n_samples = self.spp;
-        let m = (n_samples as f32).sqrt().ceil() as u32;
-        let n = n_samples.div_ceil(m);
-        // Which of the m x n cells this sample takes: a permutation of all the cells, so that
-        // when spp < m n every cell is equally likely and the pixel is covered uniformly.
-        let cells = m * n;
-        let s = permute(self.sample % cells, cells, self.pattern);
+        let m = self.spp.isqrt();
+        if m * m == self.spp {
+            self.grid_jitter(m)
+        } else {
+            self.sobol_jitter()
+        }
+    }
+
+    /// Correlated multi-jitter on an `m` x `m` grid (`m * m == spp`).
+    fn grid_jitter(&mut self, m: u32) -> Vec2 {
+        let s = permute(self.sample % self.spp, self.spp, self.pattern);
         let (col, row) = (s % m, s / m);
         let sx = permute(col, m, mix64(self.pattern ^ 0xa511_e9b3));
-        let sy = permute(row, n, mix64(self.pattern ^ 0x63d8_3595));
+        let sy = permute(row, m, mix64(self.pattern ^ 0x63d8_3595));
         let jitter = self.next_2d();
+        let m = m as f32;
         Vec2::new(
-            (col as f32 + (sy as f32 + jitter.x) / n as f32) / m as f32,
-            (row as f32 + (sx as f32 + jitter.y) / m as f32) / n as f32,
+            (col as f32 + (sy as f32 + jitter.x) / m) / m,
+            (row as f32 + (sx as f32 + jitter.y) / m) / m,
         )
         .min(Vec2::splat(1.0 - f32::EPSILON / 2.0))
+    }
+
+    /// The first two dimensions of the pixel's own Owen-scrambled Sobol sequence (a seed
+    /// apart from every set of [`Sampler::next_4d`]).
+    fn sobol_jitter(&mut self) -> Vec2 {
+        let index = self.sample & 0xffff;
+        let epoch = (self.sample >> 16) as u64;
+        let seed = mix64(self.pattern ^ 0x5851_f42d_4c95_7f2d ^ mix64(epoch));
+        let [x, y, _, _] = sobol::sample_4d(index, seed as u32);
+        Vec2::new(x, y)
     }
 }
 
@@ -264,17 +281,35 @@ mod tests {
         }
     }
 
+    /// Non-square and open-ended counts: every power-of-two prefix of a pixel's samples is
+    /// a (0, k, 2)-net, one sample in each of the 2^k cells of every shape 2^-a x 2^-(k-a).
     #[test]
-    fn non_square_spp_is_stratified_in_each_axis() {
-        for spp in [2u32, 3, 8, 10, 32] {
-            let m = (spp as f32).sqrt().ceil() as usize;
-            let n = spp.div_ceil(m as u32) as usize;
-            let mut cells = vec![0; m * n];
-            for s in 0..spp {
-                let j = Sampler::new(3, 99, s, spp).pixel_jitter();
-                cells[(j.y * n as f32) as usize * m + (j.x * m as f32) as usize] += 1;
+    fn non_square_spp_prefixes_are_nets() {
+        for spp in [2u32, 3, 8, 10, 32, 200, 1 << 31] {
+            for pixel in [0u64, 99, 123_456] {
+                let points: Vec<Vec2> = (0..spp.min(256))
+                    .map(|s| Sampler::new(3, pixel, s, spp).pixel_jitter())
+                    .collect();
+                let mut k = 0;
+                while 1usize << k <= points.len() {
+                    let prefix = &points[..1 << k];
+                    for a in 0..=k {
+                        let (cols, rows) = (1usize << a, 1usize << (k - a));
+                        let mut cells = vec![0; 1 << k];
+                        for p in prefix {
+                            let (cx, cy) =
+                                ((p.x * cols as f32) as usize, (p.y * rows as f32) as usize);
+                            cells[cy * cols + cx] += 1;
+                        }
+                        assert!(
+                            cells.iter().all(|&c| c == 1),
+                            "spp {spp} pixel {pixel}: first {} samples in {cols}x{rows} cells {cells:?}",
+                            1 << k
+                        );
+                    }
+                    k += 1;
+                }
             }
-            assert!(cells.iter().all(|&c| c <= 1), "spp {spp}: {cells:?}");
         }
     }
 

@@ -788,7 +788,8 @@ fn uniform_disk_is_uniform_on_the_disk() {
 /// time), so the pixel is not sampled uniformly. (Before commit 7599c02 the cells
 /// spp..m n were never sampled at all.) Fix: end `permute` with a key-dependent rotation,
 /// `return ((x + mix64(key) % len as u64) % len as u64) as u32;` - still a bijection,
-/// and uniform over keys for every `i`; with it every count here passes.
+/// and uniform over keys for every `i`; with it every count here passes. (The rotation is
+/// now taken by multiply-shift, and non-square counts use Sobol points instead.)
 #[test]
 fn pixel_jitter_is_uniform_for_every_sample_count() {
     use caustic::sampling::Sampler;
