@@ -8,9 +8,9 @@
 
 use caustic::accel::{Accel, Layout, Shape};
 use caustic::bench::{bounce_rays, mesh_shapes, primary_rays};
-use caustic::geometry::{Ray, Sphere, Triangle};
+use caustic::geometry::{Ray, Sphere};
 use caustic::sampling::Sampler;
-use caustic::scene::generate::bumpy_sphere;
+use caustic::scene::generate::{bumpy_sphere, unit_cube};
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use glam::Vec3A;
 use std::hint::black_box;
@@ -77,29 +77,7 @@ fn bvh(c: &mut Criterion) {
 
 /// A closed unit room (six quads, 12 triangles) holding `count - 12` small spheres.
 fn room(count: usize) -> Vec<Shape> {
-    let corner = |i: u32| Vec3A::new((i & 1) as f32, ((i >> 1) & 1) as f32, (i >> 2) as f32);
-    let faces = [
-        [0, 1, 3, 2],
-        [4, 6, 7, 5],
-        [0, 4, 5, 1],
-        [2, 3, 7, 6],
-        [0, 2, 6, 4],
-        [1, 5, 7, 3],
-    ];
-    let mut shapes: Vec<Shape> = faces
-        .iter()
-        .flat_map(|f| {
-            let p = f.map(corner);
-            [
-                Shape::Triangle(Triangle {
-                    p: [p[0], p[1], p[2]],
-                }),
-                Shape::Triangle(Triangle {
-                    p: [p[0], p[2], p[3]],
-                }),
-            ]
-        })
-        .collect();
+    let mut shapes = mesh_shapes(&unit_cube());
     for i in shapes.len()..count {
         let mut s = Sampler::new(3, i as u64, 0, 1);
         let c = Vec3A::new(s.next_1d(), s.next_1d(), s.next_1d()) * 0.8 + Vec3A::splat(0.1);

@@ -273,29 +273,7 @@ fn empty_and_single_primitive_scenes_work() {
 /// The six walls of the unit cube as axis-aligned quads (two triangles each), whose
 /// bounding boxes have zero thickness.
 fn closed_cube() -> Vec<Shape> {
-    let corner = |i: u32| Vec3A::new((i & 1) as f32, ((i >> 1) & 1) as f32, (i >> 2) as f32);
-    let faces = [
-        [0, 1, 3, 2],
-        [4, 6, 7, 5],
-        [0, 4, 5, 1],
-        [2, 3, 7, 6],
-        [0, 2, 6, 4],
-        [1, 5, 7, 3],
-    ];
-    faces
-        .iter()
-        .flat_map(|f| {
-            let p = f.map(corner);
-            [
-                Shape::Triangle(Triangle {
-                    p: [p[0], p[1], p[2]],
-                }),
-                Shape::Triangle(Triangle {
-                    p: [p[0], p[2], p[3]],
-                }),
-            ]
-        })
-        .collect()
+    caustic::bench::mesh_shapes(&caustic::scene::generate::unit_cube())
 }
 
 /// In a closed box of quads (where the flat layout skips the second half of a quad once the

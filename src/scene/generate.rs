@@ -157,9 +157,52 @@ pub fn grid(n: u32) -> MeshDesc {
     }
 }
 
+/// The six faces of the unit cube [0, 1]^3 as quads (12 triangles sharing 8 corners),
+/// wound counter-clockwise seen from inside: a closed room.
+pub fn unit_cube() -> MeshDesc {
+    let positions = (0..8u32)
+        .map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, (i >> 2) as f32))
+        .collect();
+    let faces = [
+        [0, 1, 3, 2],
+        [4, 6, 7, 5],
+        [0, 4, 5, 1],
+        [2, 3, 7, 6],
+        [0, 2, 6, 4],
+        [1, 5, 7, 3],
+    ];
+    let indices = faces
+        .iter()
+        .flat_map(|f| [[f[0], f[1], f[2]], [f[0], f[2], f[3]]])
+        .collect();
+    MeshDesc {
+        positions,
+        normals: Vec::new(),
+        uvs: Vec::new(),
+        indices,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn unit_cube_is_closed_and_faces_inward() {
+        let m = unit_cube();
+        assert_eq!(m.indices.len(), 12);
+        let centre = Vec3::splat(0.5);
+        let mut edges = HashMap::new();
+        for t in &m.indices {
+            let [a, b, c] = t.map(|i| m.positions[i as usize]);
+            let n = (b - a).cross(c - a);
+            assert!(n.dot(centre - a) > 0.0, "outward triangle {t:?}");
+            for (u, v) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+                *edges.entry((u.min(v), u.max(v))).or_insert(0) += 1;
+            }
+        }
+        assert!(edges.values().all(|&c| c == 2), "not closed");
+    }
 
     #[test]
     fn icosphere_is_closed_and_outward() {
