@@ -2,12 +2,13 @@
 //!
 //! [`Sampler`] gives the numbers of one pixel sample. Each number is a hash of (seed,
 //! pixel, sample index, dimension), so an image never depends on thread count, tile order
-//! or timing. The pixel position of a square sample count is the report's jittered grid, as
-//! correlated multi-jittered sampling (Kensler 2013): sqrt(spp) x sqrt(spp) cells, one
-//! sample in each, random inside it, and one in each of the spp thin rows and columns.
-//! Other counts, and renders whose count is open (a time limit), take the first two
-//! dimensions of an Owen-scrambled Sobol sequence instead, whose every power-of-two prefix
-//! is stratified (a (0, k, 2)-net), so a render stopped after any pass is well covered.
+//! or timing. The pixel positions of a sample count that is a square are stratified like the
+//! report's jittered grid, sqrt(spp) x sqrt(spp) cells with one sample in each: by
+//! correlated multi-jittered sampling (Kensler 2013; also one sample in each of the spp thin
+//! rows and columns), or at powers of two by the first two dimensions of an Owen-scrambled
+//! Sobol sequence, whose every power-of-two prefix is a (0, k, 2)-net. Other counts, and
+//! renders whose count is open (a time limit), take Sobol too, so a render stopped after
+//! any pass is well covered.
 
 use glam::{Vec2, Vec3A};
 
@@ -118,10 +119,13 @@ impl Sampler {
     }
 
     /// The sample's position inside its pixel, in [0, 1)^2, stratified over the pixel's
-    /// `spp` samples: a jittered grid for square counts, Sobol otherwise.
+    /// `spp` samples: a jittered grid for square counts that are not powers of two (9, 49,
+    /// 3600), Sobol otherwise. At a power of two, Sobol's net holds the grid's strata (for
+    /// 16 spp: 4 x 4 cells, and 16 x 1, 8 x 2, 2 x 8, 1 x 16 too) and costs about 240
+    /// instructions against the grid's 320 (callgrind).
     pub fn pixel_jitter(&mut self) -> Vec2 {
         let m = self.spp.isqrt();
-        if m * m == self.spp {
+        if m * m == self.spp && !self.spp.is_power_of_two() {
             self.grid_jitter(m)
         } else {
             self.sobol_jitter()
