@@ -8,20 +8,26 @@
 #
 # Environment (all optional):
 #   CAUSTIC=path     the binary to use (default: target/release/caustic, built first)
-#   OUT=dir          where the images and times go (default: docs/report); docs/report.md
-#                    is only rewritten when OUT is docs/report
+#   OUT=dir          where the images and times go (default: docs/report, or
+#                    /tmp/caustic-report-smoke with SPP_DIV); docs/report.md is only
+#                    rewritten by a full run into docs/report
 #   SPP_DIV=n        divide every sample count by n (at least 1 spp): a quick smoke test,
-#                    e.g. SPP_DIV=64 OUT=/tmp/report docs/report/make.sh
+#                    e.g. SPP_DIV=64 docs/report/make.sh
 #   WIDTH, HEIGHT    image size (default 320x240, the scenes' own)
 #   ONLY="10 15"     render only these figures (times.json then holds only them; the
 #                    table in docs/report.md is not rewritten)
 set -euo pipefail
+TIMEFORMAT='%U %S' # user and system CPU seconds of each render
 
 root=$(cd "$(dirname "$0")/../.." && pwd)
 cd "$root"
 
-out=${OUT:-docs/report}
 spp_div=${SPP_DIV:-1}
+if [[ $spp_div == 1 ]]; then
+    out=${OUT:-docs/report}
+else
+    out=${OUT:-/tmp/caustic-report-smoke} # never over the committed images
+fi
 width=${WIDTH:-320}
 height=${HEIGHT:-240}
 only=${ONLY:-}
@@ -88,15 +94,15 @@ for entry in "${figures[@]}"; do
     if [[ $integ == photons ]]; then
         # The report's figure 15: 10 000 photons, global (white) and shadow (red) photons;
         # caustic draws its caustic photons too (cyan).
-        "$bin" photons "$src" --photons 10000 --shadow-photons -o "$out/$file" 2>"$tmp/log"
+        { time "$bin" photons "$src" --photons 10000 --shadow-photons -o "$out/$file" 2>"$tmp/log"; } 2>"$tmp/time"
         spp_used=-
         render_s=null
         build_s=null
         dropped=0
     else
         spp_used=$(((spp + spp_div - 1) / spp_div))
-        "$bin" render "$src" --integrator "$integ" --spp "$spp_used" \
-            --width "$width" --height "$height" -o "$out/$file" 2>"$tmp/log"
+        { time "$bin" render "$src" --integrator "$integ" --spp "$spp_used" \
+            --width "$width" --height "$height" -o "$out/$file" 2>"$tmp/log"; } 2>"$tmp/time"
         line=$(tr '\r' '\n' <"$tmp/log" | grep -E "^$integ [0-9]+x[0-9]+ [0-9]+ spp" | tail -1)
         render_s=$(sed -E 's/.* spp: ([0-9.]+) s .*/\1/' <<<"$line")
         build_s=$(sed -E 's/.*\(scene build ([0-9.]+) s\).*/\1/' <<<"$line")
@@ -105,16 +111,24 @@ for entry in "${figures[@]}"; do
     fi
     t1=$(date +%s.%N)
     wall_s=$(printf '%.2f' "$(echo "$t1 - $t0" | bc)")
+    cpu_s=$(awk '{ printf "%.2f", $1 + $2 }' "$tmp/time")
+    cores_used=$(awk -v c="$cpu_s" -v w="$wall_s" 'BEGIN { printf "%.2f", (w > 0 ? c / w : 0) }')
     bytes=$(stat -c %s "$out/$file")
-    printf 'figure %-3s %-40s %-8s %5s spp  render %8s s  wall %8s s  load %s  %s KB\n' \
-        "$fig" "$file" "$integ" "$spp_used" "$render_s" "$wall_s" "$load" "$((bytes / 1024))"
+    printf 'figure %-3s %-40s %-8s %5s spp  render %8s s  wall %8s s  CPU %8s s  load %s  %s KB\n' \
+        "$fig" "$file" "$integ" "$spp_used" "$render_s" "$wall_s" "$cpu_s" "$load" "$((bytes / 1024))"
     if [[ $dropped != 0 ]]; then
         echo "  warning: $dropped NaN/Inf samples dropped" >&2
     fi
-    rows+=("$fig|$file|$scene|$integ|$spp_used|$variant|$render_s|$build_s|$wall_s|$load|$bytes|$dropped|$rspp|$rtime")
+    rows+=("$fig|$file|$scene|$integ|$spp_used|$variant|$render_s|$build_s|$wall_s|$load|$bytes|$dropped|$rspp|$rtime|$cpu_s|$cores_used")
 done
 total_s=$(printf '%.0f' "$(echo "$(date +%s.%N) - $total_start" | bc)")
-echo "total: $total_s s"
+total_cpu_s=0
+for row in "${rows[@]}"; do
+    IFS='|' read -r _ _ _ _ _ _ _ _ _ _ _ _ _ _ cpu_s _ <<<"$row"
+    total_cpu_s=$(echo "$total_cpu_s + $cpu_s" | bc)
+done
+total_cpu_s=$(printf '%.0f' "$total_cpu_s")
+echo "total: $total_s s wall, $total_cpu_s s CPU"
 
 # ---- times.json
 {
@@ -125,15 +139,17 @@ echo "total: $total_s s"
     printf '  "resolution": [%s, %s],\n' "$width" "$height"
     printf '  "spp_divisor": %s,\n' "$spp_div"
     printf '  "total_wall_s": %s,\n' "$total_s"
+    printf '  "total_cpu_s": %s,\n' "$total_cpu_s"
     printf '  "images": [\n'
     n=${#rows[@]}
     for i in "${!rows[@]}"; do
-        IFS='|' read -r fig file scene integ spp variant render_s build_s wall_s load bytes dropped rspp rtime <<<"${rows[$i]}"
+        IFS='|' read -r fig file scene integ spp variant render_s build_s wall_s load bytes dropped rspp rtime cpu_s cores_used <<<"${rows[$i]}"
         [[ $spp == - ]] && spp=null
         printf '    {"figure": %s, "file": %s, "scene": %s, "integrator": %s, "spp": %s, ' \
             "$fig" "$(json_str "$file")" "$(json_str "scenes/report/$scene.toml")" "$(json_str "$integ")" "$spp"
         printf '"scene_change": %s, "render_s": %s, "setup_s": %s, "wall_s": %s, ' \
             "$(if [[ $variant == - ]]; then echo null; else json_str "$variant"; fi)" "$render_s" "$build_s" "$wall_s"
+        printf '"cpu_s": %s, "cores_used": %s, ' "$cpu_s" "$cores_used"
         printf '"load_average_at_start": %s, "png_bytes": %s, "nan_samples_dropped": %s, ' "$load" "$bytes" "$dropped"
         printf '"report_spp": %s, "report_time": %s}' "$(json_str "$rspp")" "$(json_str "$rtime")"
         if ((i + 1 < n)); then printf ',\n'; else printf '\n'; fi
@@ -151,32 +167,44 @@ fmt_time() { # seconds -> "12.3 s" or "4 min 05 s"
     s=$(printf '%.0f' "$1")
     if ((s < 60)); then printf '%.1f s' "$1"; else printf '%d min %02d s' $((s / 60)) $((s % 60)); fi
 }
+ours_time() { # integrator render_s build_s wall_s -> the time as the table shows it
+    if [[ $1 == photons ]]; then
+        echo "$(fmt_time "$4") (whole command)"
+    elif [[ $1 == photon ]]; then
+        echo "$(fmt_time "$2") + $(fmt_time "$3") photon pass"
+    else
+        fmt_time "$2"
+    fi
+}
 {
-    echo "| figure | image | integrator | ours: spp | ours: time | report: spp | report: time |"
-    echo "| --- | --- | --- | --- | --- | --- | --- |"
+    echo "| figure | image | integrator | ours: spp | ours: time | CPU use | report: spp | report: time |"
+    echo "| --- | --- | --- | --- | --- | --- | --- | --- |"
     for row in "${rows[@]}"; do
-        IFS='|' read -r fig file scene integ spp variant render_s build_s wall_s load bytes dropped rspp rtime <<<"$row"
-        if [[ $integ == photons ]]; then
-            ours="$(fmt_time "$wall_s") (whole command)"
-        elif [[ $build_s != 0.00 && $integ == photon ]]; then
-            ours="$(fmt_time "$render_s") + $(fmt_time "$build_s") photon pass"
-        else
-            ours=$(fmt_time "$render_s")
-        fi
-        printf '| %s | `%s` | %s | %s | %s | %s | %s |\n' "$fig" "$file" "$integ" "$spp" "$ours" "$rspp" "$rtime"
+        IFS='|' read -r fig file scene integ spp variant render_s build_s wall_s load bytes dropped rspp rtime cpu_s cores_used <<<"$row"
+        printf '| %s | `%s` | %s | %s | %s | %s of %s cores | %s | %s |\n' "$fig" "$file" "$integ" "$spp" \
+            "$(ours_time "$integ" "$render_s" "$build_s" "$wall_s")" "$cores_used" "$cores" "$rspp" "$rtime"
     done
     echo
     echo "Ours: ${width}x${height}, caustic $commit, $cpu ($cores cores), started $started;" \
-        "the whole script took $(fmt_time "$total_s")."
+        "the whole script took $(fmt_time "$total_s") ($(fmt_time "$total_cpu_s") of CPU)." \
+        "CPU use is each render's CPU time over its wall time: below $cores, the machine was shared."
 } >"$out/times.md"
 
-# ---- the table in docs/report.md
-if [[ $out == docs/report && -z $only && -f docs/report.md ]]; then
+# ---- docs/report.md: the table between <!-- times:begin --> and <!-- times:end -->, and
+# each figure's time between <!-- time:FIG --> and <!-- /time -->
+if [[ $out == docs/report && -z $only && $spp_div == 1 && -f docs/report.md ]]; then
     awk -v table="$out/times.md" '
         /<!-- times:begin -->/ { print; while ((getline line < table) > 0) print line; skip = 1; next }
         /<!-- times:end -->/ { skip = 0 }
         !skip { print }
     ' docs/report.md >"$tmp/report.md"
+    for row in "${rows[@]}"; do
+        IFS='|' read -r fig file scene integ spp variant render_s build_s wall_s load bytes dropped rspp rtime cpu_s cores_used <<<"$row"
+        text=$(ours_time "$integ" "$render_s" "$build_s" "$wall_s")
+        [[ $spp != - ]] && text="$text at $spp spp"
+        text="$text, ${width}x${height}"
+        sed -i "s|<!-- time:$fig -->[^<]*<!-- /time -->|<!-- time:$fig -->$text<!-- /time -->|g" "$tmp/report.md"
+    done
     cp "$tmp/report.md" docs/report.md
 fi
 echo "wrote $out/times.json, $out/times.md"
