@@ -8,6 +8,9 @@
 //! every point of the right subtree at least. The split axis (the longest side of the range's
 //! bounding box) is kept in the item itself ([`KdPoint::set_axis`]), so a photon pays one
 //! byte for it. Ranges of at most [`LEAF_SIZE`] points are leaves, scanned in full.
+//!
+//! The k-nearest and the nearest-point query are one traversal with two collectors of what
+//! is found: a bounded max-heap ([`KnnHeap`]) and the best so far.
 
 use rayon::join;
 
@@ -84,7 +87,7 @@ impl<T: KdPoint> KdTree<T> {
         if heap.k == 0 || self.items.is_empty() {
             return;
         }
-        self.search(0, self.items.len(), q, heap, &key);
+        self.search(q, heap, &key);
     }
 
     /// The nearest item within `sqrt(max_dist2)` by `key` (as for [`KdTree::knn`]): its
@@ -111,98 +114,128 @@ impl<T: KdPoint> KdTree<T> {
     where
         F: Fn(&T, f32) -> Option<f32>,
     {
-        let mut best = (usize::MAX, max_dist2);
-        let shrink2 = 1.0 / (slack * slack).max(1.0);
+        let mut best = Nearest {
+            index: u32::MAX,
+            dist2: max_dist2,
+            shrink2: 1.0 / (slack * slack).max(1.0),
+        };
         if !self.items.is_empty() {
-            self.search_nearest(0, self.items.len(), q, &mut best, shrink2, &key);
+            self.search(q, &mut best, &key);
         }
-        (best.0 != usize::MAX).then_some(best)
+        (best.index != u32::MAX).then_some((best.index as usize, best.dist2))
     }
 
-    fn search<F>(&self, lo: usize, hi: usize, q: [f32; 3], heap: &mut KnnHeap, accept: &F)
+    /// The one traversal of both queries, without recursion: down the nearer sides to a
+    /// leaf, leaving each node and its far side on a stack; then, latest first, each node is
+    /// considered and its far side searched if its splitting plane is within the
+    /// collector's pruning distance (the order of a recursive search: near side, node, far
+    /// side).
+    fn search<C, F>(&self, q: [f32; 3], found: &mut C, key: &F)
     where
+        C: Collector,
         F: Fn(&T, f32) -> Option<f32>,
     {
-        if hi - lo <= LEAF_SIZE {
-            for i in lo..hi {
-                self.consider(i, q, heap, accept);
+        // (far side's range, squared distance to its splitting plane, the node); the tree's
+        // depth is under 64 for any length.
+        let mut stack = [(0usize, 0usize, 0.0f32, 0usize); 64];
+        let mut top = 0;
+        let (mut lo, mut hi) = (0, self.items.len());
+        loop {
+            while hi - lo > LEAF_SIZE {
+                let m = lo + (hi - lo) / 2;
+                let node = &self.items[m];
+                let axis = node.axis();
+                let diff = q[axis] - node.position()[axis];
+                let far = if diff < 0.0 {
+                    let far = (m + 1, hi);
+                    hi = m;
+                    far
+                } else {
+                    let far = (lo, m);
+                    lo = m + 1;
+                    far
+                };
+                stack[top] = (far.0, far.1, diff * diff, m);
+                top += 1;
             }
-            return;
-        }
-        let m = lo + (hi - lo) / 2;
-        let node = &self.items[m];
-        let axis = node.axis();
-        let diff = q[axis] - node.position()[axis];
-        let (near, far) = if diff < 0.0 {
-            ((lo, m), (m + 1, hi))
-        } else {
-            ((m + 1, hi), (lo, m))
-        };
-        self.search(near.0, near.1, q, heap, accept);
-        self.consider(m, q, heap, accept);
-        if diff * diff < heap.bound {
-            self.search(far.0, far.1, q, heap, accept);
+            for i in lo..hi {
+                self.consider(i, q, found, key);
+            }
+            loop {
+                if top == 0 {
+                    return;
+                }
+                top -= 1;
+                let (far_lo, far_hi, plane2, m) = stack[top];
+                self.consider(m, q, found, key);
+                if plane2 < found.prune2() {
+                    (lo, hi) = (far_lo, far_hi);
+                    break;
+                }
+            }
         }
     }
 
     #[inline(always)]
-    fn consider<F>(&self, i: usize, q: [f32; 3], heap: &mut KnnHeap, accept: &F)
+    fn consider<C, F>(&self, i: usize, q: [f32; 3], found: &mut C, key: &F)
     where
+        C: Collector,
         F: Fn(&T, f32) -> Option<f32>,
     {
         let item = &self.items[i];
         let d2 = dist2(item.position(), q);
-        if d2 < heap.bound
-            && let Some(k) = accept(item, d2)
-            && k < heap.bound
+        if d2 < found.bound2()
+            && let Some(k) = key(item, d2)
+            && k < found.bound2()
         {
-            heap.push(k, i as u32);
+            found.offer(k, i as u32);
         }
     }
+}
 
-    fn search_nearest<F>(
-        &self,
-        lo: usize,
-        hi: usize,
-        q: [f32; 3],
-        best: &mut (usize, f32),
-        shrink2: f32,
-        accept: &F,
-    ) where
-        F: Fn(&T, f32) -> Option<f32>,
-    {
-        if hi - lo <= LEAF_SIZE {
-            for i in lo..hi {
-                let d2 = dist2(self.items[i].position(), q);
-                if d2 < best.1
-                    && let Some(k) = accept(&self.items[i], d2)
-                    && k < best.1
-                {
-                    *best = (i, k);
-                }
-            }
-            return;
-        }
-        let m = lo + (hi - lo) / 2;
-        let node = &self.items[m];
-        let axis = node.axis();
-        let diff = q[axis] - node.position()[axis];
-        let (near, far) = if diff < 0.0 {
-            ((lo, m), (m + 1, hi))
-        } else {
-            ((m + 1, hi), (lo, m))
-        };
-        self.search_nearest(near.0, near.1, q, best, shrink2, accept);
-        let d2 = dist2(node.position(), q);
-        if d2 < best.1
-            && let Some(k) = accept(node, d2)
-            && k < best.1
-        {
-            *best = (m, k);
-        }
-        if diff * diff < best.1 * shrink2 {
-            self.search_nearest(far.0, far.1, q, best, shrink2, accept);
-        }
+/// What a search collects: the k nearest ([`KnnHeap`]) or the nearest ([`Nearest`]).
+trait Collector {
+    /// Squared ranking distance a candidate must be under to be offered.
+    fn bound2(&self) -> f32;
+    /// Squared distance a splitting plane must be under for its far side to be searched.
+    #[inline(always)]
+    fn prune2(&self) -> f32 {
+        self.bound2()
+    }
+    /// Takes a candidate under [`Collector::bound2`].
+    fn offer(&mut self, key2: f32, index: u32);
+}
+
+/// The best candidate so far, and how much nearer a far subtree must be to be searched.
+struct Nearest {
+    index: u32,
+    dist2: f32,
+    shrink2: f32,
+}
+
+impl Collector for Nearest {
+    #[inline(always)]
+    fn bound2(&self) -> f32 {
+        self.dist2
+    }
+    #[inline(always)]
+    fn prune2(&self) -> f32 {
+        self.dist2 * self.shrink2
+    }
+    #[inline(always)]
+    fn offer(&mut self, key2: f32, index: u32) {
+        (self.index, self.dist2) = (index, key2);
+    }
+}
+
+impl Collector for KnnHeap {
+    #[inline(always)]
+    fn bound2(&self) -> f32 {
+        self.bound
+    }
+    #[inline(always)]
+    fn offer(&mut self, key2: f32, index: u32) {
+        self.push(key2, index);
     }
 }
 
@@ -313,43 +346,46 @@ impl KnnHeap {
 
     #[inline]
     fn push(&mut self, d2: f32, index: u32) {
-        let e = &mut self.entries;
-        if e.len() < self.k {
-            // Sift up.
-            e.push((d2, index));
-            let mut i = e.len() - 1;
-            while i > 0 {
-                let parent = (i - 1) / 2;
-                if e[parent].0 >= e[i].0 {
-                    break;
+        if self.entries.len() < self.k {
+            // Unordered until full, then made a heap at once (Floyd): cheaper than keeping
+            // the order from the start, and the bound only matters once it is full.
+            self.entries.push((d2, index));
+            if self.entries.len() == self.k {
+                for i in (0..self.k / 2).rev() {
+                    self.sift_down(i);
                 }
-                e.swap(parent, i);
-                i = parent;
-            }
-            if e.len() == self.k {
-                self.bound = e[0].0;
+                self.bound = self.entries[0].0;
             }
             return;
         }
         // Full: replace the farthest and sift down.
-        e[0] = (d2, index);
+        self.entries[0] = (d2, index);
+        self.sift_down(0);
+        self.bound = self.entries[0].0;
+    }
+
+    /// Moves entry `i` down to where its children are nearer (a hole moves, not swaps).
+    #[inline]
+    fn sift_down(&mut self, mut i: usize) {
+        let e = self.entries.as_mut_slice();
         let n = e.len();
-        let mut i = 0;
+        let item = e[i];
         loop {
-            let (l, r) = (2 * i + 1, 2 * i + 2);
-            let mut largest = i;
-            if l < n && e[l].0 > e[largest].0 {
-                largest = l;
-            }
-            if r < n && e[r].0 > e[largest].0 {
-                largest = r;
-            }
-            if largest == i {
+            let l = 2 * i + 1;
+            if l >= n {
                 break;
             }
-            e.swap(i, largest);
-            i = largest;
+            let c = if l + 1 < n && e[l + 1].0 > e[l].0 {
+                l + 1
+            } else {
+                l
+            };
+            if e[c].0 <= item.0 {
+                break;
+            }
+            e[i] = e[c];
+            i = c;
         }
-        self.bound = e[0].0;
+        e[i] = item;
     }
 }
