@@ -8,8 +8,8 @@
 //! (`dot >= 0.9`, so photons of the other wall at a corner, or of the other side of a thin
 //! surface, are not gathered), and photons are ranked by a distance that stretches the
 //! normal direction by [`PLANE_STRETCH`], so that the photons found lie in a flat
-//! ellipsoid, within `r / PLANE_STRETCH` of the tangent plane. Their projections lie in the
-//! disc of radius `r`, whose area on the surface ([`coverage`]) is the estimate's
+//! ellipsoid, within `r / PLANE_STRETCH` of the tangent plane. Their projections onto the
+//! tangent plane fill a disc, whose area on the surface ([`coverage`]) is the estimate's
 //! denominator.
 
 use super::kdtree::{KdTree, KnnHeap};
@@ -100,32 +100,14 @@ pub fn radiance(
     filter: PhotonFilter,
     scene: Option<&Scene>,
 ) -> Color {
-    map.knn(q.p.into(), max_radius2, heap, |ph, d2| {
-        disc_key(ph.pos(), ph.normal(), q.p, q.n, d2)
-    });
-    if heap.is_empty() {
-        return Color::ZERO;
-    }
-    let r2 = heap.radius2();
-    let mut sum = Color::ZERO;
-    for &(d2, i) in heap.entries() {
-        let ph = &map.items()[i as usize];
-        let f = q.bsdf.eval(q.wo, ph.wi(), q.ns, q.front_face);
-        sum += f * ph.power() * filter_weight(filter, d2, r2);
-    }
-    // Only full discs are corrected: a sparse region (fewer than k photons within the
-    // largest radius) is dim, and its empty sectors would each cost two probe rays.
-    let share = match scene {
-        Some(s) if heap.is_full() => coverage(s, map, heap, q.p, q.n, r2),
-        _ => 1.0,
-    };
-    let area = PI * r2 * share;
-    sum / (area * filter_norm(filter))
+    let value = |ph: &Photon| q.bsdf.eval(q.wo, ph.wi(), q.ns, q.front_face) * ph.power();
+    density(map, heap, q.p, q.n, max_radius2, filter, scene, value).0
 }
 
 /// Irradiance at the point `p` of normal `n` by the photons of `map`: the sum of their
-/// powers over the area of the disc that lies on the surface ([`coverage`]). Also the
-/// disc's radius.
+/// powers, weighted by `filter`, over the area of the disc, corrected where the surface ends
+/// as in [`radiance`] (so that a diffuse surface's radiance is its albedo over pi times
+/// this). Also the disc's radius.
 pub fn irradiance(
     scene: &Scene,
     map: &KdTree<Photon>,
@@ -133,6 +115,34 @@ pub fn irradiance(
     p: Vec3A,
     n: Vec3A,
     max_radius2: f32,
+    filter: PhotonFilter,
+) -> (Color, f32) {
+    let value = |ph: &Photon| ph.power();
+    density(map, heap, p, n, max_radius2, filter, Some(scene), value)
+}
+
+/// The k nearest photons of `map` on the surface at `p` (unit normal `n`): the sum of
+/// `value` over them, weighted by `filter`, over the area of their disc, and the disc's
+/// radius.
+///
+/// The disc's radius is measured in the tangent plane: that of the farthest photon found
+/// when k were found (on a flat surface the k-th ranking distance; on a curved one less,
+/// since the ranking stretches the height above the plane, and dividing by the ranking
+/// radius would darken a sphere of radius 1 by some 7 % at a radius of 0.1), else the
+/// search limit. With `scene`, a full disc's area is corrected where the surface ends
+/// ([`coverage`]); a sparse region (fewer than k photons within the limit) is dim, and
+/// its empty sectors would each cost two probe rays.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn density(
+    map: &KdTree<Photon>,
+    heap: &mut KnnHeap,
+    p: Vec3A,
+    n: Vec3A,
+    max_radius2: f32,
+    filter: PhotonFilter,
+    scene: Option<&Scene>,
+    value: impl Fn(&Photon) -> Color,
 ) -> (Color, f32) {
     map.knn(p.into(), max_radius2, heap, |ph, d2| {
         disc_key(ph.pos(), ph.normal(), p, n, d2)
@@ -140,14 +150,30 @@ pub fn irradiance(
     if heap.is_empty() {
         return (Color::ZERO, max_radius2.sqrt());
     }
-    let r2 = heap.radius2();
-    let sum: Color = heap
+    let along2 = |i: u32| {
+        let d = map.items()[i as usize].pos() - p;
+        let h = d.dot(n);
+        (d.length_squared() - h * h).max(0.0)
+    };
+    let farthest = heap
         .entries()
         .iter()
-        .map(|&(_, i)| map.items()[i as usize].power())
-        .sum();
-    let area = PI * r2 * coverage(scene, map, heap, p, n, r2);
-    (sum / area, r2.sqrt())
+        .map(|&(_, i)| along2(i))
+        .fold(0.0, f32::max);
+    let r2 = if heap.is_full() && farthest > 0.0 {
+        farthest
+    } else {
+        heap.radius2()
+    };
+    let mut sum = Color::ZERO;
+    for &(_, i) in heap.entries() {
+        sum += value(&map.items()[i as usize]) * filter_weight(filter, along2(i), r2);
+    }
+    let share = match scene {
+        Some(s) if heap.is_full() => coverage(s, map, heap, p, n, r2),
+        _ => 1.0,
+    };
+    (sum / (PI * r2 * share * filter_norm(filter)), r2.sqrt())
 }
 
 /// Angular sectors of the disc tested by [`coverage`].
@@ -177,9 +203,7 @@ pub fn coverage(
             continue;
         }
         let d = map.items()[i as usize].pos() - p;
-        let angle = d.dot(frame.t).atan2(d.dot(frame.s));
-        let sector = ((angle / TAU + 0.5) * SECTORS as f32) as u32 % SECTORS;
-        occupied |= 1 << sector;
+        occupied |= 1 << sector(d.dot(frame.s), d.dot(frame.t));
     }
     if occupied.count_ones() == SECTORS {
         return 1.0;
@@ -188,8 +212,8 @@ pub fn coverage(
     let lift = n * (0.1 * r);
     let start = p + n * (1e-4 * r + 1e-6 * p.abs().max_element());
     let mut covered = occupied.count_ones();
-    for sector in (0..SECTORS).filter(|s| occupied & (1 << s) == 0) {
-        let angle = ((sector as f32 + 0.5) / SECTORS as f32 - 0.5) * TAU;
+    for empty in (0..SECTORS).filter(|s| occupied & (1 << s) == 0) {
+        let angle = ((empty as f32 + 0.5) / SECTORS as f32 - 0.5) * TAU;
         let dir = frame.s * angle.cos() + frame.t * angle.sin();
         let along = Ray {
             origin: start,
@@ -215,28 +239,53 @@ pub fn coverage(
     (covered.max(1) as f32) / SECTORS as f32
 }
 
-/// An irradiance lookup may return a point this many times farther than the nearest (it
-/// is still one of the nearest few; the search visits about half as many nodes).
+/// The sector of the disc that the direction `(x, y)` (in the disc's frame) lies in:
+/// sector `i` holds the angles `-pi + i pi/4 .. -pi + (i + 1) pi/4`, told by signs and one
+/// comparison instead of an `atan2` (the sectors are octants).
+#[inline]
+fn sector(x: f32, y: f32) -> u32 {
+    const OCTANT: [u32; 8] = [0, 1, 3, 2, 7, 6, 4, 5];
+    let index =
+        ((y >= 0.0) as usize) << 2 | ((x >= 0.0) as usize) << 1 | (y.abs() > x.abs()) as usize;
+    OCTANT[index]
+}
+
+/// An irradiance lookup for final gathering may return a point this many times farther
+/// than the nearest (it is still one of the nearest few; the search visits about half as
+/// many nodes).
 pub const NEAREST_SLACK: f32 = 2.0;
 
-/// A precomputed irradiance point near `p` on the surface of normal `n` (the nearest, to
-/// within [`NEAREST_SLACK`]).
+/// A precomputed irradiance point near `p` on the surface of normal `n`, within
+/// `sqrt(max_radius2)`: the nearest, to within `slack` ([`KdTree::nearest_approx`]), and
+/// its squared ranking distance ([`disc_key`]).
 #[inline]
 pub fn lookup_irradiance(
     points: &KdTree<IrradiancePoint>,
     p: Vec3A,
     n: Vec3A,
     max_radius2: f32,
-) -> Option<&IrradiancePoint> {
-    let (i, _) = points.nearest_approx(p.into(), max_radius2, NEAREST_SLACK, |ip, d2| {
+    slack: f32,
+) -> Option<(&IrradiancePoint, f32)> {
+    let (i, d2) = points.nearest_approx(p.into(), max_radius2, slack, |ip, d2| {
         disc_key(Vec3A::from(ip.position), ip.normal(), p, n, d2)
     })?;
-    Some(&points.items()[i])
+    Some((&points.items()[i], d2))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The octant test puts a direction in the sector its angle says.
+    #[test]
+    fn sectors_follow_the_angle() {
+        for i in 0..720 {
+            // Half a degree apart, never on a boundary.
+            let angle = ((i as f32 + 0.25) / 720.0 - 0.5) * TAU;
+            let expected = ((angle / TAU + 0.5) * SECTORS as f32) as u32 % SECTORS;
+            assert_eq!(sector(angle.cos(), angle.sin()), expected, "angle {angle}");
+        }
+    }
 
     /// Each filter, integrated over the unit disc with its normalisation, gives 1 (its
     /// estimate of a uniform photon density is unbiased).

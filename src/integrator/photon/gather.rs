@@ -28,7 +28,7 @@
 //! times.
 
 use super::PhotonMapper;
-use super::estimate::{self, Query, lookup_irradiance};
+use super::estimate::{self, NEAREST_SLACK, Query, lookup_irradiance};
 use super::kdtree::KnnHeap;
 use super::store::PhotonKind;
 use crate::Color;
@@ -281,7 +281,7 @@ impl PhotonMapper {
             _ => None,
         };
         let irradiance = if diffuse_albedo.is_some() {
-            lookup_irradiance(&maps.irradiance, y.p, y.n, r2)
+            lookup_irradiance(&maps.irradiance, y.p, y.n, r2, NEAREST_SLACK).map(|(ip, _)| ip)
         } else {
             None
         };

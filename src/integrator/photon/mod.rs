@@ -18,7 +18,7 @@ pub mod kdtree;
 pub mod projection;
 pub mod store;
 
-use crate::scene::{PhotonSettings, Scene};
+use crate::scene::{PhotonFilter, PhotonSettings, Scene};
 use glam::{Vec2, Vec3A};
 use kdtree::{KdTree, KnnHeap};
 use rayon::prelude::*;
@@ -162,7 +162,15 @@ fn precompute_irradiance(
             || KnnHeap::new(k.max(1)),
             |heap, ph| {
                 let n = ph.normal().normalize();
-                let (e, r) = estimate::irradiance(scene, global, heap, ph.pos(), n, max_r2);
+                let (e, r) = estimate::irradiance(
+                    scene,
+                    global,
+                    heap,
+                    ph.pos(),
+                    n,
+                    max_r2,
+                    PhotonFilter::Box,
+                );
                 IrradiancePoint::new(ph.pos(), e, r, n)
             },
         )
