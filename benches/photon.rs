@@ -175,7 +175,7 @@ fn bench_emission(c: &mut Criterion) {
     let n = 100_000u64;
     group.throughput(Throughput::Elements(2 * n));
     group.bench_function("100k global + 100k caustic photons (1 thread)", |b| {
-        b.iter(|| one_thread(|| black_box(emit::emit(&scene, 1, n, n, 8, 64))))
+        b.iter(|| one_thread(|| black_box(emit::emit(&scene, 1, n, n, 8, 64, false))))
     });
     group.finish();
 }

@@ -533,7 +533,19 @@ fn the_photon_picture_shows_each_kind_in_its_colour() {
     desc.render.photon.global_photons = 20_000;
     desc.render.photon.caustic_photons = 20_000;
     let scene = Scene::build(&desc);
+    // Shadow photons are traced only when asked for (`caustic photons --shadow-photons`).
     let maps = PhotonMaps::build(&scene, &desc.render.photon, 1);
+    let shadow = |maps: &PhotonMaps| {
+        maps.visibility
+            .items()
+            .iter()
+            .filter(|p| p.kind() == PhotonKind::Shadow)
+            .count()
+    };
+    assert_eq!(shadow(&maps), 0);
+    desc.render.photon.shadow_photons = true;
+    let maps = PhotonMaps::build(&scene, &desc.render.photon, 1);
+    assert!(shadow(&maps) > 0);
     let image = draw_photons(&scene, &maps, 64, 64);
     assert_eq!(image.len(), 64 * 64 * 3);
     let count = |rgb: [f32; 3]| image.chunks(3).filter(|p| *p == rgb).count();
@@ -550,6 +562,153 @@ fn the_photon_picture_shows_each_kind_in_its_colour() {
         .filter(|(i, p)| *p == [1.0, 0.1, 0.1] && i / 64 >= 32)
         .count();
     assert!(red_low * 2 > red, "{red_low} of {red} red pixels low");
+}
+
+// ---------------------------------------------------------------------------------------
+// Light from the background
+
+/// Share of the cavity's sphere that its opening takes (a cap of height 1/2 of radius 1).
+const OPENING: f64 = 0.25;
+const CAVITY_ALBEDO: f64 = 0.5;
+
+/// A diffuse spherical cavity of radius 1 and albedo 1/2, open at the top where a cap of
+/// [`OPENING`] of the sphere is missing, in a uniform environment of radiance 1, seen from
+/// its centre looking down. Every point inside sees the opening with the same projected
+/// solid angle, pi [`OPENING`] (the form factor between two places on a sphere is the
+/// second's share of its area), and the rest of the sphere likewise, so the radiance inside
+/// is uniform: `L = rho (f + (1 - f) L)`, `L = rho f / (1 - rho (1 - f))` (0.2; 0.125 of it
+/// straight from the opening). A UV sphere of 40 rings and 96 segments: its facets and the
+/// polygon of the opening change this by about 1e-3.
+fn open_cavity(size: u32) -> SceneDesc {
+    let (rings, segments) = (40u32, 96u32);
+    let theta0 = (1.0f32 - 2.0 * OPENING as f32).acos();
+    let mut positions = Vec::new();
+    for i in 0..rings {
+        let theta = theta0 + (PI - theta0) * i as f32 / rings as f32;
+        for j in 0..segments {
+            let phi = 2.0 * PI * j as f32 / segments as f32;
+            positions.push(glam::Vec3::new(
+                theta.sin() * phi.cos(),
+                theta.cos(),
+                theta.sin() * phi.sin(),
+            ));
+        }
+    }
+    positions.push(glam::Vec3::NEG_Y);
+    let pole = rings * segments;
+    let mut indices = Vec::new();
+    for i in 0..rings {
+        for j in 0..segments {
+            let a = i * segments + j;
+            let b = i * segments + (j + 1) % segments;
+            if i + 1 == rings {
+                indices.push([a, b, pole]);
+            } else {
+                indices.push([a, b, b + segments]);
+                indices.push([a, b + segments, a + segments]);
+            }
+        }
+    }
+    let mut desc = SceneDesc {
+        camera: caustic::scene::CameraDesc {
+            eye: glam::Vec3::ZERO,
+            look_at: glam::Vec3::NEG_Y,
+            up: glam::Vec3::Z,
+            fov_x_degrees: 100.0,
+            width: size,
+            height: size,
+            ..Default::default()
+        },
+        materials: vec![common::diffuse("rough", [CAVITY_ALBEDO as f32; 3])],
+        objects: vec![common::object(
+            "cavity",
+            caustic::scene::ShapeDesc::Mesh(caustic::scene::MeshDesc {
+                positions,
+                indices,
+                ..Default::default()
+            }),
+            0,
+        )],
+        background: Color::ONE,
+        ..Default::default()
+    };
+    desc.render.photon.global_photons = 100_000;
+    desc
+}
+
+/// The image mean (channels averaged) of `seeds` renders, each with its own photon maps:
+/// the mean over the renders and its standard error.
+fn replica_mean(desc: &SceneDesc, kind: IntegratorKind, spp: u32, seeds: u64) -> (f64, f64) {
+    let mut desc = desc.clone();
+    desc.render.integrator = kind;
+    let means: Vec<f64> = (0..seeds)
+        .map(|s| {
+            let f = render_desc(&desc, spp, 500 + s, 2);
+            let (w, h) = (f.width(), f.height());
+            let sum: f64 = (0..h)
+                .flat_map(|y| (0..w).map(move |x| (x, y)))
+                .map(|(x, y)| f.pixel_f64(x, y).iter().sum::<f64>() / 3.0)
+                .sum();
+            sum / (w * h) as f64
+        })
+        .collect();
+    let n = means.len() as f64;
+    let mean = means.iter().sum::<f64>() / n;
+    let var = means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    (mean, (var / n).sqrt())
+}
+
+#[test]
+fn the_background_lights_an_open_cavity_through_the_photon_maps() {
+    let desc = open_cavity(16);
+    let (rho, f) = (CAVITY_ALBEDO, OPENING);
+    let expected = rho * f / (1.0 - rho * (1.0 - f));
+    // The environment emits its power, pi R^2 4 pi L for the ball of radius R it shines
+    // into, along lines through that ball; its photons go into the global map, first hits
+    // included.
+    let scene = Scene::build(&desc);
+    let env = caustic::integrator::photon::emit::Environment::of(&scene).unwrap();
+    let photons = emission(&scene, 3, 10_000);
+    assert!(photons.iter().all(|(l, ray, _)| {
+        let d = ray.dir.normalize();
+        let v = env.center - ray.origin;
+        *l == 0 && (v - d * v.dot(d)).length() <= env.radius * 1.0001
+    }));
+    let total: f64 = photons.iter().map(|(_, _, p)| p.x as f64).sum();
+    let power = 4.0 * (PI * env.radius) as f64 * (PI * env.radius) as f64;
+    assert!((total / power - 1.0).abs() < 1e-4, "{total} vs {power}");
+    let maps = PhotonMaps::build(&scene, &desc.render.photon, 1);
+    assert!(
+        maps.global.len() > 20_000 && maps.visibility.is_empty(),
+        "{} global, {} visibility photons",
+        maps.global.len(),
+        maps.visibility.len()
+    );
+
+    // The path tracer confirms the closed form for this mesh: within 4 standard errors and
+    // 0.5 % for the facets.
+    let (pt, pt_se) = replica_mean(&desc, IntegratorKind::Path, 64, 4);
+    eprintln!("path tracing: {pt:.5} +- {pt_se:.1e}");
+    assert!(
+        (pt - expected).abs() <= 4.0 * pt_se + 0.005 * expected,
+        "path tracing {pt:.5} +- {pt_se:.1e}, expected {expected:.5}"
+    );
+
+    // Photon mapping, with final gathering and with the global map seen directly: within 4
+    // standard errors (over seeds, so the maps' noise counts) and a density-estimation
+    // budget of 2 % (as for cornell-diffuse's image mean: discs on a curved surface, the opening's rim). Without the background's
+    // photons, gathering finds only the light straight from the opening (0.125).
+    for gather_rays in [desc.render.photon.gather_rays, 0] {
+        let mut d = desc.clone();
+        d.render.photon.gather_rays = gather_rays;
+        let (pm, pm_se) = replica_mean(&d, IntegratorKind::Photon, 4, 6);
+        eprintln!("{gather_rays} gather rays: {pm:.5} +- {pm_se:.1e}, expected {expected:.5}");
+        assert!(
+            (pm - expected).abs() <= 4.0 * pm_se + 0.02 * expected,
+            "photon mapping, {gather_rays} gather rays: {pm:.5} +- {pm_se:.1e}, expected \
+             {expected:.5}"
+        );
+    }
 }
 
 // ---------------------------------------------------------------------------------------

@@ -1,9 +1,10 @@
 //! The emission pass: photons leave the lights and are traced through the scene with
 //! Russian roulette by material (report: "Photon mapping"; Jensen 1996).
 //!
-//! - Each light gets a share of the photons in proportion to its power (at least one if it
-//!   has any), and each of its `n` photons carries exactly `power / n`: the powers of the
-//!   emitted photons add up to the lights' power.
+//! - Each light, and the scene's background radiance ([`Environment`]), gets a share of the
+//!   global photons in proportion to its power (at least one if it has any), and each of
+//!   its `n` photons carries exactly `power / n`: the powers of the emitted photons add up
+//!   to the emitted power.
 //! - Photon `j` of light `l` draws its numbers from a [`Sampler`] keyed by (seed, map, `l`,
 //!   `j`): the point on the light and the direction are one 4-D Owen-scrambled Sobol point,
 //!   stratified over the light's photons, and each bounce takes the next 4-D set. Nothing
@@ -13,10 +14,15 @@
 //!   `(f cos / pdf) / q`, so the expected power is unchanged (for a grey surface the power
 //!   itself is unchanged). Refraction scales radiance by `1/eta^2` but not power, so the
 //!   photon's weight is the BSDF sample's times `eta^2`.
-//! - Global photons are stored at every non-delta hit but the first (direct light is
-//!   computed with shadow rays); the first non-delta hit gets a *direct* photon, and the
-//!   surfaces behind the first hit along the same light ray get *shadow* photons (the
-//!   visibility map, for drawing and for skipping shadow rays).
+//! - Global photons of the lights are stored at every non-delta hit but the first (direct
+//!   light is computed with shadow rays); the first non-delta hit gets a *direct* photon,
+//!   and, when asked for, the surfaces behind the first hit along the same light ray get
+//!   *shadow* photons (the visibility map, for drawing and for skipping shadow rays).
+//! - Photons of the environment are stored at every non-delta hit, the first included:
+//!   no light sample sees the background, so a gather point's direct light from it comes
+//!   from the global map, as its indirect light does. They are not aimed at specular
+//!   objects: the background's caustics are found by the gather rays that leave the scene
+//!   through a specular chain, as the path tracer finds them.
 //! - Caustic photons are aimed at specular objects through [`ProjectionMap`]s and stored at
 //!   the first non-delta hit after one or more delta bounces (light, specular+, diffuse),
 //!   then end there; a caustic photon whose first hit is not specular is dropped.
@@ -25,13 +31,15 @@ use super::projection::{Ball, ProjectionMap};
 use super::store::{Photon, PhotonKind};
 use crate::Color;
 use crate::accel::Shape;
+use crate::geometry::Frame;
 use crate::geometry::{Ray, spawn_ray};
 use crate::light::Light;
 use crate::material::Bsdf;
-use crate::sampling::{Sampler, mix64};
+use crate::sampling::{Sampler, mix64, uniform_disk, uniform_sphere};
 use crate::scene::Scene;
 use glam::{Vec2, Vec3A};
 use rayon::prelude::*;
+use std::f32::consts::PI;
 
 /// Bounces after which a photon is dropped (only a closed box of perfect mirrors gets here).
 const MAX_BOUNCES: u32 = 64;
@@ -52,7 +60,8 @@ pub struct Emitted {
     pub caustic: Vec<Photon>,
     /// Direct and shadow photons.
     pub visibility: Vec<Photon>,
-    /// Photons emitted for the global map, per light.
+    /// Photons emitted for the global map, per light, then (last, when the background is
+    /// not black) by the environment.
     pub global_emitted: Vec<u64>,
     /// Photons emitted for the caustic map, per light.
     pub caustic_emitted: Vec<u64>,
@@ -67,6 +76,70 @@ pub fn photon_power(light: &Light, n: u64) -> Color {
     } else {
         light.power() / n as f32
     }
+}
+
+/// The scene's constant background radiance as a photon source (pbrt's infinite light,
+/// Jensen 2001): radiance arriving from every direction, emitted inwards across discs that
+/// cover a ball about the scene's geometry.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Environment {
+    /// Radiance of the background.
+    pub radiance: Color,
+    /// Centre of the ball.
+    pub center: Vec3A,
+    /// Radius of the ball: every point of the geometry is inside.
+    pub radius: f32,
+}
+
+impl Environment {
+    /// The environment of `scene`; `None` when its background is black or it is empty.
+    pub fn of(scene: &Scene) -> Option<Environment> {
+        let bounds = scene.accel().bounds();
+        if scene.background == Color::ZERO || bounds.is_empty() {
+            return None;
+        }
+        let center = (bounds.min + bounds.max) * 0.5;
+        // A margin keeps the photons' starting points outside the geometry's box.
+        let radius = 0.5 * bounds.diagonal_length() * 1.01 + 1e-6 * center.abs().max_element();
+        Some(Environment {
+            radiance: scene.background,
+            center,
+            radius,
+        })
+    }
+
+    /// Power entering the ball: radiance times the disc's area (pi R^2) times the sphere
+    /// of directions (4 pi).
+    pub fn power(&self) -> Color {
+        self.radiance * (4.0 * PI * PI * self.radius * self.radius)
+    }
+
+    /// A photon's ray from `u` in `[0, 1)^4`: a uniform direction of arrival, and a
+    /// uniform point of the disc across it, outside the ball on the side the light comes
+    /// from. Every line through the ball is equally likely (area times solid angle), as
+    /// constant radiance has it.
+    pub fn sample(&self, u: [f32; 4]) -> Ray {
+        let towards_light = uniform_sphere(Vec2::new(u[0], u[1]));
+        let d = uniform_disk(Vec2::new(u[2], u[3])) * self.radius;
+        let frame = Frame::from_normal(towards_light);
+        let origin =
+            self.center + towards_light * self.radius + frame.to_world(Vec3A::new(d.x, d.y, 0.0));
+        Ray::new(origin, -towards_light)
+    }
+}
+
+/// Emission weights (mean power over the channels) of the lights, then of the environment
+/// if there is one.
+fn emitter_weights(scene: &Scene, env: Option<&Environment>) -> Vec<f64> {
+    let mut w: Vec<f64> = scene
+        .lights
+        .iter()
+        .map(|l| l.power().element_sum() as f64 / 3.0)
+        .collect();
+    if let Some(e) = env {
+        w.push(e.power().element_sum() as f64 / 3.0);
+    }
+    w
 }
 
 /// Splits `n` among weights in proportion (largest remainder), giving at least one to every
@@ -175,13 +248,15 @@ pub fn emit(
     caustic_photons: u64,
     area_cells: u32,
     dir_cells: u32,
+    shadow: bool,
 ) -> Emitted {
     let lights = &scene.lights;
+    let env = Environment::of(scene);
+    let global_emitted = allocate(&emitter_weights(scene, env.as_ref()), global_photons);
     let weights: Vec<f64> = lights
         .iter()
         .map(|l| l.power().element_sum() as f64 / 3.0)
         .collect();
-    let global_emitted = allocate(&weights, global_photons);
 
     let targets = if caustic_photons > 0 {
         specular_balls(scene)
@@ -223,12 +298,18 @@ pub fn emit(
             let mut global = Vec::new();
             let mut visibility = Vec::new();
             for i in c * CHUNK..((c + 1) * CHUNK).min(total) {
-                let (_, ray, power, mut sampler) =
-                    global_photon(scene, seed, &prefix, &global_emitted, i);
+                let (l, ray, power, mut sampler) =
+                    global_photon(scene, env.as_ref(), seed, &prefix, &global_emitted, i);
+                let first = if l < lights.len() {
+                    FirstHit::Direct { shadow }
+                } else {
+                    FirstHit::Global
+                };
                 trace_global(
                     scene,
                     ray,
                     power,
+                    first,
                     &mut sampler,
                     &mut global,
                     &mut visibility,
@@ -275,29 +356,28 @@ pub fn emit(
     out
 }
 
-/// The photons that leave the lights for the global map when `n` are emitted: light index,
-/// ray and power, in emission order (what [`emit`] traces).
+/// The photons that leave the lights and the environment for the global map when `n` are
+/// emitted: emitter index (a light's, or `scene.lights.len()` for the environment), ray
+/// and power, in emission order (what [`emit`] traces).
 pub fn emission(scene: &Scene, seed: u64, n: u64) -> Vec<(usize, Ray, Color)> {
-    let weights: Vec<f64> = scene
-        .lights
-        .iter()
-        .map(|l| l.power().element_sum() as f64 / 3.0)
-        .collect();
-    let counts = allocate(&weights, n);
+    let env = Environment::of(scene);
+    let counts = allocate(&emitter_weights(scene, env.as_ref()), n);
     let prefix = prefix_sums(&counts);
     let total = *prefix.last().unwrap_or(&0);
     (0..total)
         .into_par_iter()
         .map(|i| {
-            let (l, ray, power, _) = global_photon(scene, seed, &prefix, &counts, i);
+            let (l, ray, power, _) = global_photon(scene, env.as_ref(), seed, &prefix, &counts, i);
             (l, ray, power)
         })
         .collect()
 }
 
-/// Global photon number `i`: its light, ray, power and the sampler for its bounces.
+/// Global photon number `i`: its emitter (light, or the environment after the lights), ray,
+/// power and the sampler for its bounces.
 fn global_photon(
     scene: &Scene,
+    env: Option<&Environment>,
     seed: u64,
     prefix: &[u64],
     counts: &[u64],
@@ -307,7 +387,15 @@ fn global_photon(
     let n = counts[l];
     let mut sampler = photon_sampler(seed ^ GLOBAL_KEY, l, j, n);
     let [ua, ub, uc, ud] = sampler.next_4d();
-    let light = &scene.lights[l];
+    let Some(light) = scene.lights.get(l) else {
+        let env = env.expect("an emitter after the lights is the environment");
+        return (
+            l,
+            env.sample([ua, ub, uc, ud]),
+            env.power() / n as f32,
+            sampler,
+        );
+    };
     let e = light.sample_le(Vec2::new(ua, ub), Vec2::new(uc, ud));
     (l, emission_ray(light, &e), photon_power(light, n), sampler)
 }
@@ -364,10 +452,21 @@ fn absorb(bsdf: &Bsdf, hit: &crate::scene::SurfaceHit, ray: &Ray, power: &mut Co
     }
 }
 
+/// Where a global photon's first hit goes.
+#[derive(Debug, Clone, Copy)]
+enum FirstHit {
+    /// A light's photon: a direct photon (light sampling computes direct light), with
+    /// shadow photons behind it if `shadow`.
+    Direct { shadow: bool },
+    /// The environment's photon: the global map, as any later hit.
+    Global,
+}
+
 fn trace_global(
     scene: &Scene,
     mut ray: Ray,
     mut power: Color,
+    first: FirstHit,
     sampler: &mut Sampler,
     global: &mut Vec<Photon>,
     visibility: &mut Vec<Photon>,
@@ -380,11 +479,13 @@ fn trace_global(
         absorb(&bsdf, &hit, &ray, &mut power);
         let dir = ray.dir.normalize();
         let stores = !bsdf.is_delta() && !bsdf.is_black();
-        if bounce == 0 {
+        if let (0, FirstHit::Direct { shadow }) = (bounce, first) {
             if stores {
                 visibility.push(Photon::new(hit.p, power, -dir, hit.n, PhotonKind::Direct));
             }
-            shadow_photons(scene, &hit, dir, visibility);
+            if shadow {
+                shadow_photons(scene, &hit, dir, visibility);
+            }
         } else if stores {
             global.push(Photon::new(hit.p, power, -dir, hit.n, PhotonKind::Global));
         }

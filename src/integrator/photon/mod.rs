@@ -57,7 +57,8 @@ pub struct PhotonMaps {
     pub global: KdTree<Photon>,
     /// Photons after one or more specular bounces.
     pub caustic: KdTree<Photon>,
-    /// Direct photons (first hits) and shadow photons (behind first hits).
+    /// Direct photons (first hits of the lights' photons) and, with `shadow_photons` set,
+    /// shadow photons (behind first hits).
     pub visibility: KdTree<Photon>,
     /// Irradiance precomputed at every [`IRRADIANCE_STRIDE`]-th global photon.
     pub irradiance: KdTree<IrradiancePoint>,
@@ -81,6 +82,7 @@ impl PhotonMaps {
             settings.caustic_photons as u64,
             PROJECTION_AREA_CELLS,
             PROJECTION_DIR_CELLS,
+            settings.shadow_photons,
         );
         let emit_time = start.elapsed();
         let diagonal = scene
