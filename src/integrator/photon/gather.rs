@@ -45,6 +45,9 @@ use std::f32::consts::FRAC_1_PI;
 pub const SHORT_GATHER: f32 = 3.0;
 /// Extra bounces for short gather rays, at most.
 pub const MAX_SECONDARY: u32 = 2;
+/// A precomputed caustic irradiance stands for a point at most this share of its disc's
+/// radius away (beyond, the disc's estimate is not the point's: a k-nearest search).
+pub const CAUSTIC_REACH: f32 = 0.5;
 /// Visibility photons consulted to skip a shadow ray.
 const VISIBILITY_K: usize = 16;
 
@@ -320,7 +323,10 @@ impl PhotonMapper {
         l
     }
 
-    /// Radiance leaving `x` towards `wo` by the caustic map.
+    /// Radiance leaving `x` towards `wo` by the caustic map: at a diffuse surface, the
+    /// precomputed caustic irradiance nearest to `x` when `x` lies within [`CAUSTIC_REACH`]
+    /// of that point's disc radius; elsewhere (other materials, a caustic's rim, where the
+    /// nearest point's disc ends short of `x`), a k-nearest estimate at `x`.
     fn caustics(
         &self,
         scene: &Scene,
@@ -333,6 +339,13 @@ impl PhotonMapper {
         if maps.caustic.is_empty() {
             return Color::ZERO;
         }
+        let r2 = maps.caustic_radius * maps.caustic_radius;
+        if let Bsdf::Diffuse { albedo } = bsdf
+            && let Some((ip, d2)) = lookup_irradiance(&maps.caustic_irradiance, x.p, x.n, r2, 1.0)
+            && d2 <= (CAUSTIC_REACH * ip.radius).powi(2)
+        {
+            return *albedo * FRAC_1_PI * Color::from(ip.irradiance);
+        }
         let q = Query {
             p: x.p,
             n: x.n,
@@ -341,7 +354,6 @@ impl PhotonMapper {
             wo,
             bsdf,
         };
-        let r2 = maps.caustic_radius * maps.caustic_radius;
         estimate::radiance(
             &maps.caustic,
             &mut scratch.caustic,

@@ -3,7 +3,9 @@
 //! visibility (direct and shadow photon) map once, then each camera ray is rendered with
 //! direct light by shadow rays, specular surfaces by tracing, caustics from the caustic map
 //! and indirect light by final gathering over irradiance precomputed at photon positions
-//! (Christensen 1999).
+//! (Christensen 1999). The caustic map's irradiance is precomputed the same way, so that a
+//! diffuse camera hit reads its caustic with one nearest-point query instead of a k-nearest
+//! search.
 //!
 //! - [`emit`]: photon tracing (projection maps in [`projection`]).
 //! - [`kdtree`]: the flat kd-tree and its k-nearest query.
@@ -28,6 +30,8 @@ use store::{IrradiancePoint, Photon, PhotonKind};
 
 /// Irradiance is precomputed at every this-many-th photon of the global map.
 pub const IRRADIANCE_STRIDE: usize = 4;
+/// Caustic irradiance is precomputed at every this-many-th photon of the caustic map.
+pub const CAUSTIC_IRRADIANCE_STRIDE: usize = 4;
 /// Area cells per side of a light's projection map.
 pub const PROJECTION_AREA_CELLS: u32 = 8;
 /// Direction cells per side of a light's projection map.
@@ -46,7 +50,7 @@ pub struct PhotonStats {
     pub emit_time: Duration,
     /// Time spent building the kd-trees.
     pub build_time: Duration,
-    /// Time spent precomputing irradiance.
+    /// Time spent precomputing irradiance (global and caustic).
     pub irradiance_time: Duration,
 }
 
@@ -62,6 +66,9 @@ pub struct PhotonMaps {
     pub visibility: KdTree<Photon>,
     /// Irradiance precomputed at every [`IRRADIANCE_STRIDE`]-th global photon.
     pub irradiance: KdTree<IrradiancePoint>,
+    /// Caustic irradiance (with the caustic filter) precomputed at every
+    /// [`CAUSTIC_IRRADIANCE_STRIDE`]-th caustic photon.
+    pub caustic_irradiance: KdTree<IrradiancePoint>,
     /// Largest search radius in the global map (and for irradiance points).
     pub global_radius: f32,
     /// Largest search radius in the caustic map.
@@ -104,8 +111,24 @@ impl PhotonMaps {
         );
         let build_time = start.elapsed();
         let start = Instant::now();
-        let irradiance =
-            precompute_irradiance(scene, &global, settings.global_k as usize, global_radius);
+        let (irradiance, caustic_irradiance) = rayon::join(
+            || {
+                let k = settings.global_k as usize;
+                precompute_irradiance(
+                    scene,
+                    &global,
+                    k,
+                    global_radius,
+                    IRRADIANCE_STRIDE,
+                    PhotonFilter::Box,
+                )
+            },
+            || {
+                let k = settings.caustic_k as usize;
+                let stride = CAUSTIC_IRRADIANCE_STRIDE;
+                precompute_irradiance(scene, &caustic, k, caustic_radius, stride, settings.filter)
+            },
+        );
         let irradiance_time = start.elapsed();
         let total_power: f64 = scene
             .lights
@@ -123,6 +146,7 @@ impl PhotonMaps {
             caustic,
             visibility,
             irradiance,
+            caustic_irradiance,
             global_radius,
             caustic_radius,
             stats: PhotonStats {
@@ -144,35 +168,31 @@ impl PhotonMaps {
     pub fn memory_bytes(&self) -> usize {
         (self.global.len() + self.caustic.len() + self.visibility.len())
             * std::mem::size_of::<Photon>()
-            + self.irradiance.len() * std::mem::size_of::<IrradiancePoint>()
+            + (self.irradiance.len() + self.caustic_irradiance.len())
+                * std::mem::size_of::<IrradiancePoint>()
     }
 }
 
-/// Irradiance at every [`IRRADIANCE_STRIDE`]-th photon of `global`, from its `k` nearest.
+/// Irradiance at every `stride`-th photon of `map`, from its `k` nearest weighted by
+/// `filter`.
 fn precompute_irradiance(
     scene: &Scene,
-    global: &KdTree<Photon>,
+    map: &KdTree<Photon>,
     k: usize,
     max_radius: f32,
+    stride: usize,
+    filter: PhotonFilter,
 ) -> KdTree<IrradiancePoint> {
     let max_r2 = max_radius * max_radius;
-    let points: Vec<IrradiancePoint> = global
+    let points: Vec<IrradiancePoint> = map
         .items()
         .par_iter()
-        .step_by(IRRADIANCE_STRIDE)
+        .step_by(stride)
         .map_init(
             || KnnHeap::new(k.max(1)),
             |heap, ph| {
                 let n = ph.normal().normalize();
-                let (e, r) = estimate::irradiance(
-                    scene,
-                    global,
-                    heap,
-                    ph.pos(),
-                    n,
-                    max_r2,
-                    PhotonFilter::Box,
-                );
+                let (e, r) = estimate::irradiance(scene, map, heap, ph.pos(), n, max_r2, filter);
                 IrradiancePoint::new(ph.pos(), e, r, n)
             },
         )
