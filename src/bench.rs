@@ -1,13 +1,18 @@
 //! `caustic bench`: a fixed suite whose figures can be compared from run to run — BVH
-//! build time and rays per second on generated meshes, and samples per second of each
-//! integrator on the canonical scenes. Every figure is the median of several timed runs.
+//! build time and rays per second on generated meshes; the photon mapper's photon tracing
+//! rate, photon pass, and kd-tree build and k-nearest queries over 1M real photons; and
+//! samples per second of each integrator on the canonical scenes. Every figure is the
+//! median of several timed runs.
 
 use crate::accel::{Accel, Shape};
 use crate::film::Film;
 use crate::geometry::{Frame, Ray, Triangle, spawn_ray};
 use crate::integrator::Integrator;
-use crate::render::{RenderRequest, render};
-use crate::sampling::{Sampler, cosine_hemisphere};
+use crate::integrator::photon::kdtree::{KdPoint, KdTree, KnnHeap};
+use crate::integrator::photon::store::Photon;
+use crate::integrator::photon::{PROJECTION_AREA_CELLS, PROJECTION_DIR_CELLS, PhotonMaps, emit};
+use crate::render::{RenderRequest, render, thread_pool};
+use crate::sampling::{Sampler, cosine_hemisphere, mix64};
 use crate::scene::generate::bumpy_uv_sphere;
 use crate::scene::{IntegratorKind, MeshDesc, Scene, SceneDesc};
 use glam::{Vec2, Vec3A};
@@ -155,6 +160,101 @@ fn bvh_figures(label: &str, triangles: u32, size: Size, out: &mut Vec<Figure>) {
     rate("shadow", &bounce, true);
 }
 
+/// Photon figures on cornell-spheres: tracing (global and caustic photons alike, one
+/// thread), the whole photon pass with the scene's settings, and the kd-tree over 1M of its
+/// stored photons (global, caustic and direct, shuffled): build, and k = 50 nearest within
+/// 0.1 of points jittered off the photons (one thread).
+fn photon_figures(size: Size, threads: usize, out: &mut Vec<Figure>) -> crate::Result<()> {
+    let desc = crate::scene::builtin::cornell_spheres();
+    let scene = Scene::build(&desc);
+    let (traced, points, queries, runs) = match size {
+        Size::Full => (100_000u64, 1_000_000usize, 20_000usize, 5),
+        Size::Quick => (1_000, 10_000, 100, 1),
+    };
+    let one = thread_pool(Some(1))?;
+    let all = thread_pool(Some(threads))?;
+    let emit = |seed: u64, global: u64, caustic: u64| {
+        let (a, d) = (PROJECTION_AREA_CELLS, PROJECTION_DIR_CELLS);
+        emit::emit(&scene, seed, global, caustic, a, d, false)
+    };
+    let times = one.install(|| {
+        time_runs(runs, || {
+            std::hint::black_box(emit(1, traced, traced));
+        })
+    });
+    out.push(Figure {
+        name: "photon/cornell-spheres/trace".into(),
+        value: 2.0 * traced as f64 / median(times) / 1e6,
+        unit: "Mphotons/s (1 thread)".into(),
+        higher_is_better: true,
+    });
+
+    let mut settings = desc.render.photon.clone();
+    if size == Size::Quick {
+        settings.global_photons = 1_000;
+        settings.caustic_photons = 1_000;
+    }
+    let times = all.install(|| {
+        time_runs(runs.min(3), || {
+            std::hint::black_box(PhotonMaps::build(&scene, &settings, 1));
+        })
+    });
+    out.push(Figure {
+        name: "photon/cornell-spheres/pass".into(),
+        value: median(times) * 1e3,
+        unit: format!("ms ({threads} threads)"),
+        higher_is_better: false,
+    });
+
+    let e = all.install(|| emit(2, points as u64 * 7 / 10, points as u64 * 3 / 10));
+    let mut photons: Vec<Photon> = [e.global, e.caustic, e.visibility].concat();
+    // A deterministic shuffle: the tree does not get the emission order.
+    for i in (1..photons.len()).rev() {
+        photons.swap(i, (mix64(i as u64) % (i as u64 + 1)) as usize);
+    }
+    photons.truncate(points);
+    let builds: Vec<f64> = (0..runs)
+        .map(|_| {
+            let input = photons.clone();
+            let t = Instant::now();
+            std::hint::black_box(one.install(|| KdTree::build(input)));
+            t.elapsed().as_secs_f64()
+        })
+        .collect();
+    out.push(Figure {
+        name: "photon/kdtree/build-1M".into(),
+        value: median(builds) * 1e3,
+        unit: "ms (1 thread)".into(),
+        higher_is_better: false,
+    });
+    let tree = KdTree::build(photons);
+    let n = tree.len() as u64;
+    let near: Vec<[f32; 3]> = (0..queries as u64)
+        .map(|i| {
+            let p = tree.items()[(mix64(i ^ 0xabc) % n) as usize].position();
+            let h = mix64(i);
+            let jitter = |s: u32| ((h >> s) & 0xffff) as f32 / 65536.0 * 0.02 - 0.01;
+            [p[0] + jitter(0), p[1] + jitter(16), p[2] + jitter(32)]
+        })
+        .collect();
+    let mut heap = KnnHeap::new(50);
+    let times = time_runs(runs, || {
+        let mut found = 0;
+        for q in &near {
+            tree.knn(*q, 0.1 * 0.1, &mut heap, |_, d2| Some(d2));
+            found += heap.len();
+        }
+        std::hint::black_box(found);
+    });
+    out.push(Figure {
+        name: "photon/kdtree/knn-50".into(),
+        value: queries as f64 / median(times) / 1e6,
+        unit: "Mqueries/s (1 thread)".into(),
+        higher_is_better: true,
+    });
+    Ok(())
+}
+
 fn integrator_figure(
     name: &str,
     desc: &SceneDesc,
@@ -171,7 +271,12 @@ fn integrator_figure(
     desc.camera.width = res;
     desc.camera.height = res;
     desc.render.integrator = kind;
+    if size == Size::Quick {
+        desc.render.photon.global_photons = 1_000;
+        desc.render.photon.caustic_photons = 1_000;
+    }
     let scene = Scene::build(&desc);
+    // The photon pass is not timed here (photon/cornell-spheres/pass is).
     let integrator = Integrator::new(&scene, kind)?;
     let request = RenderRequest {
         spp,
@@ -201,12 +306,17 @@ pub fn run(size: Size, threads: usize) -> crate::Result<BenchReport> {
         let n = if size == Size::Quick { n / 1000 } else { n };
         bvh_figures(label, n.max(64), size, &mut figures);
     }
+    photon_figures(size, threads, &mut figures)?;
     let scenes = [
         ("cornell-spheres", crate::scene::builtin::cornell_spheres()),
         ("cornell-diffuse", crate::scene::builtin::cornell_diffuse()),
     ];
     for (name, desc) in &scenes {
-        for kind in [IntegratorKind::Whitted, IntegratorKind::Path] {
+        for kind in [
+            IntegratorKind::Whitted,
+            IntegratorKind::Path,
+            IntegratorKind::Photon,
+        ] {
             integrator_figure(name, desc, kind, size, threads, &mut figures)?;
         }
     }

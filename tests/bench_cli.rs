@@ -28,6 +28,11 @@ fn bench_json_has_the_schema_and_the_baseline_gives_ratios() {
         "bvh/1M/shadow",
         "render/cornell-diffuse/path",
         "render/cornell-spheres/whitted",
+        "render/cornell-spheres/photon",
+        "photon/cornell-spheres/trace",
+        "photon/cornell-spheres/pass",
+        "photon/kdtree/build-1M",
+        "photon/kdtree/knn-50",
     ] {
         assert!(names.contains(&expected), "{expected} missing: {names:?}");
     }
