@@ -115,7 +115,9 @@ impl PhotonFilter {
 pub struct PhotonSettings {
     /// Photons emitted for the global map (and the direct and shadow photons).
     pub global_photons: u32,
-    /// Photons emitted for the caustic map, aimed at specular objects.
+    /// Photons emitted for the caustic map, aimed at specular objects (more than for the
+    /// global map: a caustic is seen directly, the global map only through final
+    /// gathering).
     pub caustic_photons: u32,
     /// Photons per irradiance estimate of the global map.
     pub global_k: u32,
@@ -127,7 +129,9 @@ pub struct PhotonSettings {
     /// Largest search radius of the caustic map; `None` is 1/50 of the scene's bounding-box
     /// diagonal.
     pub caustic_radius: Option<f32>,
-    /// Final-gather rays per camera hit (per pixel sample).
+    /// Final-gather rays per camera hit (per pixel sample). Few, with more pixel samples, gave
+    /// the least noise for the time on cornell-spheres (the direct light and the caustics
+    /// are sampled again with each pixel sample).
     pub gather_rays: u32,
     /// Filter of the caustic estimate.
     pub filter: PhotonFilter,
@@ -144,12 +148,12 @@ impl Default for PhotonSettings {
     fn default() -> Self {
         PhotonSettings {
             global_photons: 200_000,
-            caustic_photons: 200_000,
+            caustic_photons: 1_000_000,
             global_k: 64,
             caustic_k: 64,
             global_radius: None,
             caustic_radius: None,
-            gather_rays: 8,
+            gather_rays: 2,
             filter: PhotonFilter::Cone,
             shadow_rays: 1,
             shadow_photons: false,
