@@ -6,7 +6,8 @@
 //!
 //! - `--reference-spp N` (default 262144): samples per pixel of the reference. It renders
 //!   only the region's pixels and is kept in `target/caustic_region/` for later runs.
-//! - `--path-spp A,B,..` and `--photon-spp A,B,..`: the budgets measured.
+//! - `--path-spp A,B,..` (default 64,256,1024,4096) and `--photon-spp A,B,..` (default
+//!   2,4,8,16,32,64,128): the budgets measured.
 //! - `--runs R` (default 3): each time is the median of R runs (the images are identical).
 //! - `--region-only`: render only the region's pixels (the photon pass is still the whole
 //!   scene's), a quick check while tuning; the default renders the whole image, as a user
@@ -26,7 +27,8 @@
 //! reference and the images are independent, so their squared errors add). Times are wall
 //! clock and process CPU (all threads; steadier on a shared machine). The path tracer's
 //! time to reach an error is interpolated on its measured curve in log-log (beyond its
-//! last point, extrapolated by error ~ time^-1/2, marked `~`).
+//! last point, extrapolated by error ~ time^-1/2, marked `~`). Measured figures:
+//! `bench/caustic-region.md`.
 
 use caustic::Color;
 use caustic::film::Film;
@@ -184,26 +186,9 @@ fn reference(scene: &Scene, scene_text: &[u8], spp: u32) -> Reference {
     }
     let start = Instant::now();
     let pt = Integrator::new(scene, IntegratorKind::Path).unwrap();
-    let width = scene.camera.width() as u64;
-    let stats: Vec<([f64; 3], [f64; 3])> = region_pixels()
-        .par_iter()
-        .map(|&(x, y)| {
-            let (mut sum, mut sum2) = ([0.0f64; 3], [0.0f64; 3]);
-            let mut trace = TraceStats::default();
-            for s in 0..spp {
-                let mut sampler = Sampler::new(1234, y as u64 * width + x as u64, s, spp);
-                let jitter = sampler.pixel_jitter();
-                let ray = scene
-                    .camera
-                    .generate_ray(Vec2::new(x as f32, y as f32) + jitter, Vec2::ZERO);
-                let l: Color = pt.li(scene, &ray, &mut sampler, &mut trace);
-                if caustic::film::is_valid_sample(l) {
-                    for c in 0..3 {
-                        sum[c] += l[c] as f64;
-                        sum2[c] += (l[c] as f64).powi(2);
-                    }
-                }
-            }
+    let stats: Vec<([f64; 3], [f64; 3])> = region_samples(scene, &pt, spp, 1234)
+        .into_iter()
+        .map(|(sum, sum2)| {
             let m = sum.map(|s| s / spp as f64);
             let var = std::array::from_fn(|c| {
                 (sum2[c] / spp as f64 - m[c] * m[c]).max(0.0) / (spp as f64 - 1.0).max(1.0)
@@ -227,6 +212,39 @@ fn reference(scene: &Scene, scene_text: &[u8], spp: u32) -> Reference {
     }
 }
 
+/// Per region pixel, the sum of `spp` samples (seeded as the renderer seeds them) and the
+/// sum of their squares, per channel; samples the film would drop count as zero.
+fn region_samples(
+    scene: &Scene,
+    integrator: &Integrator,
+    spp: u32,
+    seed: u64,
+) -> Vec<([f64; 3], [f64; 3])> {
+    let width = scene.camera.width() as u64;
+    region_pixels()
+        .par_iter()
+        .map(|&(x, y)| {
+            let (mut sum, mut sum2) = ([0.0f64; 3], [0.0f64; 3]);
+            let mut trace = TraceStats::default();
+            for s in 0..spp {
+                let mut sampler = Sampler::new(seed, y as u64 * width + x as u64, s, spp);
+                let jitter = sampler.pixel_jitter();
+                let ray = scene
+                    .camera
+                    .generate_ray(Vec2::new(x as f32, y as f32) + jitter, Vec2::ZERO);
+                let l: Color = integrator.li(scene, &ray, &mut sampler, &mut trace);
+                if caustic::film::is_valid_sample(l) {
+                    for c in 0..3 {
+                        sum[c] += l[c] as f64;
+                        sum2[c] += (l[c] as f64).powi(2);
+                    }
+                }
+            }
+            (sum, sum2)
+        })
+        .collect()
+}
+
 /// Renders `spp` samples per pixel (the whole image, or the region only) and returns the
 /// region's pixel means.
 fn render_image(
@@ -237,27 +255,9 @@ fn render_image(
 ) -> Vec<[f64; 3]> {
     let (w, h) = (scene.camera.width(), scene.camera.height());
     if region_only {
-        let width = w as u64;
-        return region_pixels()
-            .par_iter()
-            .map(|&(x, y)| {
-                let mut sum = [0.0f64; 3];
-                let mut trace = TraceStats::default();
-                for s in 0..spp {
-                    let mut sampler = Sampler::new(7, y as u64 * width + x as u64, s, spp);
-                    let jitter = sampler.pixel_jitter();
-                    let ray = scene
-                        .camera
-                        .generate_ray(Vec2::new(x as f32, y as f32) + jitter, Vec2::ZERO);
-                    let l = integrator.li(scene, &ray, &mut sampler, &mut trace);
-                    if caustic::film::is_valid_sample(l) {
-                        for c in 0..3 {
-                            sum[c] += l[c] as f64;
-                        }
-                    }
-                }
-                sum.map(|s| s / spp as f64)
-            })
+        return region_samples(scene, integrator, spp, 7)
+            .into_iter()
+            .map(|(sum, _)| sum.map(|s| s / spp as f64))
             .collect();
     }
     let mut film = Film::new(w, h);
@@ -395,6 +395,14 @@ fn main() {
                 pass,
             )
         });
+        if p.error == 0.0 {
+            println!(
+                "photon {spp:5} spp: {:8.3} s wall, error below the reference's noise (a longer \
+                 reference is needed)",
+                p.wall
+            );
+            continue;
+        }
         let (tw, xw) = path_time(&path, p.error, |p| p.wall);
         let (tc, xc) = path_time(&path, p.error, |p| p.cpu);
         let mark = |x: bool| if x { "~" } else { "" };
