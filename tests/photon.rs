@@ -712,6 +712,58 @@ fn the_background_lights_an_open_cavity_through_the_photon_maps() {
 }
 
 // ---------------------------------------------------------------------------------------
+// The caustic, counted once
+
+/// Mean of the channels over the pixels `x0..x1`, `y0..y1` of `seeds` renders (each with its
+/// own photon maps), and its standard error over the renders.
+fn region_mean(desc: &SceneDesc, spp: u32, seeds: u64, region: [u32; 4]) -> (f64, f64) {
+    let [x0, y0, x1, y1] = region;
+    let means: Vec<f64> = (0..seeds)
+        .map(|s| {
+            let f = render_desc(desc, spp, 900 + s, 2);
+            let sum: f64 = (y0..y1)
+                .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+                .map(|(x, y)| f.pixel_f64(x, y).iter().sum::<f64>() / 3.0)
+                .sum();
+            sum / ((x1 - x0) * (y1 - y0)) as f64
+        })
+        .collect();
+    let n = means.len() as f64;
+    let mean = means.iter().sum::<f64>() / n;
+    let var = means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    (mean, (var / n).sqrt())
+}
+
+/// With `gather_rays = 0` the global map is seen directly; it also holds the photons that
+/// came through the glass sphere, which the caustic map adds already. The caustic under the
+/// glass sphere must come out as bright as with final gathering (where the global map is
+/// seen only one bounce away): it came out 70 % brighter when both maps counted it.
+#[test]
+fn without_final_gathering_the_caustic_is_counted_once() {
+    let mut desc = caustic::scene::builtin::cornell_spheres();
+    desc.camera.width = 128;
+    desc.camera.height = 128;
+    desc.render.integrator = IntegratorKind::Photon;
+    desc.render.photon.global_photons = 50_000;
+    desc.render.photon.caustic_photons = 200_000;
+    // The caustic's bright core (x 180..200, y 236..246 at 256x256).
+    let core = [90, 118, 100, 123];
+    let (gathered, gathered_se) = region_mean(&desc, 4, 4, core);
+    desc.render.photon.gather_rays = 0;
+    let (direct, direct_se) = region_mean(&desc, 4, 4, core);
+    eprintln!(
+        "caustic core: final gathering {gathered:.4} +- {gathered_se:.1e}, global map seen directly {direct:.4} +- {direct_se:.1e}"
+    );
+    // 4 standard errors and 5 % for the global map's blur, seen directly.
+    let allowed = 4.0 * gathered_se.hypot(direct_se) + 0.05 * gathered;
+    assert!(
+        (direct - gathered).abs() <= allowed,
+        "caustic core {direct:.4} without final gathering, {gathered:.4} with ({:+.1} %)",
+        100.0 * (direct / gathered - 1.0)
+    );
+}
+
+// ---------------------------------------------------------------------------------------
 // The [photon] table of scene files
 
 const CAMERA: &str = "

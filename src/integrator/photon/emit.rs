@@ -18,6 +18,8 @@
 //!   light is computed with shadow rays); the first non-delta hit gets a *direct* photon,
 //!   and, when asked for, the surfaces behind the first hit along the same light ray get
 //!   *shadow* photons (the visibility map, for drawing and for skipping shadow rays).
+//!   A global photon that reached its surface by specular bounces only (light, specular+,
+//!   here) is flagged ([`Photon::is_caustic_path`]): the caustic map holds that light too.
 //! - Photons of the environment are stored at every non-delta hit, the first included:
 //!   no light sample sees the background, so a gather point's direct light from it comes
 //!   from the global map, as its indirect light does. They are not aimed at specular
@@ -471,6 +473,9 @@ fn trace_global(
     global: &mut Vec<Photon>,
     visibility: &mut Vec<Photon>,
 ) {
+    // Whether every bounce so far was specular, on a light's photon (light, specular*);
+    // not on the background's, which the caustic map does not hold.
+    let mut specular_so_far = matches!(first, FirstHit::Direct { .. });
     for bounce in 0..MAX_BOUNCES {
         let Some(hit) = scene.intersect(&ray) else {
             return;
@@ -487,8 +492,14 @@ fn trace_global(
                 shadow_photons(scene, &hit, dir, visibility);
             }
         } else if stores {
-            global.push(Photon::new(hit.p, power, -dir, hit.n, PhotonKind::Global));
+            let photon = Photon::new(hit.p, power, -dir, hit.n, PhotonKind::Global);
+            global.push(if specular_so_far && bounce > 0 {
+                photon.on_caustic_path()
+            } else {
+                photon
+            });
         }
+        specular_so_far &= bsdf.is_delta();
         let Some((wi, factor, _)) = scatter(&bsdf, &hit, dir, sampler) else {
             return;
         };

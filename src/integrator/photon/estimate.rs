@@ -99,9 +99,32 @@ pub fn radiance(
     max_radius2: f32,
     filter: PhotonFilter,
     scene: Option<&Scene>,
+    photons: Photons,
 ) -> Color {
     let value = |ph: &Photon| q.bsdf.eval(q.wo, ph.wi(), q.ns, q.front_face) * ph.power();
-    density(map, heap, q.p, q.n, max_radius2, filter, scene, value).0
+    density(
+        map,
+        heap,
+        q.p,
+        q.n,
+        max_radius2,
+        filter,
+        scene,
+        photons,
+        value,
+    )
+    .0
+}
+
+/// Which photons of a map an estimate counts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Photons {
+    /// Every photon.
+    All,
+    /// All but those that came from a light by specular bounces only
+    /// ([`Photon::is_caustic_path`]): a global-map estimate that the caustic map's is added
+    /// to.
+    NotCausticPaths,
 }
 
 /// Irradiance at the point `p` of normal `n` by the photons of `map`: the sum of their
@@ -118,7 +141,17 @@ pub fn irradiance(
     filter: PhotonFilter,
 ) -> (Color, f32) {
     let value = |ph: &Photon| ph.power();
-    density(map, heap, p, n, max_radius2, filter, Some(scene), value)
+    density(
+        map,
+        heap,
+        p,
+        n,
+        max_radius2,
+        filter,
+        Some(scene),
+        Photons::All,
+        value,
+    )
 }
 
 /// The k nearest photons of `map` on the surface at `p` (unit normal `n`): the sum of
@@ -142,9 +175,14 @@ fn density(
     max_radius2: f32,
     filter: PhotonFilter,
     scene: Option<&Scene>,
+    photons: Photons,
     value: impl Fn(&Photon) -> Color,
 ) -> (Color, f32) {
+    let skip_caustic_paths = photons == Photons::NotCausticPaths;
     map.knn(p.into(), max_radius2, heap, |ph, d2| {
+        if skip_caustic_paths && ph.is_caustic_path() {
+            return None;
+        }
         disc_key(ph.pos(), ph.normal(), p, n, d2)
     });
     if heap.is_empty() {

@@ -19,7 +19,9 @@
 //!   non-delta `y`, a full radiance estimate with its BSDF.
 //!
 //! With `gather_rays = 0` the global map's radiance estimate at `x` replaces final
-//! gathering (fast, blotchy: the report's figures 17 and 18).
+//! gathering (fast, blotchy: the report's figures 17 and 18); it leaves out the global
+//! photons of caustic paths (light, specular+, `x`) when there is a caustic map, which
+//! holds that light already.
 //!
 //! A gather ray shorter than [`SHORT_GATHER`] times the radius of `y`'s irradiance disc
 //! would show the estimate's blur (at corners and contacts, where the disc also reaches
@@ -28,7 +30,7 @@
 //! times.
 
 use super::PhotonMapper;
-use super::estimate::{self, NEAREST_SLACK, Query, lookup_irradiance};
+use super::estimate::{self, NEAREST_SLACK, Photons, Query, lookup_irradiance};
 use super::kdtree::KnnHeap;
 use super::store::PhotonKind;
 use crate::Color;
@@ -172,7 +174,13 @@ impl PhotonMapper {
             l += sum / n_gather as f32;
         } else {
             // No final gathering: the global map's estimate seen directly (the report's
-            // figures 17 and 18).
+            // figures 17 and 18), less its photons of caustic paths when the caustic map
+            // above has counted that light.
+            let photons = if maps.caustic.is_empty() {
+                Photons::All
+            } else {
+                Photons::NotCausticPaths
+            };
             let k = self.settings.global_k.max(1) as usize;
             let heap = scratch.global.get_or_insert_with(|| KnnHeap::new(k));
             let q = Query {
@@ -191,6 +199,7 @@ impl PhotonMapper {
                 r2,
                 self.settings.filter,
                 Some(scene),
+                photons,
             );
         }
         l
@@ -317,6 +326,7 @@ impl PhotonMapper {
                     r2,
                     crate::scene::PhotonFilter::Box,
                     Some(scene),
+                    Photons::All,
                 );
             }
         }
@@ -361,6 +371,7 @@ impl PhotonMapper {
             r2,
             self.settings.filter,
             Some(scene),
+            Photons::All,
         )
     }
 

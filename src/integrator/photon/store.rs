@@ -35,11 +35,16 @@ pub struct Photon {
     pub power: [f32; 3],
     dir: [u16; 2],
     normal: [i8; 3],
-    /// Kind in bits 0-1, split axis in bits 2-3.
+    /// Kind in bits 0-1, split axis in bits 2-3, [`CAUSTIC_PATH`] in bit 4.
     flags: u8,
 }
 
 const _: () = assert!(std::mem::size_of::<Photon>() == 32);
+
+/// Flag of a global photon whose path from the light was specular all the way to this
+/// surface (light, specular+, here): the caustic map holds the same light, so an estimate
+/// that adds the caustic map must leave these out.
+const CAUSTIC_PATH: u8 = 1 << 4;
 
 impl Photon {
     /// A photon at `position` of `power`, arrived from direction `wi` (unit, pointing away
@@ -79,6 +84,18 @@ impl Photon {
         decode_snorm8(self.normal)
     }
 
+    /// The photon marked as having come from a light by specular bounces only.
+    pub fn on_caustic_path(mut self) -> Self {
+        self.flags |= CAUSTIC_PATH;
+        self
+    }
+
+    /// Whether it came from a light by specular bounces only (light, specular+, here).
+    #[inline]
+    pub fn is_caustic_path(&self) -> bool {
+        self.flags & CAUSTIC_PATH != 0
+    }
+
     /// Its kind.
     #[inline]
     pub fn kind(&self) -> PhotonKind {
@@ -102,7 +119,7 @@ impl KdPoint for Photon {
     }
     #[inline(always)]
     fn set_axis(&mut self, axis: usize) {
-        self.flags = (self.flags & 3) | ((axis as u8) << 2);
+        self.flags = (self.flags & !(3 << 2)) | ((axis as u8) << 2);
     }
 }
 
@@ -240,6 +257,31 @@ mod tests {
             let p = Photon::new(Vec3A::ZERO, Vec3A::ONE, v, v, PhotonKind::Shadow);
             assert!(p.wi().dot(v) > 0.99999 && p.normal().dot(v) > 0.999);
             assert_eq!(p.kind(), PhotonKind::Shadow);
+        }
+    }
+
+    /// The kind, the split axis and the caustic-path flag do not overwrite each other.
+    #[test]
+    fn flags_keep_apart() {
+        for kind in [
+            PhotonKind::Global,
+            PhotonKind::Caustic,
+            PhotonKind::Direct,
+            PhotonKind::Shadow,
+        ] {
+            for caustic_path in [false, true] {
+                let mut p = Photon::new(Vec3A::ZERO, Vec3A::ONE, Vec3A::Z, Vec3A::Z, kind);
+                if caustic_path {
+                    p = p.on_caustic_path();
+                }
+                for axis in [2, 0, 1] {
+                    p.set_axis(axis);
+                    assert_eq!(
+                        (p.kind(), p.axis(), p.is_caustic_path()),
+                        (kind, axis, caustic_path)
+                    );
+                }
+            }
         }
     }
 }
