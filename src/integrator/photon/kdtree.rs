@@ -6,8 +6,9 @@
 //! its left subtree over `items[lo..m]` and its right subtree over `items[m + 1..hi]`. Every
 //! point of the left subtree is at most the root's coordinate on the root's split axis,
 //! every point of the right subtree at least. The split axis (the longest side of the range's
-//! bounding box) is kept in the item itself ([`KdPoint::set_axis`]), so a photon pays one
-//! byte for it. Ranges of at most [`LEAF_SIZE`] points are leaves, scanned in full.
+//! bounding box, from a sample of about 4096 of its points in larger ranges) is kept in the
+//! item itself ([`KdPoint::set_axis`]), so a photon pays one byte for it. Ranges of at most
+//! [`LEAF_SIZE`] points are leaves, scanned in full.
 //!
 //! The k-nearest and the nearest-point query are one traversal with two collectors of what
 //! is found: a bounded max-heap ([`KnnHeap`]) and the best so far.
@@ -19,6 +20,8 @@ pub const LEAF_SIZE: usize = 6;
 
 /// Ranges larger than this are built on two threads.
 const PARALLEL_BUILD: usize = 1 << 14;
+/// Points sampled, at most (about), to choose a range's split axis.
+const BOUNDS_SAMPLE: usize = 1 << 12;
 
 /// A point the tree can hold.
 pub trait KdPoint: Send {
@@ -252,7 +255,11 @@ fn build_range<T: KdPoint>(items: &mut [T]) {
     }
     let mut lo = [f32::INFINITY; 3];
     let mut hi = [f32::NEG_INFINITY; 3];
-    for item in items.iter() {
+    // The split axis is the points' longest extent; in a large range a regular sample of
+    // them tells it as well, and a full pass over a range larger than the cache costs as
+    // much as the median selection.
+    let stride = (n / BOUNDS_SAMPLE).max(1);
+    for item in items.iter().step_by(stride) {
         let p = item.position();
         for a in 0..3 {
             lo[a] = lo[a].min(p[a]);
