@@ -83,6 +83,13 @@ fn every_integrator_renders_and_an_unknown_one_is_a_clear_error() {
             ],
         );
         assert!(o.status.success(), "{integrator}: {}", stderr(&o));
+        // The photon mapper says what its photon pass stored and what each part cost.
+        assert_eq!(
+            stderr(&o).contains("photon pass: 200000 global and 1000000 caustic photons emitted"),
+            integrator == "photon",
+            "{integrator}: {}",
+            stderr(&o)
+        );
     }
     let o = caustic(&dir, &["render", "--integrator", "radiosity"]);
     assert_eq!(o.status.code(), Some(2));

@@ -7,6 +7,7 @@ use caustic::checkpoint::{StateHeader, read_state, scene_hash};
 use caustic::film::Film;
 use caustic::image_io::{PngOptions, ToneMap};
 use caustic::integrator::Integrator;
+use caustic::integrator::photon::PhotonMaps;
 use caustic::render::{Part, PassJob, RenderReport, pass_schedule, render_pass, thread_pool};
 use caustic::scene::{IntegratorKind, Scene, SceneDesc, builtin};
 use caustic::{Diagnostic, Result};
@@ -476,6 +477,9 @@ pub fn run(args: &RenderArgs) -> Result<u8> {
             samples_done,
             interrupted.is_some(),
         );
+        if let Integrator::Photon(mapper) = &integrator {
+            eprintln!("{}", photon_pass_line(mapper.maps()));
+        }
         if !checkpoint_note.is_empty() {
             eprintln!(
                 "stopped after {samples_done} of {} spp{checkpoint_note}",
@@ -488,6 +492,26 @@ pub fn run(args: &RenderArgs) -> Result<u8> {
         }
     }
     Ok(interrupted.unwrap_or(0))
+}
+
+/// What the photon pass did and what it cost (part of the "scene build" time): for tuning
+/// the `[photon]` settings.
+fn photon_pass_line(maps: &PhotonMaps) -> String {
+    let st = &maps.stats;
+    format!(
+        "photon pass: {} global and {} caustic photons emitted, {} global, {} caustic and {} \
+         direct/shadow photons stored ({:.1} MB); tracing {:.2} s, kd-trees {:.2} s, \
+         irradiance {:.2} s",
+        st.global_emitted,
+        st.caustic_emitted,
+        maps.global.len(),
+        maps.caustic.len(),
+        maps.visibility.len(),
+        maps.memory_bytes() as f64 / 1e6,
+        st.emit_time.as_secs_f64(),
+        st.build_time.as_secs_f64(),
+        st.irradiance_time.as_secs_f64(),
+    )
 }
 
 fn part_pixel_count(film: &Film, part: Part) -> u64 {
