@@ -636,26 +636,33 @@ fn open_cavity(size: u32) -> SceneDesc {
     desc
 }
 
-/// The image mean (channels averaged) of `seeds` renders, each with its own photon maps:
-/// the mean over the renders and its standard error.
-fn replica_mean(desc: &SceneDesc, kind: IntegratorKind, spp: u32, seeds: u64) -> (f64, f64) {
-    let mut desc = desc.clone();
-    desc.render.integrator = kind;
+/// Mean of the channels over the pixels `x0..x1`, `y0..y1` of `seeds` renders (each with its
+/// own photon maps), and its standard error over the renders.
+fn region_mean(desc: &SceneDesc, spp: u32, seeds: u64, region: [u32; 4]) -> (f64, f64) {
+    let [x0, y0, x1, y1] = region;
     let means: Vec<f64> = (0..seeds)
         .map(|s| {
-            let f = render_desc(&desc, spp, 500 + s, 2);
-            let (w, h) = (f.width(), f.height());
-            let sum: f64 = (0..h)
-                .flat_map(|y| (0..w).map(move |x| (x, y)))
+            let f = render_desc(desc, spp, 500 + s, 2);
+            let sum: f64 = (y0..y1)
+                .flat_map(|y| (x0..x1).map(move |x| (x, y)))
                 .map(|(x, y)| f.pixel_f64(x, y).iter().sum::<f64>() / 3.0)
                 .sum();
-            sum / (w * h) as f64
+            sum / ((x1 - x0) * (y1 - y0)) as f64
         })
         .collect();
     let n = means.len() as f64;
     let mean = means.iter().sum::<f64>() / n;
     let var = means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (n - 1.0);
     (mean, (var / n).sqrt())
+}
+
+/// The image mean (channels averaged) of `seeds` renders, each with its own photon maps:
+/// the mean over the renders and its standard error.
+fn replica_mean(desc: &SceneDesc, kind: IntegratorKind, spp: u32, seeds: u64) -> (f64, f64) {
+    let mut desc = desc.clone();
+    desc.render.integrator = kind;
+    let whole = [0, 0, desc.camera.width, desc.camera.height];
+    region_mean(&desc, spp, seeds, whole)
 }
 
 #[test]
@@ -713,26 +720,6 @@ fn the_background_lights_an_open_cavity_through_the_photon_maps() {
 
 // ---------------------------------------------------------------------------------------
 // The caustic, counted once
-
-/// Mean of the channels over the pixels `x0..x1`, `y0..y1` of `seeds` renders (each with its
-/// own photon maps), and its standard error over the renders.
-fn region_mean(desc: &SceneDesc, spp: u32, seeds: u64, region: [u32; 4]) -> (f64, f64) {
-    let [x0, y0, x1, y1] = region;
-    let means: Vec<f64> = (0..seeds)
-        .map(|s| {
-            let f = render_desc(desc, spp, 900 + s, 2);
-            let sum: f64 = (y0..y1)
-                .flat_map(|y| (x0..x1).map(move |x| (x, y)))
-                .map(|(x, y)| f.pixel_f64(x, y).iter().sum::<f64>() / 3.0)
-                .sum();
-            sum / ((x1 - x0) * (y1 - y0)) as f64
-        })
-        .collect();
-    let n = means.len() as f64;
-    let mean = means.iter().sum::<f64>() / n;
-    let var = means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (n - 1.0);
-    (mean, (var / n).sqrt())
-}
 
 /// With `gather_rays = 0` the global map is seen directly; it also holds the photons that
 /// came through the glass sphere, which the caustic map adds already. The caustic under the
