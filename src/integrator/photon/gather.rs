@@ -491,7 +491,7 @@ impl PhotonMapper {
         let Some(c) = sample_light(scene, y, wo, bsdf, u_light, u) else {
             return Color::ZERO;
         };
-        let visible = match self.visibility_hint(y) {
+        let visible = match self.visibility_hint(scene, y) {
             Some(v) => v,
             None => {
                 stats.rays += 1;
@@ -504,11 +504,13 @@ impl PhotonMapper {
         c.weighted(1.0)
     }
 
-    /// With `shadow_photons` on: `Some(true)` where the nearest visibility photons are all
-    /// direct, `Some(false)` where they are all shadow photons, `None` otherwise (trace a
-    /// shadow ray).
-    fn visibility_hint(&self, y: &SurfaceHit) -> Option<bool> {
-        if !self.settings.shadow_photons {
+    /// With `shadow_photons` on and one light: `Some(true)` where the nearest visibility
+    /// photons are all direct, `Some(false)` where they are all shadow photons, `None`
+    /// otherwise (trace a shadow ray).
+    fn visibility_hint(&self, scene: &Scene, y: &SurfaceHit) -> Option<bool> {
+        // A photon does not say which light it came from: with several lights, a point lit
+        // by one could be in the shadow of the light sampled.
+        if !self.settings.shadow_photons || scene.lights.len() != 1 {
             return None;
         }
         let maps = self.maps();
