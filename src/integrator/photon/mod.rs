@@ -30,6 +30,10 @@ use store::{IrradiancePoint, Photon, PhotonKind};
 
 /// Irradiance is precomputed at every this-many-th photon of the global map.
 pub const IRRADIANCE_STRIDE: usize = 4;
+/// The squared search radius of an irradiance precomputation starts at this many times the
+/// previous point's (1.3 to 2 took 340 to 430 ms on cornell-spheres' pass, against 520 ms
+/// for the full radius; 1.0 fails too often).
+const GUESS_GROWTH: f32 = 1.5;
 /// Caustic irradiance is precomputed at every this-many-th photon of the caustic map.
 pub const CAUSTIC_IRRADIANCE_STRIDE: usize = 4;
 /// Area cells per side of a light's projection map.
@@ -189,10 +193,25 @@ fn precompute_irradiance(
         .par_iter()
         .step_by(stride)
         .map_init(
-            || KnnHeap::new(k.max(1)),
-            |heap, ph| {
+            || (KnnHeap::new(k.max(1)), max_r2),
+            |(heap, last_r2), ph| {
                 let n = ph.normal().normalize();
-                let (e, r) = estimate::irradiance(scene, map, heap, ph.pos(), n, max_r2, filter);
+                // The points come in tree order, each near the last: a search limited to
+                // a little more than the last one's disc finds the same k nearest (when it
+                // finds k) and prunes far more while its heap fills; else it is made again
+                // in full.
+                let guess = (GUESS_GROWTH * *last_r2).min(max_r2);
+                let mut estimate =
+                    estimate::irradiance(scene, map, heap, ph.pos(), n, guess, filter);
+                if !heap.is_full() && guess < max_r2 {
+                    estimate = estimate::irradiance(scene, map, heap, ph.pos(), n, max_r2, filter);
+                }
+                *last_r2 = if heap.is_full() {
+                    heap.radius2()
+                } else {
+                    max_r2
+                };
+                let (e, r) = estimate;
                 IrradiancePoint::new(ph.pos(), e, r, n)
             },
         )
@@ -321,5 +340,55 @@ impl Projector {
         let mut ray = crate::geometry::Ray::new(self.eye, v);
         ray.t_max = 1.0 - 1e-3;
         (!scene.occluded(&ray)).then_some(film)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Color;
+
+    /// The precomputation's shortened first searches find what a search to the full radius
+    /// finds, at every irradiance point of both maps.
+    #[test]
+    fn precomputed_irradiance_equals_a_full_search() {
+        let mut desc = crate::scene::builtin::cornell_spheres();
+        desc.render.photon.global_photons = 20_000;
+        desc.render.photon.caustic_photons = 20_000;
+        let scene = Scene::build(&desc);
+        let settings = &desc.render.photon;
+        let maps = PhotonMaps::build(&scene, settings, 7);
+        let cases = [
+            (
+                &maps.irradiance,
+                &maps.global,
+                settings.global_k,
+                maps.global_radius,
+                PhotonFilter::Box,
+            ),
+            (
+                &maps.caustic_irradiance,
+                &maps.caustic,
+                settings.caustic_k,
+                maps.caustic_radius,
+                settings.filter,
+            ),
+        ];
+        for (points, map, k, radius, filter) in cases {
+            assert!(points.len() > 1000, "{} points", points.len());
+            let mut heap = KnnHeap::new(k as usize);
+            for ip in points.items() {
+                let (p, n) = (Vec3A::from(ip.position), ip.normal());
+                let (e, r) =
+                    estimate::irradiance(&scene, map, &mut heap, p, n, radius * radius, filter);
+                let got = Color::from(ip.irradiance);
+                assert!(
+                    (got - e).abs().max_element() <= 1e-5 * e.max_element()
+                        && (ip.radius - r).abs() <= 1e-6 * r,
+                    "at {p}: precomputed {got} r {}, full search {e} r {r}",
+                    ip.radius
+                );
+            }
+        }
     }
 }
