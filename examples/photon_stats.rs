@@ -52,7 +52,7 @@ fn main() {
     );
     if let Some(out) = std::env::args().nth(2) {
         let (w, h) = (scene.camera.width(), scene.camera.height());
-        let image = draw_photons(&scene, &maps, w, h);
+        let (image, _) = draw_photons(&scene, &maps, w, h, usize::MAX);
         if let Err(e) = write_image(out.as_ref(), w, h, &image, &PngOptions::default()) {
             eprintln!("{e}");
             std::process::exit(1);

@@ -225,4 +225,21 @@ fn photons_draws_the_photon_maps() {
         .filter(|p| p[0] > 0.5 && p[1] < 0.1 && p[2] < 0.1)
         .count();
     assert!(red > 10, "no shadow photons drawn");
+    assert!(
+        stderr(&o).contains("photons stored: global") && !stderr(&o).contains("drawn)"),
+        "2000 photons a map are all drawn: {}",
+        stderr(&o)
+    );
+
+    // The scene's own maps (1M caustic photons) are thinned to one photon per 8 pixels.
+    let o = caustic(&dir, &["photons", "-o", "full.png"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("drawn)"), "{}", stderr(&o));
+    let (_, _, rgb) = caustic::image_io::read_image(&dir.join("full.png")).unwrap();
+    let lit = rgb.chunks(3).filter(|p| p.iter().any(|&c| c > 0.5)).count();
+    assert!(
+        lit < 3 * 256 * 256 / 8,
+        "{lit} of {} pixels lit: the picture is a wash",
+        256 * 256
+    );
 }

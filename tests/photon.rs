@@ -546,8 +546,9 @@ fn the_photon_picture_shows_each_kind_in_its_colour() {
     desc.render.photon.shadow_photons = true;
     let maps = PhotonMaps::build(&scene, &desc.render.photon, 1);
     assert!(shadow(&maps) > 0);
-    let image = draw_photons(&scene, &maps, 64, 64);
+    let (image, drawn) = draw_photons(&scene, &maps, 64, 64, usize::MAX);
     assert_eq!(image.len(), 64 * 64 * 3);
+    assert_eq!(drawn, [1.0; 3]);
     let count = |rgb: [f32; 3]| image.chunks(3).filter(|p| *p == rgb).count();
     let (white, red, cyan) = (
         count([1.0; 3]),
@@ -562,6 +563,25 @@ fn the_photon_picture_shows_each_kind_in_its_colour() {
         .filter(|(i, p)| *p == [1.0, 0.1, 0.1] && i / 64 >= 32)
         .count();
     assert!(red_low * 2 > red, "{red_low} of {red} red pixels low");
+
+    // Thinned to at most 300 photons a map, every kind still shows, each in fewer pixels.
+    let (thin, drawn) = draw_photons(&scene, &maps, 64, 64, 300);
+    let sizes = [maps.global.len(), maps.caustic.len(), maps.visibility.len()];
+    for (share, len) in drawn.iter().zip(sizes) {
+        assert_eq!(*share, 1.0 / len.div_ceil(300) as f64, "{len} photons");
+    }
+    let count = |rgb: [f32; 3]| thin.chunks(3).filter(|p| *p == rgb).count();
+    let thin_counts = [
+        count([1.0; 3]),
+        count([1.0, 0.1, 0.1]),
+        count([0.1, 0.8, 1.0]),
+    ];
+    for (t, all) in thin_counts.iter().zip([white, red, cyan]) {
+        assert!(
+            *t > 0 && *t < all && *t <= 2 * 300,
+            "{thin_counts:?} of {white} {red} {cyan}"
+        );
+    }
 }
 
 // ---------------------------------------------------------------------------------------

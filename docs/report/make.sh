@@ -94,7 +94,7 @@ for entry in "${figures[@]}"; do
     if [[ $integ == photons ]]; then
         # The report's figure 15: 10 000 photons, global (white) and shadow (red) photons;
         # caustic draws its caustic photons too (cyan).
-        { time "$bin" photons "$src" --photons 10000 --shadow-photons -o "$out/$file" 2>"$tmp/log"; } 2>"$tmp/time"
+        { time "$bin" photons "$src" --photons 10000 --shadow-photons --max-drawn 0 -o "$out/$file" 2>"$tmp/log"; } 2>"$tmp/time"
         spp_used=-
         render_s=null
         build_s=null

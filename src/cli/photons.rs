@@ -22,6 +22,10 @@ pub struct PhotonsArgs {
     /// Also store and draw shadow photons.
     #[arg(long)]
     shadow_photons: bool,
+    /// Photons drawn per map at most, an even share of a larger map (0: all). Default: one
+    /// per 8 pixels; denser, the dots merge into a wash.
+    #[arg(long)]
+    max_drawn: Option<usize>,
 }
 
 /// Traces the photons and writes the picture.
@@ -40,8 +44,27 @@ pub fn run(args: &PhotonsArgs) -> Result<()> {
     let scene = Scene::build(&desc);
     let mapper = PhotonMapper::new(&scene, &desc.render.photon);
     let (w, h) = (desc.camera.width, desc.camera.height);
-    let rgb = draw_photons(&scene, mapper.maps(), w, h);
+    let max_per_map = match args.max_drawn {
+        Some(0) => usize::MAX,
+        Some(n) => n,
+        None => (w as usize * h as usize / 8).max(1),
+    };
+    let (rgb, drawn) = draw_photons(&scene, mapper.maps(), w, h, max_per_map);
     write_image(&args.output, w, h, &rgb, &PngOptions::default())?;
-    eprintln!("photons drawn -> {}", args.output.display());
+    let maps = mapper.maps();
+    let share = |name: &str, len: usize, drawn: f64| {
+        if drawn < 1.0 {
+            format!("{name} {len} (1 in {:.0} drawn)", 1.0 / drawn)
+        } else {
+            format!("{name} {len}")
+        }
+    };
+    eprintln!(
+        "photons stored: {}, {}, {} -> {}",
+        share("global", maps.global.len(), drawn[0]),
+        share("caustic", maps.caustic.len(), drawn[1]),
+        share("direct/shadow", maps.visibility.len(), drawn[2]),
+        args.output.display()
+    );
     Ok(())
 }

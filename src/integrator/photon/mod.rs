@@ -247,30 +247,37 @@ impl PhotonMapper {
 /// figure 15): global and direct photons white, shadow photons red, caustic photons cyan,
 /// each as one pixel where it is visible from the camera. Linear RGB, row-major, `width` x
 /// `height` (the camera's aspect ratio is kept by scaling its film).
-pub fn draw_photons(scene: &Scene, maps: &PhotonMaps, width: u32, height: u32) -> Vec<f32> {
+///
+/// Of a map with more than `max_per_map` photons only every n-th is drawn (in the kd-tree's
+/// order, which keeps near photons together, so the thinning is even over the surfaces):
+/// a million caustic photons would paint every pixel. Returns the image and the share of
+/// each map drawn (global, caustic, visibility).
+pub fn draw_photons(
+    scene: &Scene,
+    maps: &PhotonMaps,
+    width: u32,
+    height: u32,
+    max_per_map: usize,
+) -> (Vec<f32>, [f64; 3]) {
     let mut image = vec![0.0f32; width as usize * height as usize * 3];
+    let stride = |map: &KdTree<Photon>| map.len().div_ceil(max_per_map.max(1)).max(1);
+    let drawn = [&maps.global, &maps.caustic, &maps.visibility].map(|m| 1.0 / stride(m) as f64);
     let Some(projector) = Projector::new(scene) else {
-        return image;
+        return (image, drawn);
     };
-    let layers: [(&[Photon], [f32; 3], Option<PhotonKind>); 4] = [
-        (
-            maps.visibility.items(),
-            [1.0, 1.0, 1.0],
-            Some(PhotonKind::Direct),
-        ),
-        (maps.global.items(), [1.0, 1.0, 1.0], None),
-        (
-            maps.visibility.items(),
-            [1.0, 0.1, 0.1],
-            Some(PhotonKind::Shadow),
-        ),
-        (maps.caustic.items(), [0.1, 0.8, 1.0], None),
+    let layers: [(&KdTree<Photon>, [f32; 3], Option<PhotonKind>); 4] = [
+        (&maps.visibility, [1.0, 1.0, 1.0], Some(PhotonKind::Direct)),
+        (&maps.global, [1.0, 1.0, 1.0], None),
+        (&maps.visibility, [1.0, 0.1, 0.1], Some(PhotonKind::Shadow)),
+        (&maps.caustic, [0.1, 0.8, 1.0], None),
     ];
     let sx = width as f32 / scene.camera.width() as f32;
     let sy = height as f32 / scene.camera.height() as f32;
-    for (photons, color, kind) in layers {
-        let pixels: Vec<Option<usize>> = photons
+    for (map, color, kind) in layers {
+        let pixels: Vec<Option<usize>> = map
+            .items()
             .par_iter()
+            .step_by(stride(map))
             .map(|ph| {
                 if kind.is_some_and(|k| ph.kind() != k) {
                     return None;
@@ -287,7 +294,7 @@ pub fn draw_photons(scene: &Scene, maps: &PhotonMaps, width: u32, height: u32) -
             image[i..i + 3].copy_from_slice(&color);
         }
     }
-    image
+    (image, drawn)
 }
 
 /// Projects world points onto the film of a scene's camera (through the lens centre),
