@@ -46,7 +46,7 @@ impl Part {
 }
 
 /// The passes of a render of `spp` samples per pixel over `pixels` pixels: 1, 1, 2, 4, ...
-/// samples, doubling up to a size that keeps a pass near [`SAMPLES_PER_PASS`] samples.
+/// samples, doubling up to a size that keeps a pass near 2^21 samples.
 pub fn pass_schedule(spp: u32, pixels: u64) -> PassSchedule {
     let cap = (SAMPLES_PER_PASS / pixels.max(1)).clamp(1, 256) as u32;
     PassSchedule {

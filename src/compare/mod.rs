@@ -4,7 +4,7 @@
 //! convergence plot and an `index.html` that shows them all.
 //!
 //! - [`metrics`]: RMSE, relative MSE, region MAE;
-//! - [`reference`]: the cached path-traced reference;
+//! - [`reference`](mod@reference): the cached path-traced reference;
 //! - [`sheet`]: the contact sheet and the error images;
 //! - [`plot`]: the log-log convergence plot, PNG and SVG;
 //! - [`html`]: the index page;

@@ -1,6 +1,6 @@
-//! Scenes: the plain description ([`desc`]), its file format ([`file`], [`obj`]), scenes
-//! compiled in ([`builtin`]) or generated in code ([`generate`]), and the renderable
-//! [`Scene`] ([`world`]).
+//! Scenes: the plain description ([`desc`]), its file format ([`file`](mod@file),
+//! [`obj`]), scenes compiled in ([`builtin`]) or generated in code ([`generate`]), and the
+//! renderable [`Scene`] ([`world`]).
 
 pub mod builtin;
 pub mod desc;
