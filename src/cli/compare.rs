@@ -1,6 +1,7 @@
 //! `caustic compare`: render a scene with several integrators at equal samples or equal
 //! time and write images, errors against a reference, a convergence plot and index.html.
 
+use super::common::{FilmArgs, PngArgs};
 use super::render::check_memory;
 use super::time::parse_duration;
 use caustic::compare::metrics::Region;
@@ -8,7 +9,6 @@ use caustic::compare::{
     self, Budget, Image, MethodRun, ReferenceSource, Report, Target, check_reference_size,
     reference, significant,
 };
-use caustic::image_io::{PngOptions, ToneMap};
 use caustic::render::thread_pool;
 use caustic::scene::{IntegratorKind, Scene};
 use caustic::{Diagnostic, Error, Result};
@@ -55,24 +55,13 @@ pub struct CompareArgs {
     /// (0, 0) the top-left pixel, e.g. the caustic under a glass sphere.
     #[arg(long, value_parser = Region::parse)]
     region: Option<Region>,
-    /// Image width in pixels (the horizontal field of view is kept).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
-    width: Option<u32>,
-    /// Image height in pixels.
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
-    height: Option<u32>,
+    #[command(flatten)]
+    film: FilmArgs,
     /// Worker threads (default: every core).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
     threads: Option<u32>,
-    /// Random seed of the methods' renders.
-    #[arg(long)]
-    seed: Option<u64>,
-    /// PNG exposure in stops.
-    #[arg(long, allow_negative_numbers = true)]
-    exposure: Option<f32>,
-    /// PNG tone map: none, reinhard or aces.
-    #[arg(long)]
-    tonemap: Option<ToneMap>,
+    #[command(flatten)]
+    png: PngArgs,
     /// Print nothing but errors.
     #[arg(short, long)]
     quiet: bool,
@@ -170,15 +159,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     // Everything the user gave is checked before anything is rendered.
     let methods = parse_methods(&args.methods)?;
     let mut desc = super::input::load(&args.scene, args.quiet)?;
-    if let Some(w) = args.width {
-        desc.camera.width = w;
-    }
-    if let Some(h) = args.height {
-        desc.camera.height = h;
-    }
-    if let Some(seed) = args.seed {
-        desc.render.seed = seed;
-    }
+    args.film.apply(&mut desc);
     let (width, height) = (desc.camera.width, desc.camera.height);
     // The film and its tiles (64 bytes a pixel), linear images of the reference, every
     // method and a snapshot (12 each), error maps (4 each) and 8-bit pictures.
@@ -208,10 +189,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         Some(t) => Budget::Time(t),
         None => Budget::Spp(args.spp.unwrap_or(DEFAULT_SPP)),
     };
-    let png = PngOptions {
-        exposure: args.exposure.unwrap_or(0.0),
-        tonemap: args.tonemap.unwrap_or_default(),
-    };
+    let png = args.png.options(None);
     let pool = thread_pool(args.threads.map(|t| t as usize))?;
     let scene = pool.install(|| Scene::build(&desc));
 

@@ -1,9 +1,9 @@
 //! `caustic merge`: assemble the parts of a split render into the whole.
 
+use super::common::PngArgs;
 use super::output;
 use caustic::checkpoint::{RenderState, read_state};
 use caustic::film::Film;
-use caustic::image_io::{PngOptions, ToneMap};
 use caustic::render::{Part, TILE_SIZE};
 use caustic::{Diagnostic, Result};
 use clap::Args;
@@ -21,12 +21,8 @@ pub struct MergeArgs {
     /// Merge even when parts are missing or unfinished (their pixels stay black), and say so.
     #[arg(long)]
     allow_partial: bool,
-    /// PNG exposure in stops (default: the parts').
-    #[arg(long, allow_negative_numbers = true)]
-    exposure: Option<f32>,
-    /// PNG tone map (default: the parts').
-    #[arg(long)]
-    tonemap: Option<ToneMap>,
+    #[command(flatten)]
+    png: PngArgs,
 }
 
 /// Checks that the parts belong together and assembles them.
@@ -134,12 +130,8 @@ pub fn run(args: &MergeArgs) -> Result<()> {
         .iter()
         .map(|p| p.display().to_string())
         .collect();
-    let png = PngOptions {
-        exposure: args.exposure.unwrap_or(first.header.exposure),
-        tonemap: args
-            .tonemap
-            .or(first.header.tonemap.parse().ok())
-            .unwrap_or_default(),
-    };
+    let png = args
+        .png
+        .options(Some((first.header.exposure, first.header.tonemap.as_str())));
     output::write_all(&args.output, &film, &header, &png)
 }

@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod check;
+pub mod common;
 pub mod compare;
 pub mod input;
 pub mod merge;

@@ -1,11 +1,12 @@
 //! `caustic render`: progressive passes, time limits, previews, interrupts, checkpoints,
 //! resume and split renders.
 
+use super::common::{FilmArgs, PngArgs};
 use super::output::{self, is_state};
 use super::time::parse_duration;
 use caustic::checkpoint::{StateHeader, read_state, scene_hash};
 use caustic::film::Film;
-use caustic::image_io::{PngOptions, ToneMap};
+use caustic::image_io::PngOptions;
 use caustic::integrator::Integrator;
 use caustic::integrator::photon::PhotonMaps;
 use caustic::render::{Part, PassJob, RenderReport, pass_schedule, render_pass, thread_pool};
@@ -41,18 +42,11 @@ pub struct RenderArgs {
     /// Samples per pixel.
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     spp: Option<u32>,
-    /// Image width in pixels (the horizontal field of view is kept).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=65536))]
-    width: Option<u32>,
-    /// Image height in pixels.
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=65536))]
-    height: Option<u32>,
+    #[command(flatten)]
+    film: FilmArgs,
     /// Worker threads (default: every core).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
     threads: Option<u32>,
-    /// Random seed.
-    #[arg(long)]
-    seed: Option<u64>,
     /// Stop after the pass that reaches this time (e.g. 90s, 5m, 1h) and write the result.
     /// With --spp too, whichever comes first; alone, the render has no sample limit.
     #[arg(long, value_parser = parse_duration)]
@@ -69,12 +63,8 @@ pub struct RenderArgs {
     /// Render part I of N (tiles shared round-robin); combine with `caustic merge`.
     #[arg(long, value_parser = parse_part)]
     part: Option<Part>,
-    /// PNG exposure in stops.
-    #[arg(long, allow_negative_numbers = true)]
-    exposure: Option<f32>,
-    /// PNG tone map: none, reinhard or aces.
-    #[arg(long)]
-    tonemap: Option<ToneMap>,
+    #[command(flatten)]
+    png: PngArgs,
     /// No progress bar and no summary line.
     #[arg(short, long)]
     quiet: bool,
@@ -158,15 +148,7 @@ fn scene_desc(args: &RenderArgs, stored: Option<&StateHeader>) -> Result<(SceneD
     if let Some(spp) = args.spp {
         desc.render.spp = spp;
     }
-    if let Some(w) = args.width {
-        desc.camera.width = w;
-    }
-    if let Some(h) = args.height {
-        desc.camera.height = h;
-    }
-    if let Some(seed) = args.seed {
-        desc.render.seed = seed;
-    }
+    args.film.apply(&mut desc);
     Ok((desc, name))
 }
 
@@ -196,13 +178,9 @@ fn plan(args: &RenderArgs) -> Result<Plan> {
         )
         .into());
     }
-    let png = PngOptions {
-        exposure: args.exposure.or(stored.map(|h| h.exposure)).unwrap_or(0.0),
-        tonemap: args
-            .tonemap
-            .or(stored.and_then(|h| h.tonemap.parse().ok()))
-            .unwrap_or_default(),
-    };
+    let png = args
+        .png
+        .options(stored.map(|h| (h.exposure, h.tonemap.as_str())));
     check_resources(&desc)?;
     let mut plan = Plan {
         desc,
