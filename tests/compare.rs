@@ -15,6 +15,17 @@ fn scene() -> String {
 
 /// `compare` on a 32x24 cornell-spheres with 2 spp and a cheap reference cached in `dir`.
 fn compare(dir: &Path, extra: &[&str]) -> std::process::Output {
+    compare_with(dir, Some("2"), "8", extra)
+}
+
+/// `compare` on a 32x24 cornell-spheres into `dir/out`, with `spp` per method (none: the
+/// budget is in `extra`) and a reference of `reference_spp` cached in `dir/cache`.
+fn compare_with(
+    dir: &Path,
+    spp: Option<&str>,
+    reference_spp: &str,
+    extra: &[&str],
+) -> std::process::Output {
     let scene = scene();
     let mut args = vec![
         "compare",
@@ -23,17 +34,31 @@ fn compare(dir: &Path, extra: &[&str]) -> std::process::Output {
         "32",
         "--height",
         "24",
-        "--spp",
-        "2",
         "--reference-spp",
-        "8",
+        reference_spp,
         "--cache-dir",
         "cache",
         "-o",
         "out",
     ];
+    if let Some(spp) = spp {
+        args.extend_from_slice(&["--spp", spp]);
+    }
     args.extend_from_slice(extra);
     caustic(dir, &args)
+}
+
+/// `render` of cornell-spheres at `width` x `height` and `spp` into `output` in `dir`,
+/// quietly, with `extra` options.
+fn render(dir: &Path, size: [&str; 2], spp: &str, output: &str, extra: &[&str]) {
+    let scene = scene();
+    let mut args = vec![
+        "render", &scene, "--width", size[0], "--height", size[1], "--spp", spp, "-o", output,
+        "--quiet",
+    ];
+    args.extend_from_slice(extra);
+    let o = caustic(dir, &args);
+    assert!(o.status.success(), "{}", stderr(&o));
 }
 
 /// The values of every `src="..."` and `href="..."` attribute.
@@ -149,28 +174,7 @@ fn the_reference_is_rendered_once_then_taken_from_the_cache() {
         results(&dir)["methods"][0]["errors"]
     );
     // Another reference sample count is another cache entry.
-    let scene = scene();
-    let o = caustic(
-        &dir,
-        &[
-            "compare",
-            &scene,
-            "--width",
-            "32",
-            "--height",
-            "24",
-            "--spp",
-            "1",
-            "--reference-spp",
-            "4",
-            "--cache-dir",
-            "cache",
-            "-o",
-            "out",
-            "--methods",
-            "whitted",
-        ],
-    );
+    let o = compare_with(&dir, Some("1"), "4", &["--methods", "whitted"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(std::fs::read_dir(dir.join("cache")).unwrap().count(), 2);
 }
@@ -179,26 +183,13 @@ fn the_reference_is_rendered_once_then_taken_from_the_cache() {
 fn a_reference_equal_to_the_render_has_no_error() {
     // `render` with the same settings gives the same pixels as compare's path render.
     let dir = temp_dir("compare-own-reference");
-    let scene = scene();
-    let o = caustic(
+    render(
         &dir,
-        &[
-            "render",
-            &scene,
-            "--integrator",
-            "path",
-            "--width",
-            "32",
-            "--height",
-            "24",
-            "--spp",
-            "2",
-            "-o",
-            "ref.exr",
-            "--quiet",
-        ],
+        ["32", "24"],
+        "2",
+        "ref.exr",
+        &["--integrator", "path"],
     );
-    assert!(o.status.success(), "{}", stderr(&o));
     let o = compare(
         &dir,
         &["--methods", "path,whitted", "--reference", "ref.exr"],
@@ -222,27 +213,11 @@ fn equal_time_renders_until_the_time_is_spent() {
     let o = compare(&dir, &["--methods", "whitted,path", "--time", "0.2s"]);
     // --spp and --time exclude each other; the helper passes --spp, so drop it here.
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    let scene = scene();
-    let o = caustic(
+    let o = compare_with(
         &dir,
-        &[
-            "compare",
-            &scene,
-            "--width",
-            "32",
-            "--height",
-            "24",
-            "--methods",
-            "whitted,path",
-            "--time",
-            "0.2s",
-            "--reference-spp",
-            "8",
-            "--cache-dir",
-            "cache",
-            "-o",
-            "out",
-        ],
+        None,
+        "8",
+        &["--methods", "whitted,path", "--time", "0.2s"],
     );
     assert!(o.status.success(), "{}", stderr(&o));
     for m in results(&dir)["methods"].as_array().unwrap() {
@@ -255,24 +230,7 @@ fn equal_time_renders_until_the_time_is_spent() {
 fn bad_input_exits_2_with_a_message_and_writes_nothing() {
     let dir = temp_dir("compare-bad");
     std::fs::write(dir.join("notes.txt"), "not a directory").unwrap();
-    let scene = scene();
-    let o = caustic(
-        &dir,
-        &[
-            "render",
-            &scene,
-            "--width",
-            "16",
-            "--height",
-            "16",
-            "--spp",
-            "1",
-            "-o",
-            "small.exr",
-            "--quiet",
-        ],
-    );
-    assert!(o.status.success(), "{}", stderr(&o));
+    render(&dir, ["16", "16"], "1", "small.exr", &[]);
     let cases: &[(&[&str], &str)] = &[
         (
             &["--methods", "whitted,raytrace"],
@@ -301,23 +259,7 @@ fn bad_input_exits_2_with_a_message_and_writes_nothing() {
     }
     // A reference inside the output directory, named like an output, would be overwritten.
     std::fs::create_dir_all(dir.join("out")).unwrap();
-    let o = caustic(
-        &dir,
-        &[
-            "render",
-            &scene,
-            "--width",
-            "32",
-            "--height",
-            "24",
-            "--spp",
-            "1",
-            "-o",
-            "out/path.exr",
-            "--quiet",
-        ],
-    );
-    assert!(o.status.success(), "{}", stderr(&o));
+    render(&dir, ["32", "24"], "1", "out/path.exr", &[]);
     let before = std::fs::read(dir.join("out/path.exr")).unwrap();
     let o = compare(&dir, &["--reference", "out/path.exr"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
@@ -327,6 +269,7 @@ fn bad_input_exits_2_with_a_message_and_writes_nothing() {
         stderr(&o)
     );
     assert_eq!(std::fs::read(dir.join("out/path.exr")).unwrap(), before);
+    let scene = scene();
     let o = caustic(
         &dir,
         &["compare", &scene, "-o", "notes.txt", "--methods", "x"],
