@@ -8,8 +8,7 @@
 
 use caustic::integrator::photon::kdtree::{KdPoint, KdTree, KnnHeap};
 use caustic::integrator::photon::store::Photon;
-use caustic::integrator::photon::{PhotonMaps, emit};
-use caustic::sampling::mix64;
+use caustic::integrator::photon::{PROJECTION_AREA_CELLS, PROJECTION_DIR_CELLS, emit};
 use caustic::scene::{Scene, load_scene_file};
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
@@ -30,32 +29,9 @@ fn scene() -> (Scene, caustic::scene::SceneDesc) {
 
 /// 1M photons of cornell-spheres and query points near them.
 fn photons() -> (Vec<Photon>, Vec<[f32; 3]>) {
-    let (scene, desc) = scene();
-    let mut settings = desc.render.photon.clone();
-    settings.global_photons = 700_000;
-    settings.caustic_photons = 300_000;
-    let maps = PhotonMaps::build(&scene, &settings, 1);
-    let mut points: Vec<Photon> = [
-        maps.global.items(),
-        maps.caustic.items(),
-        maps.visibility.items(),
-    ]
-    .concat();
+    let (scene, _) = scene();
+    let (points, queries) = caustic::bench::photon_workload(&scene, POINTS, QUERIES);
     assert!(points.len() >= POINTS, "only {} photons", points.len());
-    // A deterministic shuffle, so that neither tree gets a sorted input.
-    for i in (1..points.len()).rev() {
-        let j = (mix64(i as u64) % (i as u64 + 1)) as usize;
-        points.swap(i, j);
-    }
-    points.truncate(POINTS);
-    let queries = (0..QUERIES)
-        .map(|i| {
-            let p = points[(mix64(i as u64 ^ 0xabc) % POINTS as u64) as usize].position;
-            let h = mix64(i as u64);
-            let j = |s: u32| ((h >> s) & 0xffff) as f32 / 65536.0 * 0.02 - 0.01;
-            [p[0] + j(0), p[1] + j(16), p[2] + j(32)]
-        })
-        .collect();
     (points, queries)
 }
 
@@ -175,7 +151,8 @@ fn bench_emission(c: &mut Criterion) {
     let n = 100_000u64;
     group.throughput(Throughput::Elements(2 * n));
     group.bench_function("100k global + 100k caustic photons (1 thread)", |b| {
-        b.iter(|| one_thread(|| black_box(emit::emit(&scene, 1, n, n, 8, 64, false))))
+        let (a, d) = (PROJECTION_AREA_CELLS, PROJECTION_DIR_CELLS);
+        b.iter(|| one_thread(|| black_box(emit::emit(&scene, 1, n, n, a, d, false))))
     });
     group.finish();
 }

@@ -173,13 +173,10 @@ fn photon_figures(size: Size, threads: usize, out: &mut Vec<Figure>) -> crate::R
     };
     let one = thread_pool(Some(1))?;
     let all = thread_pool(Some(threads))?;
-    let emit = |seed: u64, global: u64, caustic: u64| {
-        let (a, d) = (PROJECTION_AREA_CELLS, PROJECTION_DIR_CELLS);
-        emit::emit(&scene, seed, global, caustic, a, d, false)
-    };
+    let (a, d) = (PROJECTION_AREA_CELLS, PROJECTION_DIR_CELLS);
     let times = one.install(|| {
         time_runs(runs, || {
-            std::hint::black_box(emit(1, traced, traced));
+            std::hint::black_box(emit::emit(&scene, 1, traced, traced, a, d, false));
         })
     });
     out.push(Figure {
@@ -206,13 +203,7 @@ fn photon_figures(size: Size, threads: usize, out: &mut Vec<Figure>) -> crate::R
         higher_is_better: false,
     });
 
-    let e = all.install(|| emit(2, points as u64 * 7 / 10, points as u64 * 3 / 10));
-    let mut photons: Vec<Photon> = [e.global, e.caustic, e.visibility].concat();
-    // A deterministic shuffle: the tree does not get the emission order.
-    for i in (1..photons.len()).rev() {
-        photons.swap(i, (mix64(i as u64) % (i as u64 + 1)) as usize);
-    }
-    photons.truncate(points);
+    let (photons, near) = all.install(|| photon_workload(&scene, points, queries));
     let builds: Vec<f64> = (0..runs)
         .map(|_| {
             let input = photons.clone();
@@ -228,15 +219,6 @@ fn photon_figures(size: Size, threads: usize, out: &mut Vec<Figure>) -> crate::R
         higher_is_better: false,
     });
     let tree = KdTree::build(photons);
-    let n = tree.len() as u64;
-    let near: Vec<[f32; 3]> = (0..queries as u64)
-        .map(|i| {
-            let p = tree.items()[(mix64(i ^ 0xabc) % n) as usize].position();
-            let h = mix64(i);
-            let jitter = |s: u32| ((h >> s) & 0xffff) as f32 / 65536.0 * 0.02 - 0.01;
-            [p[0] + jitter(0), p[1] + jitter(16), p[2] + jitter(32)]
-        })
-        .collect();
     let mut heap = KnnHeap::new(50);
     let times = time_runs(runs, || {
         let mut found = 0;
@@ -253,6 +235,43 @@ fn photon_figures(size: Size, threads: usize, out: &mut Vec<Figure>) -> crate::R
         higher_is_better: true,
     });
     Ok(())
+}
+
+/// `points` stored photons of cornell-spheres' `scene` (70 % emitted for the global map, 30 %
+/// for the caustic map; global, caustic and direct photons), shuffled deterministically so
+/// that no tree gets them in emission order, and `queries` points near them (a photon's
+/// position jittered by up to 0.01 on each axis): the kd-tree benchmarks' workload, here
+/// and in `benches/photon.rs`.
+pub fn photon_workload(
+    scene: &Scene,
+    points: usize,
+    queries: usize,
+) -> (Vec<Photon>, Vec<[f32; 3]>) {
+    let (a, d) = (PROJECTION_AREA_CELLS, PROJECTION_DIR_CELLS);
+    let e = emit::emit(
+        scene,
+        2,
+        points as u64 * 7 / 10,
+        points as u64 * 3 / 10,
+        a,
+        d,
+        false,
+    );
+    let mut photons: Vec<Photon> = [e.global, e.caustic, e.visibility].concat();
+    for i in (1..photons.len()).rev() {
+        photons.swap(i, (mix64(i as u64) % (i as u64 + 1)) as usize);
+    }
+    photons.truncate(points);
+    let n = photons.len().max(1) as u64;
+    let near = (0..queries as u64)
+        .map(|i| {
+            let p = photons[(mix64(i ^ 0xabc) % n) as usize].position();
+            let h = mix64(i);
+            let jitter = |s: u32| ((h >> s) & 0xffff) as f32 / 65536.0 * 0.02 - 0.01;
+            [p[0] + jitter(0), p[1] + jitter(16), p[2] + jitter(32)]
+        })
+        .collect();
+    (photons, near)
 }
 
 fn integrator_figure(
