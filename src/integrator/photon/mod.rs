@@ -31,8 +31,9 @@ use store::{IrradiancePoint, Photon, PhotonKind};
 /// Irradiance is precomputed at every this-many-th photon of the global map.
 pub const IRRADIANCE_STRIDE: usize = 4;
 /// The squared search radius of an irradiance precomputation starts at this many times the
-/// previous point's (1.3 to 2 took 340 to 430 ms on cornell-spheres' pass, against 520 ms
-/// for the full radius; 1.0 fails too often).
+/// previous point's. On cornell-spheres' pass, interleaved runs: 0.50 s with the full
+/// radius, 0.36 s with 1.5. Single runs of other factors (noisy): 1.3 to 2 about 0.34 to
+/// 0.43 s; 1.0 about 0.52 s, its searches failing and repeated too often.
 const GUESS_GROWTH: f32 = 1.5;
 /// Caustic irradiance is precomputed at every this-many-th photon of the caustic map.
 pub const CAUSTIC_IRRADIANCE_STRIDE: usize = 4;
