@@ -1,0 +1,296 @@
+//! Render state files (`.cstate`): a film's raw accumulators with everything needed to
+//! continue the render (`caustic render --resume`) or to merge the parts of a split render
+//! (`caustic merge`), and to refuse files that do not belong together.
+//!
+//! Layout: the line `caustic-render-state 1`, a line with the byte length of the header,
+//! the header as TOML ([`StateHeader`]), then the film as [`Film::write_raw`] writes it.
+
+use crate::desc::SceneDesc;
+use crate::desc::limits::MAX_IMAGE_SIDE;
+use crate::files::atomic_write;
+use crate::files::read_input_file;
+use crate::film::Film;
+use crate::{Diagnostic, Result};
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::Path;
+
+const MAGIC: &str = "caustic-render-state 1";
+
+/// What a render state holds besides the pixels.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StateHeader {
+    /// The caustic version that wrote it.
+    pub caustic_version: String,
+    /// The scene file (absolute path), or `<built-in>`.
+    pub scene: String,
+    /// Hash of the whole scene description with its overrides (geometry, materials,
+    /// camera, settings).
+    pub scene_hash: String,
+    /// Integrator name.
+    pub integrator: String,
+    /// Samples per pixel of the whole render.
+    pub spp: u32,
+    /// Seed.
+    pub seed: u64,
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// This part (0-based) of `part_count`.
+    pub part_index: u32,
+    /// Number of parts the render is split into (1 for a whole render).
+    pub part_count: u32,
+    /// Samples per pixel completed (the end of the last completed pass).
+    pub samples_done: u32,
+    /// Render time spent so far, in seconds.
+    pub seconds: f64,
+    /// The outputs the render was asked for, to write them again on resume.
+    pub outputs: Vec<String>,
+    /// PNG exposure in stops.
+    pub exposure: f32,
+    /// PNG tone map name.
+    pub tonemap: String,
+}
+
+impl StateHeader {
+    /// True when every sample of this part is done.
+    pub fn is_complete(&self) -> bool {
+        self.samples_done >= self.spp
+    }
+
+    /// The ways in which `other` does not belong to the same render as `self`
+    /// (parts and progress aside); empty when they match.
+    pub fn differences(&self, other: &StateHeader) -> Vec<String> {
+        let mut out = Vec::new();
+        let mut check = |what: &str, a: String, b: String| {
+            if a != b {
+                out.push(format!("{what}: {a} here, {b} there"));
+            }
+        };
+        check(
+            "caustic version",
+            self.caustic_version.clone(),
+            other.caustic_version.clone(),
+        );
+        check(
+            "integrator",
+            self.integrator.clone(),
+            other.integrator.clone(),
+        );
+        check("spp", self.spp.to_string(), other.spp.to_string());
+        check("seed", self.seed.to_string(), other.seed.to_string());
+        check(
+            "image size",
+            format!("{}x{}", self.width, self.height),
+            format!("{}x{}", other.width, other.height),
+        );
+        check(
+            "part count",
+            self.part_count.to_string(),
+            other.part_count.to_string(),
+        );
+        if out.is_empty() && self.scene_hash != other.scene_hash {
+            out.push(format!(
+                "the scene differs (geometry, materials, camera or settings): {} here, {} there",
+                self.scene, other.scene
+            ));
+        }
+        out
+    }
+}
+
+/// A stored render: header and film.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderState {
+    /// What it is.
+    pub header: StateHeader,
+    /// The accumulated samples.
+    pub film: Film,
+}
+
+/// A stable 64-bit hash (FNV-1a) of a scene description, as hex.
+pub fn scene_hash(desc: &SceneDesc) -> String {
+    let text = format!("{desc:?}");
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// Writes a render state atomically.
+pub fn write_state(path: &Path, state: &RenderState) -> Result<()> {
+    let header = toml::to_string(&state.header).expect("the header serialises");
+    atomic_write(path, |w| {
+        writeln!(w, "{MAGIC}")?;
+        writeln!(w, "{}", header.len())?;
+        w.write_all(header.as_bytes())?;
+        state.film.write_raw(w)
+    })
+}
+
+/// The most parts a render may be split into (as `--part I/N` allows).
+pub const MAX_PARTS: u32 = 65536;
+
+/// Reads a render state, with a diagnostic naming the file for anything wrong in it (and
+/// the line and column, for the text lines at its start).
+///
+/// Nothing in the file is trusted: the sizes and part numbers are checked before anything
+/// is allocated for them, and pixels that are not finite and non-negative are refused, so
+/// that they never reach an output.
+pub fn read_state(path: &Path) -> Result<RenderState> {
+    let bad =
+        |what: &str| Diagnostic::whole_file(path, format!("not a caustic render state: {what}"));
+    let bytes = read_input_file(path)
+        .map_err(|e| Diagnostic::whole_file(path, format!("cannot read the render state: {e}")))?;
+    // The two text lines before the header, for line and column numbers.
+    let at_line = |line: usize, what: &str| {
+        let mut d = bad(what);
+        d.line = line;
+        d.column = 1;
+        d
+    };
+    let mut rest = bytes.as_slice();
+    let mut line = || -> Option<&[u8]> {
+        let end = rest.iter().position(|&b| b == b'\n')?;
+        let (l, r) = rest.split_at(end);
+        rest = &r[1..];
+        Some(l)
+    };
+    if line() != Some(MAGIC.as_bytes()) {
+        let what = format!("it does not start with the line `{MAGIC}`");
+        return Err(at_line(1, &what).into());
+    }
+    let len: usize = line()
+        .and_then(|l| std::str::from_utf8(l).ok()?.trim().parse().ok())
+        .ok_or_else(|| at_line(2, "the second line must be the header length in bytes"))?;
+    if len > rest.len() {
+        let what = format!(
+            "it is truncated: the header is said to be {len} bytes long, but only {} bytes follow",
+            rest.len()
+        );
+        return Err(at_line(2, &what).into());
+    }
+    let (header_bytes, data) = rest.split_at(len);
+    let text = std::str::from_utf8(header_bytes).map_err(|e| {
+        let valid = std::str::from_utf8(&header_bytes[..e.valid_up_to()]).unwrap_or_default();
+        let mut d = Diagnostic::at_offset(path, valid, valid.len(), "");
+        d.line += 2;
+        d.source_line = None;
+        d.message = "not a caustic render state: the header is not UTF-8".into();
+        d
+    })?;
+    // A problem in the header, at `offset` of its text (or at the line of `key`).
+    let in_header = |offset: Option<usize>, what: String| -> Diagnostic {
+        let Some(offset) = offset else {
+            return bad(&what);
+        };
+        let mut d = Diagnostic::at_offset(path, text, offset, "");
+        d.line += 2;
+        d.message = format!("not a caustic render state: {what}");
+        d
+    };
+    let key_at = |key: &str| -> Option<usize> {
+        let mut start = 0;
+        for l in text.split_inclusive('\n') {
+            let trimmed = l.trim_start();
+            if let Some(after) = trimmed.strip_prefix(key)
+                && after.trim_start().starts_with('=')
+            {
+                let value = after.trim_start()[1..].trim_start();
+                return Some(start + l.len() - value.len());
+            }
+            start += l.len();
+        }
+        None
+    };
+    let header: StateHeader = toml::from_str(text).map_err(|e| {
+        let what = format!("bad header: {}", e.message().trim());
+        in_header(e.span().map(|s| s.start), what)
+    })?;
+    let h = &header;
+    let check = |ok: bool, key: &str, what: String| -> Result<()> {
+        if ok {
+            Ok(())
+        } else {
+            Err(in_header(key_at(key), what).into())
+        }
+    };
+    for (key, n) in [("width", h.width), ("height", h.height)] {
+        check(
+            (1..=MAX_IMAGE_SIDE).contains(&n),
+            key,
+            format!("its image {key} {n} is out of range (1 to {MAX_IMAGE_SIDE})"),
+        )?;
+    }
+    check(
+        h.part_count >= 1 && h.part_count <= MAX_PARTS,
+        "part_count",
+        format!(
+            "its part count {} is out of range (1 to {MAX_PARTS})",
+            h.part_count
+        ),
+    )?;
+    check(
+        h.part_index < h.part_count,
+        "part_index",
+        format!(
+            "its part number is out of range (part_index {} of part_count {})",
+            h.part_index, h.part_count
+        ),
+    )?;
+    check(h.spp >= 1, "spp", "its spp is 0".into())?;
+    check(
+        h.samples_done <= h.spp,
+        "samples_done",
+        format!(
+            "it has more samples done ({}) than the render takes ({} spp)",
+            h.samples_done, h.spp
+        ),
+    )?;
+    check(
+        h.seconds.is_finite() && h.seconds >= 0.0,
+        "seconds",
+        format!(
+            "its render time {} s is not a finite number >= 0",
+            h.seconds
+        ),
+    )?;
+    check(
+        h.exposure.is_finite(),
+        "exposure",
+        format!("its exposure {} is not a finite number", h.exposure),
+    )?;
+    let film = Film::read_raw(header.width, header.height, data).ok_or_else(|| {
+        bad(&format!(
+            "it is truncated or has extra bytes ({} bytes of pixels for {}x{}, which take {})",
+            data.len(),
+            header.width,
+            header.height,
+            Film::raw_len(header.width, header.height)
+        ))
+    })?;
+    // Each pixel is 3 f64 sums and a u64 count; its mean must be a finite, non-negative f32.
+    let pixel_data = &data[..data.len() - 8];
+    for (i, p) in pixel_data.chunks_exact(32).enumerate() {
+        let word = |k: usize| u64::from_le_bytes(p[k * 8..k * 8 + 8].try_into().unwrap_or([0; 8]));
+        let count = word(3).max(1) as f64;
+        let sums = [0, 1, 2].map(|k| f64::from_bits(word(k)));
+        if !sums
+            .iter()
+            .all(|s| *s >= 0.0 && ((s / count) as f32).is_finite())
+        {
+            let (x, y) = (i % header.width as usize, i / header.width as usize);
+            return Err(bad(&format!(
+                "pixel ({x}, {y}) holds {sums:?} over {} samples, which is not a finite, \
+                 non-negative colour",
+                word(3)
+            ))
+            .into());
+        }
+    }
+    Ok(RenderState { header, film })
+}

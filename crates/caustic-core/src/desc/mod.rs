@@ -1,0 +1,357 @@
+//! A scene as plain, validated data: what a scene file or an importer produces and what
+//! [`crate::world::Scene::build`] consumes. It knows nothing of file formats or BVHs.
+
+pub mod generate;
+pub mod limits;
+
+use crate::geometry::Triangle;
+use crate::material::Material;
+use crate::{Color, Vec2, Vec3};
+
+/// Which integrator renders the image.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum IntegratorKind {
+    /// Whitted ray tracing: mirrors, Fresnel-weighted refraction, hard shadows.
+    #[default]
+    Whitted,
+    /// Monte Carlo path tracing.
+    Path,
+    /// Photon mapping with final gathering.
+    Photon,
+}
+
+impl IntegratorKind {
+    /// The name used in scene files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            IntegratorKind::Whitted => "whitted",
+            IntegratorKind::Path => "path",
+            IntegratorKind::Photon => "photon",
+        }
+    }
+
+    /// Parses a name as written in scene files and on the command line.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "whitted" => Some(IntegratorKind::Whitted),
+            "path" => Some(IntegratorKind::Path),
+            "photon" => Some(IntegratorKind::Photon),
+            _ => None,
+        }
+    }
+
+    /// Every integrator name, for error messages.
+    pub const NAMES: [&'static str; 3] = ["whitted", "path", "photon"];
+}
+
+/// Settings of the Whitted integrator.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WhittedSettings {
+    /// Maximum number of specular bounces (default 10).
+    pub max_depth: u32,
+}
+
+impl Default for WhittedSettings {
+    fn default() -> Self {
+        WhittedSettings { max_depth: 10 }
+    }
+}
+
+/// Settings of the path tracer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathSettings {
+    /// Optional maximum path length; `None` means Russian roulette only.
+    pub max_depth: Option<u32>,
+    /// Bounces before Russian roulette starts.
+    pub rr_start: u32,
+    /// Shadow rays per hit (the report's NUM_SHADOW_RAYS).
+    pub shadow_rays: u32,
+}
+
+impl Default for PathSettings {
+    fn default() -> Self {
+        PathSettings {
+            max_depth: None,
+            rr_start: 3,
+            shadow_rays: 1,
+        }
+    }
+}
+
+/// The filter that weights photons in a radiance estimate by their distance (Jensen 2001).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PhotonFilter {
+    /// Every photon in the disc counts the same.
+    Box,
+    /// Weight 1 - d / (1.1 r), normalised by 1 - 2 / (3 * 1.1): sharper caustics.
+    #[default]
+    Cone,
+    /// Jensen's normalised Gaussian (alpha = 0.918, beta = 1.953).
+    Gaussian,
+}
+
+impl PhotonFilter {
+    /// The name used in scene files.
+    pub fn name(self) -> &'static str {
+        match self {
+            PhotonFilter::Box => "box",
+            PhotonFilter::Cone => "cone",
+            PhotonFilter::Gaussian => "gaussian",
+        }
+    }
+
+    /// Parses a name as written in scene files.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "box" => Some(PhotonFilter::Box),
+            "cone" => Some(PhotonFilter::Cone),
+            "gaussian" => Some(PhotonFilter::Gaussian),
+            _ => None,
+        }
+    }
+
+    /// Every filter name, for error messages.
+    pub const NAMES: [&'static str; 3] = ["box", "cone", "gaussian"];
+}
+
+/// Settings of the photon mapper.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PhotonSettings {
+    /// Photons emitted for the global map (and the direct and shadow photons).
+    pub global_photons: u32,
+    /// Photons emitted for the caustic map, aimed at specular objects (more than for the
+    /// global map: a caustic is seen directly, the global map only through final
+    /// gathering).
+    pub caustic_photons: u32,
+    /// Photons per irradiance estimate of the global map.
+    pub global_k: u32,
+    /// Photons per radiance estimate of the caustic map.
+    pub caustic_k: u32,
+    /// Largest search radius of the global map; `None` is 1/10 of the scene's bounding-box
+    /// diagonal.
+    pub global_radius: Option<f32>,
+    /// Largest search radius of the caustic map; `None` is 1/50 of the scene's bounding-box
+    /// diagonal.
+    pub caustic_radius: Option<f32>,
+    /// Final-gather rays per camera hit (per pixel sample). Few, with more pixel samples, gave
+    /// the least noise for the time on cornell-spheres (the direct light and the caustics
+    /// are sampled again with each pixel sample).
+    pub gather_rays: u32,
+    /// Filter of the caustic estimate.
+    pub filter: PhotonFilter,
+    /// Light samples per camera hit.
+    pub shadow_rays: u32,
+    /// Use shadow photons to skip shadow rays at final-gather hits whose neighbourhood is
+    /// all lit or all in shadow.
+    pub shadow_photons: bool,
+    /// Specular bounces followed from the camera and along a gather ray.
+    pub max_depth: u32,
+}
+
+impl Default for PhotonSettings {
+    fn default() -> Self {
+        PhotonSettings {
+            global_photons: 200_000,
+            caustic_photons: 1_000_000,
+            global_k: 64,
+            caustic_k: 64,
+            global_radius: None,
+            caustic_radius: None,
+            gather_rays: 2,
+            filter: PhotonFilter::Cone,
+            shadow_rays: 1,
+            shadow_photons: false,
+            max_depth: 16,
+        }
+    }
+}
+
+/// Render settings: integrator, sample count, seed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderSettings {
+    /// The integrator to use.
+    pub integrator: IntegratorKind,
+    /// Samples per pixel.
+    pub spp: u32,
+    /// Seed of every random number of the render.
+    pub seed: u64,
+    /// Whitted settings.
+    pub whitted: WhittedSettings,
+    /// Path tracer settings.
+    pub path: PathSettings,
+    /// Photon mapper settings.
+    pub photon: PhotonSettings,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        RenderSettings {
+            integrator: IntegratorKind::Whitted,
+            spp: 16,
+            seed: 0,
+            whitted: WhittedSettings::default(),
+            path: PathSettings::default(),
+            photon: PhotonSettings::default(),
+        }
+    }
+}
+
+/// The report's view-plane camera, optionally with a thin lens.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraDesc {
+    /// Eye position.
+    pub eye: Vec3,
+    /// Point the camera looks at.
+    pub look_at: Vec3,
+    /// Up direction (need not be orthogonal to the view direction).
+    pub up: Vec3,
+    /// Horizontal field of view in degrees, in (0, 180).
+    pub fov_x_degrees: f32,
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Lens radius; 0 is a pinhole.
+    pub aperture_radius: f32,
+    /// Distance to the plane in focus; `None` focuses on `look_at`.
+    pub focus_distance: Option<f32>,
+}
+
+impl Default for CameraDesc {
+    fn default() -> Self {
+        CameraDesc {
+            eye: Vec3::new(0.0, 0.0, 1.0),
+            look_at: Vec3::ZERO,
+            up: Vec3::Y,
+            fov_x_degrees: 45.0,
+            width: 256,
+            height: 256,
+            aperture_radius: 0.0,
+            focus_distance: None,
+        }
+    }
+}
+
+/// A triangle mesh in world space.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct MeshDesc {
+    /// Vertex positions.
+    pub positions: Vec<Vec3>,
+    /// Per-vertex shading normals (same length as `positions`), or empty.
+    pub normals: Vec<Vec3>,
+    /// Per-vertex texture coordinates (same length as `positions`), or empty. (0, 0) is
+    /// the top-left corner of an image texture, v grows downwards (the glTF convention;
+    /// the OBJ reader flips OBJ's v).
+    pub uvs: Vec<Vec2>,
+    /// Triangles as indices into the vertex arrays; every index is in range.
+    pub indices: Vec<[u32; 3]>,
+}
+
+/// The geometry of one object.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ShapeDesc {
+    /// An implicit sphere.
+    Sphere {
+        /// Centre.
+        center: Vec3,
+        /// Radius, > 0.
+        radius: f32,
+    },
+    /// Triangles (scene-file triangles and quads become meshes too).
+    Mesh(MeshDesc),
+}
+
+/// One object: a shape and the index of its material in [`SceneDesc::materials`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObjectDesc {
+    /// A name for messages and `caustic check`.
+    pub name: String,
+    /// The geometry.
+    pub shape: ShapeDesc,
+    /// Index into [`SceneDesc::materials`].
+    pub material: u32,
+}
+
+/// An isotropic point light.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointLightDesc {
+    /// Position.
+    pub position: Vec3,
+    /// Radiant intensity in W/sr per channel.
+    pub intensity: Color,
+}
+
+/// A spot light (glTF KHR_lights_punctual `spot`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpotLightDesc {
+    /// Position.
+    pub position: Vec3,
+    /// Direction the cone points to (need not be unit length; not zero).
+    pub direction: Vec3,
+    /// Radiant intensity on the axis in W/sr per channel.
+    pub intensity: Color,
+    /// Angle from the axis where the falloff starts, in radians, in [0, outer).
+    pub inner_angle: f32,
+    /// Angle from the axis where the light ends, in radians, in (0, pi/2].
+    pub outer_angle: f32,
+}
+
+/// A directional (distant) light.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DirectionalLightDesc {
+    /// Direction the light travels in (need not be unit length; not zero).
+    pub direction: Vec3,
+    /// Irradiance on a surface facing the light, in W/m^2 per channel.
+    pub irradiance: Color,
+}
+
+/// A whole scene, validated: finite numbers, positive sizes, indices in range.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SceneDesc {
+    /// The camera.
+    pub camera: CameraDesc,
+    /// Integrator, samples, seed.
+    pub render: RenderSettings,
+    /// Materials; objects refer to them by index.
+    pub materials: Vec<Material>,
+    /// Objects.
+    pub objects: Vec<ObjectDesc>,
+    /// Point lights.
+    pub point_lights: Vec<PointLightDesc>,
+    /// Spot lights.
+    pub spot_lights: Vec<SpotLightDesc>,
+    /// Directional lights.
+    pub directional_lights: Vec<DirectionalLightDesc>,
+    /// Constant radiance of everything a ray that leaves the scene sees.
+    pub background: Color,
+    /// What loading left out or approximated (unsupported glTF extensions of included
+    /// models, ...), one line each, for the user to see. Empty for most scenes.
+    pub warnings: Vec<String>,
+}
+
+impl MeshDesc {
+    /// A planar quad with corners in order (two triangles 0-1-2 and 0-2-3).
+    pub fn quad(corners: [Vec3; 4]) -> Self {
+        MeshDesc {
+            positions: corners.to_vec(),
+            indices: vec![[0, 1, 2], [0, 2, 3]],
+            ..Default::default()
+        }
+    }
+
+    /// Its triangles, in index order, as the geometry the BVH holds.
+    pub fn triangles(&self) -> impl Iterator<Item = Triangle> + '_ {
+        self.indices.iter().map(|idx| Triangle {
+            p: idx.map(|i| glam::Vec3A::from(self.positions[i as usize])),
+        })
+    }
+
+    /// A single triangle.
+    pub fn triangle(corners: [Vec3; 3]) -> Self {
+        MeshDesc {
+            positions: corners.to_vec(),
+            indices: vec![[0, 1, 2]],
+            ..Default::default()
+        }
+    }
+}

@@ -1,0 +1,105 @@
+//! Light sampling at a surface point, shared by the path tracer and the photon mapper:
+//! choose a light by power, sample a point on it, and weigh it against BSDF sampling.
+
+use crate::Color;
+use crate::geometry::{Ray, spawn_ray_to};
+use crate::material::Bsdf;
+use crate::world::{Scene, SurfaceHit};
+use glam::{Vec2, Vec3A};
+
+/// A sampled light point that the BSDF sees, not yet tested for visibility.
+#[derive(Debug, Clone, Copy)]
+pub struct LightCandidate {
+    /// f * Le: BSDF value times the radiance arriving from the light point.
+    pub f_le: Color,
+    /// |cos| at the shading point.
+    pub cos: f32,
+    /// Probability density of the sample: light choice times solid-angle pdf.
+    pub p_light: f32,
+    /// Direction towards the light point.
+    pub wi: Vec3A,
+    /// The shadow ray to test before counting it.
+    pub shadow: Ray,
+    /// True for point-like lights, which BSDF sampling cannot find (no MIS).
+    pub delta: bool,
+}
+
+impl LightCandidate {
+    /// The estimate f Le |cos| / p, scaled by an MIS `weight`.
+    #[inline]
+    pub fn weighted(&self, weight: f32) -> Color {
+        self.f_le * (self.cos * weight / self.p_light)
+    }
+
+    /// The MIS weight against one BSDF sample of `bsdf` (1 for delta lights).
+    #[inline]
+    pub fn mis_weight(&self, bsdf: &Bsdf, wo: Vec3A, hit: &SurfaceHit) -> f32 {
+        if self.delta {
+            1.0
+        } else {
+            power_heuristic(self.p_light, bsdf.pdf(wo, self.wi, hit.ns, hit.front_face))
+        }
+    }
+}
+
+/// One light sample at `hit` for outgoing `wo`, from `u_light` (which light) and `u`
+/// (where on it); `None` when it cannot contribute.
+#[inline]
+pub fn sample_light(
+    scene: &Scene,
+    hit: &SurfaceHit,
+    wo: Vec3A,
+    bsdf: &Bsdf,
+    u_light: f32,
+    u: Vec2,
+) -> Option<LightCandidate> {
+    let (index, pmf) = scene.light_sampler.choose(u_light)?;
+    let light = &scene.lights[index];
+    let ls = light.sample_li(hit.p, u)?;
+    let cos = ls.wi.dot(hit.ns);
+    if cos <= 0.0 && !matches!(bsdf, Bsdf::Transmissive { .. }) {
+        return None;
+    }
+    let f = bsdf.eval(wo, ls.wi, hit.ns, hit.front_face);
+    if f == Color::ZERO || ls.pdf <= 0.0 {
+        return None;
+    }
+    Some(LightCandidate {
+        f_le: f * scene.light_sample_radiance(index, &ls),
+        cos: cos.abs(),
+        p_light: pmf * ls.pdf,
+        wi: ls.wi,
+        shadow: spawn_ray_to(
+            hit.p,
+            hit.p_error,
+            hit.n,
+            ls.point,
+            ls.point_error,
+            ls.normal,
+        ),
+        delta: light.is_delta(),
+    })
+}
+
+/// Density with which light sampling at `p` would have chosen the point `hit` (zero when
+/// it is not on a light).
+#[inline]
+pub fn light_pdf(scene: &Scene, p: Vec3A, hit: &SurfaceHit) -> f32 {
+    let Some(index) = scene.light_of_prim(hit.prim) else {
+        return 0.0;
+    };
+    scene.light_sampler.pmf(index) * scene.lights[index].pdf_li(p, hit.p, hit.n)
+}
+
+/// Veach's power heuristic (beta = 2) for two strategies' (count-weighted) densities.
+#[inline]
+pub fn power_heuristic(pdf_a: f32, pdf_b: f32) -> f32 {
+    let (a, b) = (pdf_a * pdf_a, pdf_b * pdf_b);
+    if a + b == 0.0 {
+        0.0
+    } else if a.is_infinite() {
+        1.0
+    } else {
+        a / (a + b)
+    }
+}

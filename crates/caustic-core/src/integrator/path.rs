@@ -1,0 +1,165 @@
+//! Monte Carlo path tracing (report: "Monte Carlo Ray Tracing", "Russian Roulette"),
+//! unbiased: next-event estimation with `shadow_rays` light samples per vertex, combined
+//! with BSDF sampling by multiple importance sampling (power heuristic, Veach 1995), and
+//! Russian roulette on the path throughput after `rr_start` bounces (no depth cap unless
+//! one is set).
+
+use super::TraceStats;
+use super::direct::{light_pdf, power_heuristic, sample_light};
+use crate::Color;
+use crate::desc::PathSettings;
+use crate::geometry::{Ray, spawn_ray};
+use crate::material::Bsdf;
+use crate::sampling::Sampler;
+use crate::world::{Scene, SurfaceHit};
+use glam::Vec3A;
+
+/// The path tracer's settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathTracer {
+    /// Optional maximum number of bounces.
+    pub max_depth: Option<u32>,
+    /// Bounces before Russian roulette starts.
+    pub rr_start: u32,
+    /// Light samples per vertex.
+    pub shadow_rays: u32,
+}
+
+impl PathTracer {
+    /// From the scene file's settings.
+    pub fn new(settings: &PathSettings) -> Self {
+        PathTracer {
+            max_depth: settings.max_depth,
+            rr_start: settings.rr_start,
+            shadow_rays: settings.shadow_rays.max(1),
+        }
+    }
+
+    /// Radiance arriving along a camera ray.
+    pub fn li(
+        &self,
+        scene: &Scene,
+        camera_ray: &Ray,
+        sampler: &mut Sampler,
+        stats: &mut TraceStats,
+    ) -> Color {
+        let mut l = Color::ZERO;
+        let mut beta = Color::ONE;
+        // Throughput without the eta^2 radiance scaling, for Russian roulette.
+        let mut eta_scale = 1.0f32;
+        let mut ray = *camera_ray;
+        // The previous vertex: whether its BSDF sample was a delta, and its pdf.
+        let mut prev_delta = true;
+        let mut prev_pdf = 0.0f32;
+        let mut prev_p = ray.origin;
+        let mut depth = 0u32;
+        loop {
+            stats.rays += 1;
+            let Some(hit) = scene.intersect(&ray) else {
+                l += beta * scene.background;
+                break;
+            };
+            let bsdf = scene.bsdf_at(&hit);
+            if let Bsdf::Transmissive { absorption, .. } = bsdf
+                && !hit.front_face
+                && absorption != Color::ZERO
+            {
+                // The segment just travelled lay inside the medium (Beer's law).
+                beta *= (-absorption * (hit.t * ray.dir.length())).exp();
+            }
+
+            // ---- emission found by the BSDF sample (weighted against light sampling)
+            let le = scene.emitted(&hit);
+            if le != Color::ZERO {
+                let weight = if prev_delta {
+                    1.0
+                } else {
+                    let p_light = light_pdf(scene, prev_p, &hit);
+                    power_heuristic(prev_pdf, p_light)
+                };
+                l += beta * le * weight;
+            }
+            if bsdf.is_black() {
+                break;
+            }
+            if self.max_depth.is_some_and(|max| depth >= max) {
+                break;
+            }
+            let wo = -ray.dir.normalize();
+
+            // Every bounce draws the same sets of numbers, whatever its material, so that each
+            // set keeps its meaning (and its stratification) from sample to sample.
+            let [u_lobe, u_x, u_y, u_rr] = sampler.next_4d();
+
+            // ---- next-event estimation
+            if !bsdf.is_delta() {
+                l += beta * self.direct_light(scene, &hit, wo, &bsdf, sampler, stats);
+            } else {
+                self.skip_light_samples(sampler);
+            }
+
+            // ---- continue the path by sampling the BSDF
+            let u = glam::Vec2::new(u_x, u_y);
+            let Some(bs) = bsdf.sample(wo, hit.ns, hit.front_face, u_lobe, u) else {
+                break;
+            };
+            if bs.weight == Color::ZERO {
+                break;
+            }
+            beta *= bs.weight;
+            if bs.eta != 1.0 {
+                eta_scale *= bs.eta * bs.eta;
+            }
+            prev_delta = bs.delta;
+            prev_pdf = bs.pdf;
+            prev_p = hit.p;
+            ray = spawn_ray(hit.p, hit.p_error, hit.n, bs.wi);
+            depth += 1;
+
+            // ---- Russian roulette (ERRATA: continue with probability q in (0, 1])
+            if depth >= self.rr_start {
+                let q = (beta.max_element() * eta_scale).min(0.95);
+                if q <= 0.0 || u_rr >= q {
+                    break;
+                }
+                beta /= q;
+            }
+        }
+        l
+    }
+
+    /// Draws the numbers [`Self::direct_light`] would have, to keep later bounces aligned.
+    #[inline]
+    fn skip_light_samples(&self, sampler: &mut Sampler) {
+        for _ in 0..self.shadow_rays {
+            sampler.next_4d();
+        }
+    }
+
+    /// Light-sampled direct illumination at `hit`, MIS-weighted against BSDF sampling,
+    /// averaged over `shadow_rays` samples.
+    fn direct_light(
+        &self,
+        scene: &Scene,
+        hit: &SurfaceHit,
+        wo: Vec3A,
+        bsdf: &Bsdf,
+        sampler: &mut Sampler,
+        stats: &mut TraceStats,
+    ) -> Color {
+        let mut sum = Color::ZERO;
+        for _ in 0..self.shadow_rays {
+            let [u_light, u_x, u_y, _] = sampler.next_4d();
+            let u = glam::Vec2::new(u_x, u_y);
+            let Some(c) = sample_light(scene, hit, wo, bsdf, u_light, u) else {
+                continue;
+            };
+            stats.rays += 1;
+            if scene.occluded(&c.shadow) {
+                continue;
+            }
+            sum += c.weighted(c.mis_weight(bsdf, wo, hit));
+        }
+        sum / self.shadow_rays as f32
+    }
+}

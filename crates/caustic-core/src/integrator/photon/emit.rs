@@ -1,0 +1,563 @@
+//! The emission pass: photons leave the lights and are traced through the scene with
+//! Russian roulette by material (report: "Photon mapping"; Jensen 1996).
+//!
+//! - Each light, and the scene's background radiance ([`Environment`]), gets a share of the
+//!   global photons in proportion to its power (at least one if it has any), and each of
+//!   its `n` photons carries exactly `power / n`: the powers of the emitted photons add up
+//!   to the emitted power.
+//! - Photon `j` of light `l` draws its numbers from a [`Sampler`] keyed by (seed, map, `l`,
+//!   `j`): the point on the light and the direction are one 4-D Owen-scrambled Sobol point,
+//!   stratified over the light's photons, and each bounce takes the next 4-D set. Nothing
+//!   depends on threads; chunks of photons are traced in parallel and concatenated in order.
+//! - At a hit the BSDF is sampled; the photon goes on with probability
+//!   `q = min(1, max channel of f cos / pdf)` and its power is multiplied by
+//!   `(f cos / pdf) / q`, so the expected power is unchanged (for a grey surface the power
+//!   itself is unchanged). Refraction scales radiance by `1/eta^2` but not power, so the
+//!   photon's weight is the BSDF sample's times `eta^2`.
+//! - Global photons of the lights are stored at every non-delta hit but the first (direct
+//!   light is computed with shadow rays); the first non-delta hit gets a *direct* photon,
+//!   and, when asked for, the surfaces behind the first hit along the same light ray get
+//!   *shadow* photons (the visibility map, for drawing and for skipping shadow rays).
+//!   A global photon that reached its surface by specular bounces only (light, specular+,
+//!   here) is flagged ([`Photon::is_caustic_path`]): the caustic map holds that light too.
+//! - Photons of the environment are stored at every non-delta hit, the first included:
+//!   no light sample sees the background, so a gather point's direct light from it comes
+//!   from the global map, as its indirect light does. They are not aimed at specular
+//!   objects: the background's caustics are found by the gather rays that leave the scene
+//!   through a specular chain, as the path tracer finds them.
+//! - Caustic photons are aimed at specular objects through [`ProjectionMap`]s and stored at
+//!   the first non-delta hit after one or more delta bounces (light, specular+, diffuse),
+//!   then end there; a caustic photon whose first hit is not specular is dropped.
+
+use super::projection::{Ball, ProjectionMap};
+use super::store::{Photon, PhotonKind};
+use crate::Color;
+use crate::accel::Shape;
+use crate::geometry::Frame;
+use crate::geometry::{Ray, spawn_ray};
+use crate::light::Light;
+use crate::material::Bsdf;
+use crate::sampling::{Sampler, mix64, uniform_disk, uniform_sphere};
+use crate::world::Scene;
+use glam::{Vec2, Vec3A};
+use rayon::prelude::*;
+use std::f32::consts::PI;
+
+/// Bounces after which a photon is dropped (only a closed box of perfect mirrors gets here).
+const MAX_BOUNCES: u32 = 64;
+/// Shadow photons stored behind the first hit of a light ray, at most.
+const MAX_SHADOW_PHOTONS: u32 = 8;
+/// Photons traced per parallel task.
+const CHUNK: u64 = 2048;
+/// Keys that separate the random streams of the two emission passes.
+const GLOBAL_KEY: u64 = 0x9e6c_63d0_676a_9a99;
+const CAUSTIC_KEY: u64 = 0x3c79_ac49_2ba7_b653;
+
+/// What the emission pass produced.
+#[derive(Debug, Clone, Default)]
+pub struct Emitted {
+    /// Global photons (after at least one bounce).
+    pub global: Vec<Photon>,
+    /// Caustic photons (light, specular+, diffuse).
+    pub caustic: Vec<Photon>,
+    /// Direct and shadow photons.
+    pub visibility: Vec<Photon>,
+    /// Photons emitted for the global map, per light, then (last, when the background is
+    /// not black) by the environment.
+    pub global_emitted: Vec<u64>,
+    /// Photons emitted for the caustic map, per light.
+    pub caustic_emitted: Vec<u64>,
+    /// For each light, the share of its power aimed at specular objects.
+    pub caustic_fraction: Vec<f64>,
+}
+
+/// Power (W per channel) that one photon of light `light` carries when `n` are emitted.
+pub fn photon_power(light: &Light, n: u64) -> Color {
+    if n == 0 {
+        Color::ZERO
+    } else {
+        light.power() / n as f32
+    }
+}
+
+/// The scene's constant background radiance as a photon source (pbrt's infinite light,
+/// Jensen 2001): radiance arriving from every direction, emitted inwards across discs that
+/// cover a ball about the scene's geometry.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Environment {
+    /// Radiance of the background.
+    pub radiance: Color,
+    /// Centre of the ball.
+    pub center: Vec3A,
+    /// Radius of the ball: every point of the geometry is inside.
+    pub radius: f32,
+}
+
+impl Environment {
+    /// The environment of `scene`; `None` when its background is black or it is empty.
+    pub fn of(scene: &Scene) -> Option<Environment> {
+        let bounds = scene.accel().bounds();
+        if scene.background == Color::ZERO || bounds.is_empty() {
+            return None;
+        }
+        let center = (bounds.min + bounds.max) * 0.5;
+        // A margin keeps the photons' starting points outside the geometry's box.
+        let radius = 0.5 * bounds.diagonal_length() * 1.01 + 1e-6 * center.abs().max_element();
+        Some(Environment {
+            radiance: scene.background,
+            center,
+            radius,
+        })
+    }
+
+    /// Power entering the ball: radiance times the disc's area (pi R^2) times the sphere
+    /// of directions (4 pi).
+    pub fn power(&self) -> Color {
+        self.radiance * (4.0 * PI * PI * self.radius * self.radius)
+    }
+
+    /// A photon's ray from `u` in `[0, 1)^4`: a uniform direction of arrival, and a
+    /// uniform point of the disc across it, outside the ball on the side the light comes
+    /// from. Every line through the ball is equally likely (area times solid angle), as
+    /// constant radiance has it.
+    pub fn sample(&self, u: [f32; 4]) -> Ray {
+        let towards_light = uniform_sphere(Vec2::new(u[0], u[1]));
+        let d = uniform_disk(Vec2::new(u[2], u[3])) * self.radius;
+        let frame = Frame::from_normal(towards_light);
+        let origin =
+            self.center + towards_light * self.radius + frame.to_world(Vec3A::new(d.x, d.y, 0.0));
+        Ray::new(origin, -towards_light)
+    }
+}
+
+/// Emission weights (mean power over the channels) of the lights, then of the environment
+/// if there is one.
+fn emitter_weights(scene: &Scene, env: Option<&Environment>) -> Vec<f64> {
+    let mut w: Vec<f64> = scene
+        .lights
+        .iter()
+        .map(|l| l.power().element_sum() as f64 / 3.0)
+        .collect();
+    if let Some(e) = env {
+        w.push(e.power().element_sum() as f64 / 3.0);
+    }
+    w
+}
+
+/// Splits `n` among weights in proportion (largest remainder), giving at least one to every
+/// positive weight when `n` > 0.
+pub fn allocate(weights: &[f64], n: u64) -> Vec<u64> {
+    let total: f64 = weights.iter().filter(|w| **w > 0.0).sum();
+    if n == 0 || total <= 0.0 {
+        return vec![0; weights.len()];
+    }
+    let exact: Vec<f64> = weights
+        .iter()
+        .map(|&w| if w > 0.0 { w / total * n as f64 } else { 0.0 })
+        .collect();
+    let mut counts: Vec<u64> = exact.iter().map(|&e| e.floor() as u64).collect();
+    let mut left = n.saturating_sub(counts.iter().sum());
+    let mut order: Vec<usize> = (0..weights.len()).collect();
+    order.sort_by(|&a, &b| {
+        let (ra, rb) = (exact[a] - exact[a].floor(), exact[b] - exact[b].floor());
+        rb.total_cmp(&ra).then(a.cmp(&b))
+    });
+    for &i in &order {
+        if left == 0 {
+            break;
+        }
+        if weights[i] > 0.0 {
+            counts[i] += 1;
+            left -= 1;
+        }
+    }
+    for (c, &w) in counts.iter_mut().zip(weights) {
+        if w > 0.0 && *c == 0 {
+            *c = 1;
+        }
+    }
+    counts
+}
+
+/// Balls bounding the scene's delta-material primitives: runs of consecutive primitives of
+/// one material, at most 64 to a ball.
+pub fn specular_balls(scene: &Scene) -> Vec<Ball> {
+    let accel = scene.accel();
+    let mut balls = Vec::new();
+    let mut run: Option<(u32, crate::geometry::Bounds, u32)> = None;
+    let flush = |run: &mut Option<(u32, crate::geometry::Bounds, u32)>, balls: &mut Vec<Ball>| {
+        if let Some((_, b, _)) = run.take() {
+            let center = (b.min + b.max) * 0.5;
+            let radius = (b.max - b.min).length() * 0.5;
+            balls.push(Ball {
+                center,
+                radius: radius * 1.001 + 1e-6 * center.abs().max_element(),
+            });
+        }
+    };
+    for prim in 0..accel.len() as u32 {
+        let shape = accel.shape(prim);
+        let material = scene.prim_material(prim);
+        if !scene.materials[material as usize].bsdf.is_delta() {
+            flush(&mut run, &mut balls);
+            continue;
+        }
+        if let Shape::Sphere(s) = shape {
+            flush(&mut run, &mut balls);
+            balls.push(Ball {
+                center: s.center,
+                radius: s.radius * 1.001,
+            });
+            continue;
+        }
+        match &mut run {
+            Some((m, b, count)) if *m == material && *count < 64 => {
+                *b = b.union(shape.bounds());
+                *count += 1;
+            }
+            _ => {
+                flush(&mut run, &mut balls);
+                run = Some((material, shape.bounds(), 1));
+            }
+        }
+    }
+    flush(&mut run, &mut balls);
+    balls
+}
+
+/// Index of the light owning global photon number `i`, given the prefix sums of the counts.
+fn locate(prefix: &[u64], i: u64) -> (usize, u64) {
+    let l = prefix.partition_point(|&p| p <= i) - 1;
+    (l, i - prefix[l])
+}
+
+fn prefix_sums(counts: &[u64]) -> Vec<u64> {
+    let mut prefix = Vec::with_capacity(counts.len() + 1);
+    let mut sum = 0;
+    prefix.push(0);
+    for &c in counts {
+        sum += c;
+        prefix.push(sum);
+    }
+    prefix
+}
+
+/// Runs both emission passes.
+pub fn emit(
+    scene: &Scene,
+    seed: u64,
+    global_photons: u64,
+    caustic_photons: u64,
+    area_cells: u32,
+    dir_cells: u32,
+    shadow: bool,
+) -> Emitted {
+    let lights = &scene.lights;
+    let env = Environment::of(scene);
+    let global_emitted = allocate(&emitter_weights(scene, env.as_ref()), global_photons);
+    let weights: Vec<f64> = lights
+        .iter()
+        .map(|l| l.power().element_sum() as f64 / 3.0)
+        .collect();
+
+    let targets = if caustic_photons > 0 {
+        specular_balls(scene)
+    } else {
+        Vec::new()
+    };
+    // Fewer cells per light when there are many lights (an emissive mesh).
+    let (a, d) = match lights.len() {
+        0..=16 => (area_cells, dir_cells),
+        17..=256 => (area_cells.min(2), dir_cells.min(16)),
+        _ => (1, dir_cells.min(8)),
+    };
+    let maps: Vec<ProjectionMap> = if targets.is_empty() {
+        Vec::new()
+    } else {
+        lights
+            .par_iter()
+            .map(|l| ProjectionMap::build(l, &targets, a, d))
+            .collect()
+    };
+    let caustic_fraction: Vec<f64> = if maps.is_empty() {
+        vec![0.0; lights.len()]
+    } else {
+        maps.iter().map(|m| m.covered_fraction()).collect()
+    };
+    let caustic_weights: Vec<f64> = weights
+        .iter()
+        .zip(&caustic_fraction)
+        .map(|(w, f)| w * f)
+        .collect();
+    let caustic_emitted = allocate(&caustic_weights, caustic_photons);
+
+    // ---- global pass
+    let prefix = prefix_sums(&global_emitted);
+    let total = *prefix.last().unwrap_or(&0);
+    let chunks: Vec<(Vec<Photon>, Vec<Photon>)> = (0..total.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let mut global = Vec::new();
+            let mut visibility = Vec::new();
+            for i in c * CHUNK..((c + 1) * CHUNK).min(total) {
+                let (l, ray, power, mut sampler) =
+                    global_photon(scene, env.as_ref(), seed, &prefix, &global_emitted, i);
+                let first = if l < lights.len() {
+                    FirstHit::Direct { shadow }
+                } else {
+                    FirstHit::Global
+                };
+                trace_global(
+                    scene,
+                    ray,
+                    power,
+                    first,
+                    &mut sampler,
+                    &mut global,
+                    &mut visibility,
+                );
+            }
+            (global, visibility)
+        })
+        .collect();
+    let mut out = Emitted {
+        global_emitted,
+        caustic_emitted: caustic_emitted.clone(),
+        caustic_fraction: caustic_fraction.clone(),
+        ..Default::default()
+    };
+    for (g, v) in chunks {
+        out.global.extend_from_slice(&g);
+        out.visibility.extend_from_slice(&v);
+    }
+
+    // ---- caustic pass
+    let prefix = prefix_sums(&caustic_emitted);
+    let total = *prefix.last().unwrap_or(&0);
+    let chunks: Vec<Vec<Photon>> = (0..total.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let mut caustic = Vec::new();
+            for i in c * CHUNK..((c + 1) * CHUNK).min(total) {
+                let (l, j) = locate(&prefix, i);
+                let n = caustic_emitted[l];
+                let mut sampler = photon_sampler(seed ^ CAUSTIC_KEY, l, j, n);
+                let (u_area, u_dir) = maps[l].sample(sampler.next_4d());
+                let light = &lights[l];
+                let e = light.sample_le(u_area, u_dir);
+                let ray = emission_ray(light, &e);
+                let power = light.power() * (caustic_fraction[l] / n as f64) as f32;
+                trace_caustic(scene, ray, power, &mut sampler, &mut caustic);
+            }
+            caustic
+        })
+        .collect();
+    for c in chunks {
+        out.caustic.extend_from_slice(&c);
+    }
+    out
+}
+
+/// The photons that leave the lights and the environment for the global map when `n` are
+/// emitted: emitter index (a light's, or `scene.lights.len()` for the environment), ray
+/// and power, in emission order (what [`emit`] traces).
+pub fn emission(scene: &Scene, seed: u64, n: u64) -> Vec<(usize, Ray, Color)> {
+    let env = Environment::of(scene);
+    let counts = allocate(&emitter_weights(scene, env.as_ref()), n);
+    let prefix = prefix_sums(&counts);
+    let total = *prefix.last().unwrap_or(&0);
+    (0..total)
+        .into_par_iter()
+        .map(|i| {
+            let (l, ray, power, _) = global_photon(scene, env.as_ref(), seed, &prefix, &counts, i);
+            (l, ray, power)
+        })
+        .collect()
+}
+
+/// Global photon number `i`: its emitter (light, or the environment after the lights), ray,
+/// power and the sampler for its bounces.
+fn global_photon(
+    scene: &Scene,
+    env: Option<&Environment>,
+    seed: u64,
+    prefix: &[u64],
+    counts: &[u64],
+    i: u64,
+) -> (usize, Ray, Color, Sampler) {
+    let (l, j) = locate(prefix, i);
+    let n = counts[l];
+    let mut sampler = photon_sampler(seed ^ GLOBAL_KEY, l, j, n);
+    let [ua, ub, uc, ud] = sampler.next_4d();
+    let Some(light) = scene.lights.get(l) else {
+        let env = env.expect("an emitter after the lights is the environment");
+        return (
+            l,
+            env.sample([ua, ub, uc, ud]),
+            env.power() / n as f32,
+            sampler,
+        );
+    };
+    let e = light.sample_le(Vec2::new(ua, ub), Vec2::new(uc, ud));
+    (l, emission_ray(light, &e), photon_power(light, n), sampler)
+}
+
+/// The numbers of photon `j` of the `n` of light `light`.
+fn photon_sampler(key: u64, light: usize, j: u64, n: u64) -> Sampler {
+    // Sobol points are stratified in blocks of 2^16 photons; `Sampler` takes a new seed per
+    // block, and the light and the block together pick the scramble.
+    Sampler::new(
+        mix64(key),
+        light as u64,
+        j as u32,
+        n.min(u32::MAX as u64) as u32,
+    )
+}
+
+fn emission_ray(light: &Light, e: &crate::light::EmissionSample) -> Ray {
+    if light.is_delta() {
+        Ray::new(e.point, e.dir)
+    } else {
+        spawn_ray(e.point, e.point_error, e.normal, e.dir)
+    }
+}
+
+/// Samples the BSDF for a photon arriving along `dir`: the new direction and the factor
+/// its power is multiplied by after Russian roulette, or `None` when it is absorbed.
+#[inline]
+fn scatter(
+    bsdf: &Bsdf,
+    hit: &crate::world::SurfaceHit,
+    dir: Vec3A,
+    sampler: &mut Sampler,
+) -> Option<(Vec3A, Color, bool)> {
+    let [u_lobe, ux, uy, u_rr] = sampler.next_4d();
+    let wo = -dir;
+    let bs = bsdf.sample(wo, hit.ns, hit.front_face, u_lobe, Vec2::new(ux, uy))?;
+    // Radiance is scaled by 1/eta^2 across an interface; flux is not.
+    let weight = bs.weight * (bs.eta * bs.eta);
+    let q = weight.max_element().min(1.0);
+    if q.is_nan() || q <= 0.0 || u_rr >= q {
+        return None;
+    }
+    Some((bs.wi, weight / q, bs.delta))
+}
+
+/// Beer's-law attenuation of the segment that just ended at `hit` inside a medium.
+#[inline]
+fn absorb(bsdf: &Bsdf, hit: &crate::world::SurfaceHit, ray: &Ray, power: &mut Color) {
+    if let Bsdf::Transmissive { absorption, .. } = bsdf
+        && !hit.front_face
+        && *absorption != Color::ZERO
+    {
+        *power *= (-*absorption * (hit.t * ray.dir.length())).exp();
+    }
+}
+
+/// Where a global photon's first hit goes.
+#[derive(Debug, Clone, Copy)]
+enum FirstHit {
+    /// A light's photon: a direct photon (light sampling computes direct light), with
+    /// shadow photons behind it if `shadow`.
+    Direct { shadow: bool },
+    /// The environment's photon: the global map, as any later hit.
+    Global,
+}
+
+fn trace_global(
+    scene: &Scene,
+    mut ray: Ray,
+    mut power: Color,
+    first: FirstHit,
+    sampler: &mut Sampler,
+    global: &mut Vec<Photon>,
+    visibility: &mut Vec<Photon>,
+) {
+    // Whether every bounce so far was specular, on a light's photon (light, specular*);
+    // not on the background's, which the caustic map does not hold.
+    let mut specular_so_far = matches!(first, FirstHit::Direct { .. });
+    for bounce in 0..MAX_BOUNCES {
+        let Some(hit) = scene.intersect(&ray) else {
+            return;
+        };
+        let bsdf = scene.bsdf_at(&hit);
+        absorb(&bsdf, &hit, &ray, &mut power);
+        let dir = ray.dir.normalize();
+        let stores = !bsdf.is_delta() && !bsdf.is_black();
+        if let (0, FirstHit::Direct { shadow }) = (bounce, first) {
+            if stores {
+                visibility.push(Photon::new(hit.p, power, -dir, hit.n, PhotonKind::Direct));
+            }
+            if shadow {
+                shadow_photons(scene, &hit, dir, visibility);
+            }
+        } else if stores {
+            let photon = Photon::new(hit.p, power, -dir, hit.n, PhotonKind::Global);
+            global.push(if specular_so_far && bounce > 0 {
+                photon.on_caustic_path()
+            } else {
+                photon
+            });
+        }
+        specular_so_far &= bsdf.is_delta();
+        let Some((wi, factor, _)) = scatter(&bsdf, &hit, dir, sampler) else {
+            return;
+        };
+        power *= factor;
+        ray = spawn_ray(hit.p, hit.p_error, hit.n, wi);
+    }
+}
+
+/// Shadow photons at the surfaces behind `first` along the light ray `dir`.
+fn shadow_photons(
+    scene: &Scene,
+    first: &crate::world::SurfaceHit,
+    dir: Vec3A,
+    out: &mut Vec<Photon>,
+) {
+    let mut ray = spawn_ray(first.p, first.p_error, first.n, dir);
+    for _ in 0..MAX_SHADOW_PHOTONS {
+        let Some(hit) = scene.intersect(&ray) else {
+            return;
+        };
+        let bsdf = scene.bsdf_at(&hit);
+        if !bsdf.is_delta() && !bsdf.is_black() {
+            out.push(Photon::new(
+                hit.p,
+                Color::ZERO,
+                -dir,
+                hit.n,
+                PhotonKind::Shadow,
+            ));
+        }
+        ray = spawn_ray(hit.p, hit.p_error, hit.n, dir);
+    }
+}
+
+fn trace_caustic(
+    scene: &Scene,
+    mut ray: Ray,
+    mut power: Color,
+    sampler: &mut Sampler,
+    caustic: &mut Vec<Photon>,
+) {
+    for bounce in 0..MAX_BOUNCES {
+        let Some(hit) = scene.intersect(&ray) else {
+            return;
+        };
+        let bsdf = scene.bsdf_at(&hit);
+        absorb(&bsdf, &hit, &ray, &mut power);
+        let dir = ray.dir.normalize();
+        if !bsdf.is_delta() {
+            if bounce > 0 && !bsdf.is_black() {
+                caustic.push(Photon::new(hit.p, power, -dir, hit.n, PhotonKind::Caustic));
+            }
+            return;
+        }
+        let Some((wi, factor, _)) = scatter(&bsdf, &hit, dir, sampler) else {
+            return;
+        };
+        power *= factor;
+        ray = spawn_ray(hit.p, hit.p_error, hit.n, wi);
+    }
+}

@@ -1,0 +1,553 @@
+//! The rendering pass of the photon mapper.
+//!
+//! A camera ray follows delta (mirror, smooth glass) bounces, counting the emission it
+//! meets, up to the first non-delta surface `x`, where the radiance towards the camera is
+//! split by the last bounce of light before `x` (Jensen 1996), each path counted once:
+//!
+//! - **direct** light `L -> x`: light sampling with `shadow_rays` shadow rays, combined by
+//!   multiple importance sampling with the gather rays that hit a light (the power
+//!   heuristic of one sample per strategy: weights that grew with the gather count would
+//!   hand the direct light to the gather rays, which rarely hit a small light);
+//! - **caustics** `L -> specular+ -> x`: the caustic map's radiance estimate at `x` (gather
+//!   rays ignore emission reached through a specular chain);
+//! - **indirect** light `L -> ... -> y -> (specular*) -> x`, `y` non-delta: final gathering,
+//!   `gather_rays` BSDF-sampled rays from `x` (a 4-D Owen-scrambled Sobol set per camera
+//!   sample), each following delta bounces to `y`, where the radiance towards `x` is `y`'s
+//!   direct light (one shadow ray) plus the global map's estimate at `y`. The global map
+//!   holds no first-hit photons, so the two do not overlap. At a diffuse `y` the estimate is
+//!   the precomputed irradiance (one nearest-point query) times albedo/pi; at any other
+//!   non-delta `y`, a full radiance estimate with its BSDF.
+//!
+//! With `gather_rays = 0` the global map's radiance estimate at `x` replaces final
+//! gathering (fast, blotchy: the report's figures 17 and 18); it leaves out the global
+//! photons of caustic paths (light, specular+, `x`) when there is a caustic map, which
+//! holds that light already.
+//!
+//! A gather ray shorter than [`SHORT_GATHER`] times the radius of `y`'s irradiance disc
+//! would show the estimate's blur (at corners and contacts, where the disc also reaches
+//! past the surface's edge): there `y`'s indirect light is found by one more BSDF-sampled
+//! bounce instead (with `y`'s caustics from the caustic map), at most [`MAX_SECONDARY`]
+//! times.
+
+use super::PhotonMapper;
+use super::estimate::{self, NEAREST_SLACK, Photons, Query, lookup_irradiance};
+use super::kdtree::KnnHeap;
+use super::store::PhotonKind;
+use crate::Color;
+use crate::geometry::{Ray, spawn_ray};
+use crate::integrator::TraceStats;
+use crate::integrator::direct::{light_pdf, power_heuristic, sample_light};
+use crate::material::Bsdf;
+use crate::sampling::{Sampler, mix64};
+use crate::world::{Scene, SurfaceHit};
+use glam::{Vec2, Vec3A};
+use std::f32::consts::FRAC_1_PI;
+
+/// Gather rays shorter than this many irradiance radii take another bounce.
+pub const SHORT_GATHER: f32 = 3.0;
+/// Extra bounces for short gather rays, at most.
+pub const MAX_SECONDARY: u32 = 2;
+/// A precomputed caustic irradiance stands for a point at most this share of its disc's
+/// radius away (beyond, the disc's estimate is not the point's: a k-nearest search).
+pub const CAUSTIC_REACH: f32 = 0.5;
+/// Visibility photons consulted to skip a shadow ray.
+const VISIBILITY_K: usize = 16;
+
+/// Numbers for one gather ray: 4-D Sobol sets indexed by the gather ray's number, scrambled
+/// per camera sample, so that the gather rays of one sample are stratified together.
+struct GatherRng {
+    index: u32,
+    seed: u32,
+    set: u32,
+}
+
+impl GatherRng {
+    #[inline]
+    fn next_4d(&mut self) -> [f32; 4] {
+        self.set += 1;
+        if self.set < 64 {
+            sobol_burley::sample_4d(self.index, self.set - 1, self.seed)
+        } else {
+            let h =
+                mix64(((self.seed as u64) << 32) ^ ((self.set as u64) << 16) ^ self.index as u64);
+            let f = |s: u32| ((h >> s) & 0xffff) as f32 / 65536.0;
+            [f(0), f(16), f(32), f(48)]
+        }
+    }
+}
+
+/// Per-call scratch space: the k-nearest heaps of the two maps.
+struct Scratch {
+    caustic: KnnHeap,
+    global: Option<KnnHeap>,
+}
+
+impl PhotonMapper {
+    /// Radiance arriving along a camera ray.
+    pub fn li(
+        &self,
+        scene: &Scene,
+        camera_ray: &Ray,
+        sampler: &mut Sampler,
+        stats: &mut TraceStats,
+    ) -> Color {
+        let mut l = Color::ZERO;
+        let mut beta = Color::ONE;
+        let mut ray = *camera_ray;
+        for _ in 0..=self.settings.max_depth {
+            stats.rays += 1;
+            let Some(hit) = scene.intersect(&ray) else {
+                return l + beta * scene.background;
+            };
+            let bsdf = scene.bsdf_at(&hit);
+            attenuate(&bsdf, &hit, &ray, &mut beta);
+            l += beta * scene.emitted(&hit);
+            if bsdf.is_black() {
+                break;
+            }
+            let wo = -ray.dir.normalize();
+            let [u_lobe, ux, uy, _] = sampler.next_4d();
+            if bsdf.is_delta() {
+                let Some(bs) = bsdf.sample(wo, hit.ns, hit.front_face, u_lobe, Vec2::new(ux, uy))
+                else {
+                    break;
+                };
+                beta *= bs.weight;
+                ray = spawn_ray(hit.p, hit.p_error, hit.n, bs.wi);
+                continue;
+            }
+            l += beta * self.shade(scene, &hit, wo, &bsdf, sampler, stats);
+            break;
+        }
+        l
+    }
+
+    /// Radiance leaving the first non-delta camera hit towards the camera (no emission).
+    fn shade(
+        &self,
+        scene: &Scene,
+        x: &SurfaceHit,
+        wo: Vec3A,
+        bsdf: &Bsdf,
+        sampler: &mut Sampler,
+        stats: &mut TraceStats,
+    ) -> Color {
+        let maps = self.maps();
+        let n_light = self.settings.shadow_rays.max(1);
+        let n_gather = self.settings.gather_rays;
+        let mut scratch = Scratch {
+            caustic: KnnHeap::new(self.settings.caustic_k.max(1) as usize),
+            global: None,
+        };
+
+        // ---- direct light by light sampling (MIS with the gather rays)
+        let mut l = Color::ZERO;
+        for _ in 0..n_light {
+            let [u_light, ux, uy, _] = sampler.next_4d();
+            l += self.light_sample(
+                scene,
+                x,
+                wo,
+                bsdf,
+                u_light,
+                Vec2::new(ux, uy),
+                n_gather,
+                stats,
+            ) / n_light as f32;
+        }
+
+        // ---- caustics from the caustic map
+        l += self.caustics(scene, x, wo, bsdf, &mut scratch);
+
+        // ---- indirect light by final gathering
+        if n_gather > 0 {
+            let seed = sampler_seed(sampler);
+            let mut sum = Color::ZERO;
+            for j in 0..n_gather {
+                let mut rng = GatherRng {
+                    index: j,
+                    seed,
+                    set: 0,
+                };
+                sum += self.gather(scene, x, wo, bsdf, &mut rng, &mut scratch, stats);
+            }
+            l += sum / n_gather as f32;
+        } else {
+            // No final gathering: the global map's estimate seen directly (the report's
+            // figures 17 and 18), less its photons of caustic paths when the caustic map
+            // above has counted that light.
+            let photons = if maps.caustic.is_empty() {
+                Photons::All
+            } else {
+                Photons::NotCausticPaths
+            };
+            let k = self.settings.global_k.max(1) as usize;
+            let heap = scratch.global.get_or_insert_with(|| KnnHeap::new(k));
+            let q = Query {
+                p: x.p,
+                n: x.n,
+                ns: x.ns,
+                front_face: x.front_face,
+                wo,
+                bsdf,
+            };
+            let r2 = maps.global_radius * maps.global_radius;
+            l += estimate::radiance(
+                &maps.global,
+                heap,
+                &q,
+                r2,
+                self.settings.filter,
+                Some(scene),
+                photons,
+            );
+        }
+        l
+    }
+
+    /// One gather ray from `x`: the radiance it brings back, weighted by f cos / pdf.
+    #[allow(clippy::too_many_arguments)]
+    fn gather(
+        &self,
+        scene: &Scene,
+        x: &SurfaceHit,
+        wo: Vec3A,
+        bsdf: &Bsdf,
+        rng: &mut GatherRng,
+        scratch: &mut Scratch,
+        stats: &mut TraceStats,
+    ) -> Color {
+        let [u_lobe, ux, uy, _] = rng.next_4d();
+        let Some(bs) = bsdf.sample(wo, x.ns, x.front_face, u_lobe, Vec2::new(ux, uy)) else {
+            return Color::ZERO;
+        };
+        let mut beta = bs.weight;
+        let mut ray = spawn_ray(x.p, x.p_error, x.n, bs.wi);
+        let mut through_delta = bs.delta;
+        let mut length = 0.0f32;
+        let mut l = Color::ZERO;
+        for _ in 0..=self.settings.max_depth {
+            stats.rays += 1;
+            let Some(y) = scene.intersect(&ray) else {
+                return l + beta * scene.background;
+            };
+            length += y.t * ray.dir.length();
+            let bsdf_y = scene.bsdf_at(&y);
+            attenuate(&bsdf_y, &y, &ray, &mut beta);
+            let le = scene.emitted(&y);
+            if le != Color::ZERO {
+                if !through_delta {
+                    // Direct light found by the BSDF sample, weighted against light samples.
+                    let p_light = light_pdf(scene, x.p, &y);
+                    let w = power_heuristic(bs.pdf, p_light);
+                    l += beta * le * w;
+                } else if self.maps().caustic.is_empty() {
+                    // No caustic map: caustics come from the gather rays.
+                    l += beta * le;
+                }
+            }
+            if bsdf_y.is_black() {
+                return l;
+            }
+            let wo_y = -ray.dir.normalize();
+            if bsdf_y.is_delta() {
+                let [u_lobe, ux, uy, _] = rng.next_4d();
+                let Some(s) = bsdf_y.sample(wo_y, y.ns, y.front_face, u_lobe, Vec2::new(ux, uy))
+                else {
+                    return l;
+                };
+                beta *= s.weight;
+                through_delta = true;
+                ray = spawn_ray(y.p, y.p_error, y.n, s.wi);
+                continue;
+            }
+            return l + beta
+                * self.radiance_at(scene, &y, wo_y, &bsdf_y, length, 0, rng, scratch, stats);
+        }
+        l
+    }
+
+    /// Radiance leaving the non-delta point `y` towards `wo` by direct light (one shadow
+    /// ray) and indirect light (the global map, or one more bounce when `y` is close to
+    /// where its light goes: `distance` < [`SHORT_GATHER`] radii).
+    #[allow(clippy::too_many_arguments)]
+    fn radiance_at(
+        &self,
+        scene: &Scene,
+        y: &SurfaceHit,
+        wo: Vec3A,
+        bsdf: &Bsdf,
+        distance: f32,
+        level: u32,
+        rng: &mut GatherRng,
+        scratch: &mut Scratch,
+        stats: &mut TraceStats,
+    ) -> Color {
+        let maps = self.maps();
+        let r2 = maps.global_radius * maps.global_radius;
+        let [u_light, ux, uy, _] = rng.next_4d();
+        let mut l = self.direct_at_gather(scene, y, wo, bsdf, u_light, Vec2::new(ux, uy), stats);
+
+        let diffuse_albedo = match bsdf {
+            Bsdf::Diffuse { albedo } => Some(*albedo),
+            _ => None,
+        };
+        let irradiance = if diffuse_albedo.is_some() {
+            lookup_irradiance(&maps.irradiance, y.p, y.n, r2, NEAREST_SLACK).map(|(ip, _)| ip)
+        } else {
+            None
+        };
+        let radius = irradiance.map_or(maps.global_radius, |ip| ip.radius);
+        if level < MAX_SECONDARY && distance < SHORT_GATHER * radius {
+            // Caustics at y from the caustic map, the rest by another bounce.
+            l += self.caustics(scene, y, wo, bsdf, scratch);
+            return l + self.secondary(scene, y, wo, bsdf, level, rng, scratch, stats);
+        }
+        match (diffuse_albedo, irradiance) {
+            (Some(albedo), Some(ip)) => {
+                l += albedo * FRAC_1_PI * Color::from(ip.irradiance);
+            }
+            (Some(_), None) => {}
+            (None, _) => {
+                let k = self.settings.global_k.max(1) as usize;
+                let heap = scratch.global.get_or_insert_with(|| KnnHeap::new(k));
+                let q = Query {
+                    p: y.p,
+                    n: y.n,
+                    ns: y.ns,
+                    front_face: y.front_face,
+                    wo,
+                    bsdf,
+                };
+                l += estimate::radiance(
+                    &maps.global,
+                    heap,
+                    &q,
+                    r2,
+                    crate::desc::PhotonFilter::Box,
+                    Some(scene),
+                    Photons::All,
+                );
+            }
+        }
+        l
+    }
+
+    /// Radiance leaving `x` towards `wo` by the caustic map: at a diffuse surface, the
+    /// precomputed caustic irradiance nearest to `x` when `x` lies within [`CAUSTIC_REACH`]
+    /// of that point's disc radius; elsewhere (other materials, a caustic's rim, where the
+    /// nearest point's disc ends short of `x`), a k-nearest estimate at `x`.
+    fn caustics(
+        &self,
+        scene: &Scene,
+        x: &SurfaceHit,
+        wo: Vec3A,
+        bsdf: &Bsdf,
+        scratch: &mut Scratch,
+    ) -> Color {
+        let maps = self.maps();
+        if maps.caustic.is_empty() {
+            return Color::ZERO;
+        }
+        let r2 = maps.caustic_radius * maps.caustic_radius;
+        if let Bsdf::Diffuse { albedo } = bsdf
+            && let Some((ip, d2)) = lookup_irradiance(&maps.caustic_irradiance, x.p, x.n, r2, 1.0)
+            && d2 <= (CAUSTIC_REACH * ip.radius).powi(2)
+        {
+            return *albedo * FRAC_1_PI * Color::from(ip.irradiance);
+        }
+        let q = Query {
+            p: x.p,
+            n: x.n,
+            ns: x.ns,
+            front_face: x.front_face,
+            wo,
+            bsdf,
+        };
+        estimate::radiance(
+            &maps.caustic,
+            &mut scratch.caustic,
+            &q,
+            r2,
+            self.settings.filter,
+            Some(scene),
+            Photons::All,
+        )
+    }
+
+    /// Indirect light at `y` by one BSDF-sampled bounce, caustics excepted: emission is
+    /// counted neither directly (direct light at `y` was sampled already) nor after
+    /// specular bounces (the caustic map's), unless there is no caustic map.
+    #[allow(clippy::too_many_arguments)]
+    fn secondary(
+        &self,
+        scene: &Scene,
+        y: &SurfaceHit,
+        wo: Vec3A,
+        bsdf: &Bsdf,
+        level: u32,
+        rng: &mut GatherRng,
+        scratch: &mut Scratch,
+        stats: &mut TraceStats,
+    ) -> Color {
+        let [u_lobe, ux, uy, u_rr] = rng.next_4d();
+        let Some(bs) = bsdf.sample(wo, y.ns, y.front_face, u_lobe, Vec2::new(ux, uy)) else {
+            return Color::ZERO;
+        };
+        let mut beta = bs.weight;
+        // Russian roulette keeps deep corners from costing much.
+        let q = beta.max_element().min(1.0);
+        if q.is_nan() || q <= 0.0 || u_rr >= q {
+            return Color::ZERO;
+        }
+        beta /= q;
+        let mut through_delta = bs.delta;
+        let mut ray = spawn_ray(y.p, y.p_error, y.n, bs.wi);
+        let mut length = 0.0f32;
+        let mut l = Color::ZERO;
+        for _ in 0..=self.settings.max_depth {
+            stats.rays += 1;
+            let Some(z) = scene.intersect(&ray) else {
+                return l + beta * scene.background;
+            };
+            length += z.t * ray.dir.length();
+            let bsdf_z = scene.bsdf_at(&z);
+            attenuate(&bsdf_z, &z, &ray, &mut beta);
+            if through_delta && self.maps().caustic.is_empty() {
+                l += beta * scene.emitted(&z);
+            }
+            if bsdf_z.is_black() {
+                return l;
+            }
+            let wo_z = -ray.dir.normalize();
+            if bsdf_z.is_delta() {
+                let [u_lobe, ux, uy, _] = rng.next_4d();
+                let Some(s) = bsdf_z.sample(wo_z, z.ns, z.front_face, u_lobe, Vec2::new(ux, uy))
+                else {
+                    return l;
+                };
+                beta *= s.weight;
+                through_delta = true;
+                ray = spawn_ray(z.p, z.p_error, z.n, s.wi);
+                continue;
+            }
+            return l + beta
+                * self.radiance_at(
+                    scene,
+                    &z,
+                    wo_z,
+                    &bsdf_z,
+                    length,
+                    level + 1,
+                    rng,
+                    scratch,
+                    stats,
+                );
+        }
+        l
+    }
+
+    /// One light sample at the camera hit `x`, weighted against `n_gather` BSDF samples.
+    #[allow(clippy::too_many_arguments)]
+    fn light_sample(
+        &self,
+        scene: &Scene,
+        x: &SurfaceHit,
+        wo: Vec3A,
+        bsdf: &Bsdf,
+        u_light: f32,
+        u: Vec2,
+        n_gather: u32,
+        stats: &mut TraceStats,
+    ) -> Color {
+        let Some(c) = sample_light(scene, x, wo, bsdf, u_light, u) else {
+            return Color::ZERO;
+        };
+        stats.rays += 1;
+        if scene.occluded(&c.shadow) {
+            return Color::ZERO;
+        }
+        let weight = if n_gather == 0 {
+            1.0
+        } else {
+            c.mis_weight(bsdf, wo, x)
+        };
+        c.weighted(weight)
+    }
+
+    /// Direct light at a gather point `y` from one light sample (no MIS: gather paths do
+    /// not count emission they hit from a non-delta surface).
+    #[allow(clippy::too_many_arguments)]
+    fn direct_at_gather(
+        &self,
+        scene: &Scene,
+        y: &SurfaceHit,
+        wo: Vec3A,
+        bsdf: &Bsdf,
+        u_light: f32,
+        u: Vec2,
+        stats: &mut TraceStats,
+    ) -> Color {
+        let Some(c) = sample_light(scene, y, wo, bsdf, u_light, u) else {
+            return Color::ZERO;
+        };
+        let visible = match self.visibility_hint(scene, y) {
+            Some(v) => v,
+            None => {
+                stats.rays += 1;
+                !scene.occluded(&c.shadow)
+            }
+        };
+        if !visible {
+            return Color::ZERO;
+        }
+        c.weighted(1.0)
+    }
+
+    /// With `shadow_photons` on and one light: `Some(true)` where the nearest visibility
+    /// photons are all direct, `Some(false)` where they are all shadow photons, `None`
+    /// otherwise (trace a shadow ray).
+    fn visibility_hint(&self, scene: &Scene, y: &SurfaceHit) -> Option<bool> {
+        // A photon does not say which light it came from: with several lights, a point lit
+        // by one could be in the shadow of the light sampled.
+        if !self.settings.shadow_photons || scene.lights.len() != 1 {
+            return None;
+        }
+        let maps = self.maps();
+        let mut heap = KnnHeap::new(VISIBILITY_K);
+        let r2 = maps.global_radius * maps.global_radius;
+        maps.visibility.knn(y.p.into(), r2, &mut heap, |ph, d2| {
+            estimate::disc_key(ph.pos(), ph.normal(), y.p, y.n, d2)
+        });
+        if !heap.is_full() {
+            return None;
+        }
+        let mut kinds = heap
+            .entries()
+            .iter()
+            .map(|&(_, i)| maps.visibility.items()[i as usize].kind());
+        let first = kinds.next()?;
+        kinds
+            .all(|k| k == first)
+            .then_some(first == PhotonKind::Direct)
+    }
+}
+
+/// A 32-bit scramble seed from the camera sample's numbers.
+#[inline]
+fn sampler_seed(sampler: &mut Sampler) -> u32 {
+    let a = sampler.next_1d().to_bits() as u64;
+    let b = sampler.next_1d().to_bits() as u64;
+    mix64((a << 32) | b) as u32
+}
+
+/// Beer's law over the segment that just ended at `hit` inside a medium.
+#[inline]
+fn attenuate(bsdf: &Bsdf, hit: &SurfaceHit, ray: &Ray, beta: &mut Color) {
+    if let Bsdf::Transmissive { absorption, .. } = bsdf
+        && !hit.front_face
+        && *absorption != Color::ZERO
+    {
+        *beta *= (-*absorption * (hit.t * ray.dir.length())).exp();
+    }
+}

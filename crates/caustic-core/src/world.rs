@@ -1,0 +1,546 @@
+//! The renderable scene: every primitive in one BVH, materials, lights and the camera,
+//! built from a validated [`SceneDesc`].
+
+use crate::Color;
+use crate::accel::{Accel, Hit, Shape};
+use crate::camera::Camera;
+use crate::desc::{RenderSettings, SceneDesc, ShapeDesc};
+use crate::geometry::{Bounds, Ray, Sphere, Triangle};
+use crate::light::{EmitterObject, Light, LightSample, LightSampler};
+use crate::material::{Bsdf, Material};
+use crate::sampling::uniform_triangle;
+use crate::texture::Texture;
+use glam::{Vec2, Vec3A};
+
+/// What a primitive belongs to.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PrimInfo {
+    material: u32,
+    /// Mesh index and triangle index for triangles; `u32::MAX` mesh for spheres.
+    mesh: u32,
+    tri: u32,
+}
+
+/// Per-vertex shading data of a mesh.
+#[derive(Debug, Clone, Default)]
+struct MeshShading {
+    indices: Vec<[u32; 3]>,
+    normals: Vec<Vec3A>,
+    uvs: Vec<Vec2>,
+}
+
+/// Where a ray met a surface, with what shading needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurfaceHit {
+    /// Ray parameter.
+    pub t: f32,
+    /// The point on the surface.
+    pub p: Vec3A,
+    /// Absolute floating-point error bound of `p`, for spawning rays.
+    pub p_error: Vec3A,
+    /// Unit geometric normal, on the side the ray came from.
+    pub n: Vec3A,
+    /// Unit shading normal (interpolated for smooth meshes), on the same side as `n`.
+    pub ns: Vec3A,
+    /// True if the ray hit the side the surface's own normal (winding or outward) points to.
+    pub front_face: bool,
+    /// Texture coordinates (zero on a sphere whose material has no texture).
+    pub uv: Vec2,
+    /// Material index.
+    pub material: u32,
+    /// Primitive index.
+    pub prim: u32,
+}
+
+/// Counts that `caustic check` and the render summary report.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneStats {
+    /// Objects in the description.
+    pub objects: usize,
+    /// Triangles.
+    pub triangles: usize,
+    /// Spheres.
+    pub spheres: usize,
+    /// Emissive primitives.
+    pub area_lights: usize,
+    /// Point lights.
+    pub point_lights: usize,
+    /// Spot lights.
+    pub spot_lights: usize,
+    /// Directional lights.
+    pub directional_lights: usize,
+    /// Materials.
+    pub materials: usize,
+    /// World bounds of the geometry.
+    pub bounds: Bounds,
+}
+
+/// A scene ready to render.
+pub struct Scene {
+    /// The camera.
+    pub camera: Camera,
+    /// Integrator, samples and seed.
+    pub render: RenderSettings,
+    /// Materials, by index.
+    pub materials: Vec<Material>,
+    /// Every light: point lights, spot lights, emissive primitives, directional lights.
+    pub lights: Vec<Light>,
+    /// Chooses lights by power.
+    pub light_sampler: LightSampler,
+    /// Emissive objects as wholes (for point-approximated direct light).
+    pub emitters: Vec<EmitterObject>,
+    /// Radiance of rays that leave the scene.
+    pub background: Color,
+    accel: Accel,
+    prims: Vec<PrimInfo>,
+    meshes: Vec<MeshShading>,
+    /// For each primitive, its index in `lights` (or `u32::MAX`).
+    light_of_prim: Vec<u32>,
+    /// True if some material has an alpha mask: rays then test coverage at each hit.
+    alpha_tested: bool,
+    stats: SceneStats,
+}
+
+impl Scene {
+    /// Builds the scene: flattens every object into primitives and builds the BVH.
+    pub fn build(desc: &SceneDesc) -> Scene {
+        let mut shapes = Vec::new();
+        let mut prims = Vec::new();
+        let mut meshes = Vec::new();
+        let mut lights: Vec<Light> = desc
+            .point_lights
+            .iter()
+            .map(|p| Light::Point {
+                position: p.position.into(),
+                intensity: p.intensity,
+            })
+            .collect();
+        lights.extend(desc.spot_lights.iter().map(|s| {
+            let outer = s.outer_angle.clamp(1e-4, std::f32::consts::FRAC_PI_2);
+            let inner = s.inner_angle.clamp(0.0, outer);
+            Light::Spot {
+                position: s.position.into(),
+                direction: Vec3A::from(s.direction).normalize_or(Vec3A::NEG_Z),
+                intensity: s.intensity,
+                cos_inner: inner.cos(),
+                cos_outer: outer.cos(),
+            }
+        }));
+        let mut emitters = Vec::new();
+        let (mut triangles, mut spheres) = (0, 0);
+
+        for object in &desc.objects {
+            let material = &desc.materials[object.material as usize];
+            let first_light = lights.len();
+            let mut weighted_center = Vec3A::ZERO;
+            let mut total_area = 0.0f32;
+            match &object.shape {
+                ShapeDesc::Sphere { center, radius } => {
+                    let sphere = Sphere {
+                        center: (*center).into(),
+                        radius: *radius,
+                    };
+                    let prim = shapes.len() as u32;
+                    shapes.push(Shape::Sphere(sphere));
+                    prims.push(PrimInfo {
+                        material: object.material,
+                        mesh: u32::MAX,
+                        tri: 0,
+                    });
+                    spheres += 1;
+                    if material.is_emissive() {
+                        lights.push(Light::Sphere {
+                            sphere,
+                            emission: material.emission,
+                            two_sided: material.two_sided_emission,
+                            prim,
+                        });
+                        weighted_center = sphere.center;
+                        total_area = 1.0;
+                    }
+                }
+                ShapeDesc::Mesh(mesh) => {
+                    let mesh_index = meshes.len() as u32;
+                    let positions: Vec<Vec3A> = mesh.positions.iter().map(|&p| p.into()).collect();
+                    for (i, idx) in mesh.indices.iter().enumerate() {
+                        let tri = Triangle {
+                            p: idx.map(|k| positions[k as usize]),
+                        };
+                        let prim = shapes.len() as u32;
+                        shapes.push(Shape::Triangle(tri));
+                        prims.push(PrimInfo {
+                            material: object.material,
+                            mesh: mesh_index,
+                            tri: i as u32,
+                        });
+                        if material.is_emissive() {
+                            let area = tri.area();
+                            let emission = match &material.textures.emission {
+                                Some(t) => {
+                                    material.emission * mean_over_triangle(t, &mesh.uvs, idx)
+                                }
+                                None => material.emission,
+                            };
+                            if area > 0.0 && emission.max_element() > 0.0 {
+                                weighted_center += (tri.p[0] + tri.p[1] + tri.p[2]) / 3.0 * area;
+                                total_area += area;
+                                lights.push(Light::Triangle {
+                                    tri,
+                                    emission,
+                                    two_sided: material.two_sided_emission,
+                                    prim,
+                                });
+                            }
+                        }
+                    }
+                    triangles += mesh.indices.len();
+                    meshes.push(MeshShading {
+                        indices: mesh.indices.clone(),
+                        normals: mesh.normals.iter().map(|&n| n.into()).collect(),
+                        uvs: mesh.uvs.clone(),
+                    });
+                }
+            }
+            if lights.len() > first_light {
+                emitters.push(EmitterObject {
+                    center: weighted_center / total_area,
+                    lights: first_light..lights.len(),
+                });
+            }
+        }
+
+        let mut light_of_prim = vec![u32::MAX; shapes.len()];
+        for (i, light) in lights.iter().enumerate() {
+            if let Light::Triangle { prim, .. } | Light::Sphere { prim, .. } = light {
+                light_of_prim[*prim as usize] = i as u32;
+            }
+        }
+        let accel = Accel::build(&shapes);
+        let area_lights = lights.len() - desc.point_lights.len() - desc.spot_lights.len();
+        let bounds = accel.bounds();
+        let scene_radius = if bounds.is_empty() {
+            1.0
+        } else {
+            // Twice this from any point in the box is outside it.
+            0.5 * bounds.diagonal_length()
+        };
+        lights.extend(desc.directional_lights.iter().map(|d| Light::Directional {
+            direction: Vec3A::from(d.direction).normalize_or(Vec3A::NEG_Y),
+            irradiance: d.irradiance,
+            scene_radius,
+            scene_center: if bounds.is_empty() {
+                Vec3A::ZERO
+            } else {
+                0.5 * (bounds.min + bounds.max)
+            },
+        }));
+        let alpha_tested = desc
+            .objects
+            .iter()
+            .any(|o| desc.materials[o.material as usize].textures.alpha.is_some());
+        let stats = SceneStats {
+            objects: desc.objects.len(),
+            triangles,
+            spheres,
+            area_lights,
+            point_lights: desc.point_lights.len(),
+            spot_lights: desc.spot_lights.len(),
+            directional_lights: desc.directional_lights.len(),
+            materials: desc.materials.len(),
+            bounds: accel.bounds(),
+        };
+        Scene {
+            light_sampler: LightSampler::new(&lights),
+            camera: Camera::new(&desc.camera),
+            render: desc.render.clone(),
+            materials: desc.materials.clone(),
+            lights,
+            emitters,
+            background: desc.background,
+            accel,
+            prims,
+            meshes,
+            light_of_prim,
+            alpha_tested,
+            stats,
+        }
+    }
+
+    /// What the scene holds.
+    pub fn stats(&self) -> &SceneStats {
+        &self.stats
+    }
+
+    /// The acceleration structure.
+    pub fn accel(&self) -> &Accel {
+        &self.accel
+    }
+
+    /// The nearest surface along the ray.
+    #[inline]
+    pub fn intersect(&self, ray: &Ray) -> Option<SurfaceHit> {
+        let hit = if self.alpha_tested {
+            self.accel
+                .closest_hit_filtered(ray, |prim, t, b| self.opaque_at(ray, prim, t, b))?
+        } else {
+            self.accel.closest_hit(ray)?
+        };
+        Some(self.surface_hit(ray, &hit))
+    }
+
+    /// True if something blocks the segment `(0, ray.t_max)`.
+    #[inline]
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        if self.alpha_tested {
+            self.accel
+                .occluded_filtered(ray, |prim, t, b| self.opaque_at(ray, prim, t, b))
+        } else {
+            self.accel.occluded(ray)
+        }
+    }
+
+    /// The alpha test: false where the primitive's material has an alpha mask whose
+    /// coverage at the hit (`t` along `ray`, barycentrics `b`) is below its cutoff.
+    #[inline]
+    fn opaque_at(&self, ray: &Ray, prim: u32, t: f32, b: [f32; 3]) -> bool {
+        let info = self.prims[prim as usize];
+        let Some(mask) = &self.materials[info.material as usize].textures.alpha else {
+            return true;
+        };
+        let uv = match self.accel_shape(prim) {
+            Shape::Sphere(s) => sphere_uv((ray.at(t) - s.center).normalize_or_zero()),
+            Shape::Triangle(_) => self.mesh_uv(info, b),
+        };
+        mask.opaque_at(uv)
+    }
+
+    /// Texture coordinates on a mesh triangle from barycentrics.
+    #[inline]
+    fn mesh_uv(&self, info: PrimInfo, b: [f32; 3]) -> Vec2 {
+        let mesh = &self.meshes[info.mesh as usize];
+        if mesh.uvs.is_empty() {
+            return Vec2::new(b[1], b[2]);
+        }
+        let idx = mesh.indices[info.tri as usize];
+        mesh.uvs[idx[0] as usize] * b[0]
+            + mesh.uvs[idx[1] as usize] * b[1]
+            + mesh.uvs[idx[2] as usize] * b[2]
+    }
+
+    /// Approximate bytes held by the scene: primitives, BVH, shading data, lights, textures
+    /// (each image counted once). Divide by `stats().triangles` for memory per triangle.
+    pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        let meshes: usize = self
+            .meshes
+            .iter()
+            .map(|m| {
+                m.indices.capacity() * 12
+                    + m.normals.capacity() * size_of::<Vec3A>()
+                    + m.uvs.capacity() * 8
+                    + size_of::<MeshShading>()
+            })
+            .sum();
+        let mut images: Vec<*const crate::texture::ImageData> = Vec::new();
+        let mut texture_bytes = 0;
+        for m in &self.materials {
+            for image in m.textures.images() {
+                let ptr = std::sync::Arc::as_ptr(image);
+                if !images.contains(&ptr) {
+                    images.push(ptr);
+                    texture_bytes += image.memory_bytes();
+                }
+            }
+        }
+        self.accel.memory_bytes()
+            + self.prims.capacity() * size_of::<PrimInfo>()
+            + self.light_of_prim.capacity() * 4
+            + meshes
+            + self.lights.capacity() * size_of::<Light>()
+            + self.light_sampler_bytes()
+            + self.materials.capacity() * size_of::<Material>()
+            + texture_bytes
+    }
+
+    fn light_sampler_bytes(&self) -> usize {
+        // The sampler keeps a cdf and a pmf per light.
+        self.lights.len() * 8
+    }
+
+    /// Radiance that a light sample `ls` of light `light` carries, with the emission
+    /// texture of an emissive triangle looked up at the sampled point (the light itself
+    /// holds the triangle's mean, which [`Light::sample_li`] returns). For lights without
+    /// textures this is `ls.radiance`.
+    pub fn light_sample_radiance(&self, light: usize, ls: &LightSample) -> Color {
+        let Light::Triangle { tri, prim, .. } = &self.lights[light] else {
+            return ls.radiance;
+        };
+        let info = self.prims[*prim as usize];
+        let m = &self.materials[info.material as usize];
+        let Some(tex) = &m.textures.emission else {
+            return ls.radiance;
+        };
+        // Barycentrics of the sampled point.
+        let (e1, e2) = (tri.p[1] - tri.p[0], tri.p[2] - tri.p[0]);
+        let d = ls.point - tri.p[0];
+        let (d11, d12, d22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+        let det = d11 * d22 - d12 * d12;
+        if det <= 0.0 {
+            return ls.radiance;
+        }
+        let (d1, d2) = (d.dot(e1), d.dot(e2));
+        let b1 = (d22 * d1 - d12 * d2) / det;
+        let b2 = (d11 * d2 - d12 * d1) / det;
+        let uv = self.mesh_uv(info, [1.0 - b1 - b2, b1, b2]);
+        m.emission * tex.color(uv)
+    }
+
+    /// The material of a hit.
+    #[inline]
+    pub fn material(&self, hit: &SurfaceHit) -> &Material {
+        &self.materials[hit.material as usize]
+    }
+
+    /// The scattering model at a hit, with any spatially varying parameter resolved there.
+    #[inline]
+    pub fn bsdf_at(&self, hit: &SurfaceHit) -> Bsdf {
+        let m = self.material(hit);
+        match &m.textures.base_color {
+            None => m.bsdf,
+            Some(t) => tinted(m.bsdf, t.color(hit.uv)),
+        }
+    }
+
+    /// The material index of primitive `prim`.
+    #[inline]
+    pub fn prim_material(&self, prim: u32) -> u32 {
+        self.prims[prim as usize].material
+    }
+
+    /// The light index of an emissive primitive, if it is one.
+    #[inline]
+    pub fn light_of_prim(&self, prim: u32) -> Option<usize> {
+        let l = self.light_of_prim[prim as usize];
+        (l != u32::MAX).then_some(l as usize)
+    }
+
+    /// Radiance emitted by the hit surface back along the ray.
+    #[inline]
+    pub fn emitted(&self, hit: &SurfaceHit) -> Color {
+        let m = self.material(hit);
+        if !(m.two_sided_emission || hit.front_face) {
+            Color::ZERO
+        } else if let Some(t) = &m.textures.emission {
+            m.emission * t.color(hit.uv)
+        } else {
+            m.emission
+        }
+    }
+
+    /// Completes a BVH hit into a surface description.
+    pub fn surface_hit(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
+        let info = self.prims[hit.prim as usize];
+        let (p, p_error, ng, ns, uv) = match self.accel_shape(hit.prim) {
+            Shape::Sphere(s) => {
+                let (p, err, n) = s.surface_point(ray, hit.t);
+                // atan2 and acos on every hit are wasted unless a texture reads them.
+                let textured = !self.materials[info.material as usize].textures.is_empty();
+                let uv = if textured { sphere_uv(n) } else { Vec2::ZERO };
+                (p, err, n, n, uv)
+            }
+            Shape::Triangle(tri) => {
+                let (p, err) = tri.surface_point(hit.b);
+                let ng = tri.cross().normalize_or_zero();
+                let mesh = &self.meshes[info.mesh as usize];
+                let idx = mesh.indices[info.tri as usize];
+                let interpolate_n = |v: &[Vec3A]| {
+                    (v[idx[0] as usize] * hit.b[0]
+                        + v[idx[1] as usize] * hit.b[1]
+                        + v[idx[2] as usize] * hit.b[2])
+                        .normalize_or_zero()
+                };
+                let mut ns = if mesh.normals.is_empty() {
+                    ng
+                } else {
+                    interpolate_n(&mesh.normals)
+                };
+                if ns == Vec3A::ZERO {
+                    ns = ng;
+                }
+                (p, err, ng, ns, self.mesh_uv(info, hit.b))
+            }
+        };
+        let front_face = ray.dir.dot(ng) < 0.0;
+        let n = if front_face { ng } else { -ng };
+        let ns = if ns.dot(n) < 0.0 { -ns } else { ns };
+        SurfaceHit {
+            t: hit.t,
+            p,
+            p_error,
+            n,
+            ns,
+            front_face,
+            uv,
+            material: info.material,
+            prim: hit.prim,
+        }
+    }
+
+    fn accel_shape(&self, prim: u32) -> Shape {
+        self.accel.shape(prim)
+    }
+}
+
+/// Texture coordinates on a sphere at outward unit normal `n`: u around the y axis, v from
+/// the north pole (v = 0, the top row of an image) to the south pole.
+#[inline]
+fn sphere_uv(n: Vec3A) -> Vec2 {
+    Vec2::new(
+        0.5 + n.z.atan2(n.x) / std::f32::consts::TAU,
+        n.y.clamp(-1.0, 1.0).acos() / std::f32::consts::PI,
+    )
+}
+
+/// The scattering model with its reflectance multiplied by a base-colour texture value.
+#[inline]
+fn tinted(bsdf: Bsdf, c: Color) -> Bsdf {
+    let c = c.clamp(Color::ZERO, Color::ONE);
+    match bsdf {
+        Bsdf::Diffuse { albedo } => Bsdf::Diffuse { albedo: albedo * c },
+        Bsdf::Plastic { kd, ks, exponent } => Bsdf::Plastic {
+            kd: kd * c,
+            ks,
+            exponent,
+        },
+        Bsdf::Reflective { tint, exponent } => Bsdf::Reflective {
+            tint: tint * c,
+            exponent,
+        },
+        t @ Bsdf::Transmissive { .. } => t,
+    }
+}
+
+/// The mean of an emission texture over a triangle of a mesh (stratified samples, more
+/// for triangles that cover more texels); 1 when the mesh has no texture coordinates.
+fn mean_over_triangle(t: &Texture, uvs: &[crate::Vec2], idx: &[u32; 3]) -> Color {
+    let Some(uv) = idx
+        .iter()
+        .map(|&k| uvs.get(k as usize).copied())
+        .collect::<Option<Vec<_>>>()
+    else {
+        return t.color(Vec2::ZERO);
+    };
+    let texels = 0.5
+        * (uv[1] - uv[0]).perp_dot(uv[2] - uv[0]).abs()
+        * (t.image.width as f32 * t.image.height as f32);
+    let m = (texels.sqrt().ceil() as usize).clamp(1, 8);
+    let mut sum = Color::ZERO;
+    for i in 0..m {
+        for j in 0..m {
+            let u = Vec2::new((i as f32 + 0.5) / m as f32, (j as f32 + 0.5) / m as f32);
+            let b = uniform_triangle(u);
+            sum += t.color(uv[0] * b[0] + uv[1] * b[1] + uv[2] * b[2]);
+        }
+    }
+    sum / (m * m) as f32
+}

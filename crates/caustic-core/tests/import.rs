@@ -1,0 +1,980 @@
+//! Model import: glTF 2.0 (embedded, external and GLB buffers; node hierarchies; materials;
+//! textures; alpha masks; cameras and lights; bad files) and OBJ/MTL (material mapping,
+//! textures, lenient loading), all from small files written here in a temp directory.
+
+use caustic_core::desc::{IntegratorKind, ShapeDesc};
+use caustic_core::formats::{Model, load_model, load_model_scene, load_scene_file};
+use caustic_core::geometry::Ray;
+use caustic_core::integrator::{Integrator, TraceStats};
+use caustic_core::light::Light;
+use caustic_core::material::Bsdf;
+use caustic_core::sampling::Sampler;
+use caustic_core::texture::{ImageData, Texture, Wrap};
+use caustic_core::world::Scene;
+use caustic_core::{Color, Error};
+use glam::{Vec2, Vec3, Vec3A, Vec4};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("caustic-import-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn base64(bytes: &[u8]) -> String {
+    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::new();
+    for c in bytes.chunks(3) {
+        let n = (c[0] as u32) << 16
+            | (*c.get(1).unwrap_or(&0) as u32) << 8
+            | *c.get(2).unwrap_or(&0) as u32;
+        for k in 0..4 {
+            if k <= c.len() {
+                out.push(A[(n >> (18 - 6 * k) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+fn srgb_to_linear(c: u8) -> f32 {
+    let c = c as f32 / 255.0;
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// A PNG of `w` x `h` RGBA pixels, row-major from the top.
+fn png(w: u32, h: u32, px: &[[u8; 4]]) -> Vec<u8> {
+    let img = image::RgbaImage::from_fn(w, h, |x, y| image::Rgba(px[(y * w + x) as usize]));
+    let mut out = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut out, image::ImageFormat::Png).unwrap();
+    out.into_inner()
+}
+
+// ---------------------------------------------------------------------------------------
+// A small glTF writer: one binary buffer, accessors appended to it.
+
+#[derive(Default)]
+struct Gltf {
+    bin: Vec<u8>,
+    views: Vec<String>,
+    accessors: Vec<String>,
+}
+
+impl Gltf {
+    fn view(&mut self, bytes: &[u8]) -> usize {
+        while !self.bin.len().is_multiple_of(4) {
+            self.bin.push(0);
+        }
+        let offset = self.bin.len();
+        self.bin.extend_from_slice(bytes);
+        self.views.push(format!(
+            r#"{{"buffer": 0, "byteOffset": {offset}, "byteLength": {}}}"#,
+            bytes.len()
+        ));
+        self.views.len() - 1
+    }
+
+    fn floats(&mut self, v: &[f32], ty: &str) -> usize {
+        let bytes: Vec<u8> = v.iter().flat_map(|f| f.to_le_bytes()).collect();
+        let view = self.view(&bytes);
+        let n = match ty {
+            "VEC2" => 2,
+            "VEC3" => 3,
+            _ => 1,
+        };
+        let (min, max) = if ty == "VEC3" {
+            let mut mn = [f32::INFINITY; 3];
+            let mut mx = [f32::NEG_INFINITY; 3];
+            for p in v.chunks(3) {
+                for k in 0..3 {
+                    mn[k] = mn[k].min(p[k]);
+                    mx[k] = mx[k].max(p[k]);
+                }
+            }
+            (format!(r#", "min": {mn:?}, "max": {mx:?}"#), String::new())
+        } else {
+            (String::new(), String::new())
+        };
+        self.accessors.push(format!(
+            r#"{{"bufferView": {view}, "componentType": 5126, "count": {}, "type": "{ty}"{min}{max}}}"#,
+            v.len() / n
+        ));
+        self.accessors.len() - 1
+    }
+
+    fn indices(&mut self, v: &[u16]) -> usize {
+        let bytes: Vec<u8> = v.iter().flat_map(|f| f.to_le_bytes()).collect();
+        let view = self.view(&bytes);
+        self.accessors.push(format!(
+            r#"{{"bufferView": {view}, "componentType": 5123, "count": {}, "type": "SCALAR"}}"#,
+            v.len()
+        ));
+        self.accessors.len() - 1
+    }
+
+    /// The JSON with `rest` (top-level members after the arrays) and the buffer `uri`
+    /// (`None` for a GLB's binary chunk).
+    fn json(&self, uri: Option<&str>, rest: &str) -> String {
+        let uri = uri.map_or(String::new(), |u| format!(r#", "uri": "{u}""#));
+        format!(
+            r#"{{"asset": {{"version": "2.0"}},
+ "buffers": [{{"byteLength": {}{uri}}}],
+ "bufferViews": [{}],
+ "accessors": [{}],
+ {rest}}}"#,
+            self.bin.len(),
+            self.views.join(","),
+            self.accessors.join(",")
+        )
+    }
+
+    fn data_uri(&self) -> String {
+        format!("data:application/octet-stream;base64,{}", base64(&self.bin))
+    }
+
+    fn glb(&self, rest: &str) -> Vec<u8> {
+        let mut json = self.json(None, rest).into_bytes();
+        while !json.len().is_multiple_of(4) {
+            json.push(b' ');
+        }
+        let mut bin = self.bin.clone();
+        while !bin.len().is_multiple_of(4) {
+            bin.push(0);
+        }
+        let total = 12 + 8 + json.len() + 8 + bin.len();
+        let mut out = Vec::new();
+        out.extend_from_slice(b"glTF");
+        out.extend_from_slice(&2u32.to_le_bytes());
+        out.extend_from_slice(&(total as u32).to_le_bytes());
+        out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"JSON");
+        out.extend_from_slice(&json);
+        out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"BIN\0");
+        out.extend_from_slice(&bin);
+        out
+    }
+}
+
+/// A unit quad in the xy plane (z = 0) facing +z, corners (0,0) (1,0) (1,1) (0,1), with
+/// uvs of glTF orientation (v down: the top edge y = 1 has v = 0).
+fn quad(g: &mut Gltf) -> (usize, usize, usize) {
+    let pos = g.floats(
+        &[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0, 0.0],
+        "VEC3",
+    );
+    let uv = g.floats(&[0.0, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0], "VEC2");
+    let idx = g.indices(&[0, 1, 2, 0, 2, 3]);
+    (pos, uv, idx)
+}
+
+fn write(dir: &Path, name: &str, bytes: impl AsRef<[u8]>) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, bytes).unwrap();
+    p
+}
+
+fn mesh(model: &Model, i: usize) -> &caustic_core::desc::MeshDesc {
+    match &model.objects[i].shape {
+        ShapeDesc::Mesh(m) => m,
+        other => panic!("not a mesh: {other:?}"),
+    }
+}
+
+#[track_caller]
+fn input_error(r: caustic_core::Result<Model>) -> String {
+    match r {
+        Err(Error::Input(d)) => d.to_string(),
+        Err(e) => panic!("expected an input error, got {e}"),
+        Ok(_) => panic!("expected an error"),
+    }
+}
+
+#[track_caller]
+fn close(a: Vec3, b: Vec3) {
+    assert!((a - b).length() < 1e-5, "{a} != {b}");
+}
+
+// ---------------------------------------------------------------------------------------
+// glTF geometry.
+
+#[test]
+fn gltf_node_hierarchy_transforms_and_primitives() {
+    let dir = temp_dir("hierarchy");
+    let mut g = Gltf::default();
+    let (pos, _, idx) = quad(&mut g);
+    let tri = g.floats(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0], "VEC3");
+    // Parent: translate (10, 0, 0), scale 2. Child: rotate 90 degrees about z (quaternion
+    // [0, 0, sin 45, cos 45]), translate (0, 1, 0) in the parent's frame.
+    let s = std::f32::consts::FRAC_1_SQRT_2;
+    let rest = format!(
+        r#""meshes": [{{"name": "m", "primitives": [
+            {{"attributes": {{"POSITION": {pos}}}, "indices": {idx}}},
+            {{"attributes": {{"POSITION": {tri}}}}}]}}],
+         "nodes": [
+            {{"children": [1], "translation": [10, 0, 0], "scale": [2, 2, 2]}},
+            {{"mesh": 0, "rotation": [0, 0, {s}, {s}], "translation": [0, 1, 0]}}],
+         "scenes": [{{"nodes": [0]}}], "scene": 0"#
+    );
+    let p = write(&dir, "h.gltf", g.json(Some(&g.data_uri()), &rest));
+    let model = load_model(&p).unwrap();
+    assert_eq!(model.objects.len(), 2, "two primitives");
+    assert!(model.warnings.is_empty(), "{:?}", model.warnings);
+    // World = T(10,0,0) S(2) T(0,1,0) R(90 z): (1,0,0) -> R (0,1,0) -> +(0,1,0) (0,2,0)
+    // -> S (0,4,0) -> T (10,4,0).
+    let q = mesh(&model, 0);
+    assert_eq!(q.indices.len(), 2);
+    close(q.positions[0], Vec3::new(10.0, 2.0, 0.0));
+    close(q.positions[1], Vec3::new(10.0, 4.0, 0.0));
+    close(q.positions[2], Vec3::new(8.0, 4.0, 0.0));
+    // The non-indexed triangle.
+    let t = mesh(&model, 1);
+    assert_eq!(t.indices, vec![[0, 1, 2]]);
+    close(t.positions[2], Vec3::new(8.0, 2.0, 0.0));
+    // A mirroring scale keeps the front face: the winding is turned.
+    let rest_mirror = format!(
+        r#""meshes": [{{"primitives": [{{"attributes": {{"POSITION": {tri}}}}}]}}],
+         "nodes": [{{"mesh": 0, "scale": [-1, 1, 1]}}]"#
+    );
+    let p = write(
+        &dir,
+        "mirror.gltf",
+        g.json(Some(&g.data_uri()), &rest_mirror),
+    );
+    let model = load_model(&p).unwrap();
+    let m = mesh(&model, 0);
+    let n = (m.positions[m.indices[0][1] as usize] - m.positions[m.indices[0][0] as usize])
+        .cross(m.positions[m.indices[0][2] as usize] - m.positions[m.indices[0][0] as usize]);
+    assert!(n.z > 0.0, "front face kept: {n}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn gltf_embedded_external_and_glb_buffers_agree() {
+    let dir = temp_dir("buffers");
+    let mut g = Gltf::default();
+    let (pos, uv, idx) = quad(&mut g);
+    let rest = format!(
+        r#""meshes": [{{"primitives": [{{"attributes": {{"POSITION": {pos}, "TEXCOORD_0": {uv}}}, "indices": {idx}}}]}}],
+         "nodes": [{{"mesh": 0, "translation": [0, 0, -2]}}]"#
+    );
+    let embedded = write(&dir, "e.gltf", g.json(Some(&g.data_uri()), &rest));
+    write(&dir, "quad data.bin", &g.bin);
+    let external = write(&dir, "x.gltf", g.json(Some("quad%20data.bin"), &rest));
+    let glb = write(&dir, "b.glb", g.glb(&rest));
+    let a = load_model(&embedded).unwrap();
+    let b = load_model(&external).unwrap();
+    let c = load_model(&glb).unwrap();
+    assert_eq!(a.objects, b.objects);
+    assert_eq!(a.objects, c.objects);
+    let m = mesh(&a, 0);
+    assert_eq!(m.uvs[2], Vec2::new(1.0, 0.0));
+    close(m.positions[2], Vec3::new(1.0, 1.0, -2.0));
+    // A missing external buffer is named.
+    std::fs::remove_file(dir.join("quad data.bin")).unwrap();
+    let e = input_error(load_model(&external));
+    assert!(e.contains("buffers[0] (quad%20data.bin)"), "{e}");
+    assert!(e.contains("quad data.bin"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn gltf_bad_files_name_what_is_wrong() {
+    let dir = temp_dir("bad");
+    let mut g = Gltf::default();
+    let (pos, _, idx) = quad(&mut g);
+    let good = |g: &Gltf, prim: &str| {
+        g.json(
+            Some(&g.data_uri()),
+            &format!(r#""meshes": [{{"primitives": [{prim}]}}], "nodes": [{{"mesh": 0}}]"#),
+        )
+    };
+    let cases: Vec<(String, &str)> = vec![
+        (
+            "{ \"asset\": {\"version\": \"2.0\"},\n  \"nodes\": [ }".into(),
+            "invalid glTF JSON",
+        ),
+        (
+            good(&g, r#"{"attributes": {"POSITION": 17}}"#),
+            "meshes[0].primitives[0].attributes[\"POSITION\"]: accessor 17 does not exist",
+        ),
+        (
+            good(&g, &format!(r#"{{"attributes": {{"NORMAL": {pos}}}}}"#)),
+            "attributes[\"POSITION\"]: Missing data",
+        ),
+        (
+            // Indices that point past the vertices.
+            {
+                let mut g2 = Gltf::default();
+                let (p2, _, _) = quad(&mut g2);
+                let bad = g2.indices(&[0, 1, 9]);
+                good(
+                    &g2,
+                    &format!(r#"{{"attributes": {{"POSITION": {p2}}}, "indices": {bad}}}"#),
+                )
+            },
+            "index 2 is 9, but the primitive has 4 vertices",
+        ),
+        (
+            // A buffer shorter than its byteLength.
+            good(
+                &g,
+                &format!(r#"{{"attributes": {{"POSITION": {pos}}}, "indices": {idx}}}"#),
+            )
+            .replace(
+                &format!("\"byteLength\": {}", g.bin.len()),
+                "\"byteLength\": 4000",
+            ),
+            "buffers[0] holds",
+        ),
+        (
+            // A node that is its own child.
+            g.json(
+                Some(&g.data_uri()),
+                &format!(
+                    r#""meshes": [{{"primitives": [{{"attributes": {{"POSITION": {pos}}}}}]}}],
+                     "nodes": [{{"mesh": 0, "children": [1]}}, {{"children": [0]}}],
+                     "scenes": [{{"nodes": [0]}}]"#
+                ),
+            ),
+            "cycle",
+        ),
+        ("glTF\u{2}\0\0\0garbage".into(), "GLB"),
+    ];
+    for (k, (text, want)) in cases.iter().enumerate() {
+        let p = write(&dir, &format!("bad{k}.gltf"), text);
+        let e = input_error(load_model(&p));
+        assert!(e.contains(want), "case {k}: {e}");
+        assert!(
+            e.contains(&format!("bad{k}.gltf")),
+            "case {k} names the file: {e}"
+        );
+    }
+    // The JSON error has a line and column.
+    let p = dir.join("bad0.gltf");
+    let Err(Error::Input(d)) = load_model(&p) else {
+        panic!()
+    };
+    assert_eq!(d.line, 2, "{d}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn gltf_unsupported_extensions_are_warnings() {
+    let dir = temp_dir("ext");
+    let mut g = Gltf::default();
+    let (pos, _, idx) = quad(&mut g);
+    let rest = format!(
+        r#""extensionsUsed": ["KHR_texture_transform", "KHR_lights_punctual", "EXT_fancy"],
+         "extensionsRequired": ["EXT_fancy"],
+         "meshes": [{{"primitives": [{{"attributes": {{"POSITION": {pos}}}, "indices": {idx}}}]}}],
+         "nodes": [{{"mesh": 0}}]"#
+    );
+    let p = write(&dir, "ext.gltf", g.json(Some(&g.data_uri()), &rest));
+    let model = load_model(&p).unwrap();
+    assert_eq!(model.objects.len(), 1);
+    let w = model.warnings.join("\n");
+    assert!(w.contains("KHR_texture_transform is not supported"), "{w}");
+    assert!(
+        w.contains("EXT_fancy is required by the file, but not supported"),
+        "{w}"
+    );
+    assert!(!w.contains("KHR_lights_punctual"), "{w}");
+    assert_eq!(model.warnings.len(), 2, "{w}");
+    let (_, log) = load_model_scene(&p).unwrap();
+    assert!(log.iter().any(|l| l.contains("EXT_fancy")), "{log:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+// ---------------------------------------------------------------------------------------
+// glTF materials, textures, cameras and lights.
+
+#[test]
+fn gltf_materials_map_onto_caustic_materials() {
+    let dir = temp_dir("materials");
+    let mut g = Gltf::default();
+    let (pos, _, idx) = quad(&mut g);
+    let mats = [
+        // 0: smooth metal
+        r#"{"name": "chrome", "pbrMetallicRoughness": {"baseColorFactor": [0.9, 0.8, 0.7, 1], "metallicFactor": 1, "roughnessFactor": 0}}"#,
+        // 1: rough metal
+        r#"{"pbrMetallicRoughness": {"metallicFactor": 1, "roughnessFactor": 0.5}}"#,
+        // 2: dielectric, roughness 0.5
+        r#"{"pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.25, 1, 1], "metallicFactor": 0, "roughnessFactor": 0.5}}"#,
+        // 3: fully rough dielectric
+        r#"{"pbrMetallicRoughness": {"baseColorFactor": [0.2, 0.4, 0.6, 1], "metallicFactor": 0}}"#,
+        // 4: glass
+        r#"{"pbrMetallicRoughness": {"metallicFactor": 0, "roughnessFactor": 0}, "extensions": {"KHR_materials_transmission": {"transmissionFactor": 1}, "KHR_materials_ior": {"ior": 1.33}}}"#,
+        // 5: emitter, double-sided
+        r#"{"emissiveFactor": [1, 0.5, 0.25], "doubleSided": true, "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 4}}, "pbrMetallicRoughness": {"baseColorFactor": [0, 0, 0, 1], "metallicFactor": 0}}"#,
+    ];
+    let prims: Vec<String> = (0..mats.len())
+        .map(|m| {
+            format!(r#"{{"attributes": {{"POSITION": {pos}}}, "indices": {idx}, "material": {m}}}"#)
+        })
+        .collect();
+    let rest = format!(
+        r#""extensionsUsed": ["KHR_materials_transmission", "KHR_materials_ior", "KHR_materials_emissive_strength"],
+         "materials": [{}],
+         "meshes": [{{"primitives": [{}, {{"attributes": {{"POSITION": {pos}}}}}]}}],
+         "nodes": [{{"mesh": 0}}]"#,
+        mats.join(","),
+        prims.join(",")
+    );
+    let p = write(&dir, "m.gltf", g.json(Some(&g.data_uri()), &rest));
+    let model = load_model(&p).unwrap();
+    assert!(model.warnings.is_empty(), "{:?}", model.warnings);
+    let mat = |i: usize| &model.materials[model.objects[i].material as usize];
+    assert_eq!(mat(0).name, "chrome");
+    assert_eq!(
+        mat(0).bsdf,
+        Bsdf::Reflective {
+            tint: Color::new(0.9, 0.8, 0.7),
+            exponent: None
+        }
+    );
+    // n = 2 / alpha^2 - 2 with alpha = roughness^2 = 0.25: 30.
+    let Bsdf::Reflective {
+        tint,
+        exponent: Some(n),
+    } = mat(1).bsdf
+    else {
+        panic!("{:?}", mat(1).bsdf)
+    };
+    assert_eq!(tint, Color::ONE);
+    assert!((n - 30.0).abs() < 1e-3, "{n}");
+    let Bsdf::Plastic { kd, ks, exponent } = mat(2).bsdf else {
+        panic!("{:?}", mat(2).bsdf)
+    };
+    assert!((ks - Color::splat(0.04)).abs().max_element() < 1e-6, "{ks}");
+    assert!((kd - Color::new(0.5, 0.25, 1.0) * 0.96).abs().max_element() < 1e-6);
+    assert!((exponent - 30.0).abs() < 1e-3);
+    assert_eq!(
+        mat(3).bsdf,
+        Bsdf::Diffuse {
+            albedo: Color::new(0.2, 0.4, 0.6)
+        }
+    );
+    assert_eq!(
+        mat(4).bsdf,
+        Bsdf::Transmissive {
+            ior: 1.33,
+            exponent: None,
+            absorption: Color::ZERO
+        }
+    );
+    assert_eq!(mat(5).emission, Color::new(4.0, 2.0, 1.0));
+    assert!(mat(5).two_sided_emission);
+    assert!(mat(5).is_emissive());
+    // A primitive without a material gets the grey fallback.
+    assert_eq!(
+        mat(6).bsdf,
+        Bsdf::Diffuse {
+            albedo: Color::splat(0.8)
+        }
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn texture_lookup_filtering_and_wrapping() {
+    // 2 x 2: red, green / blue, white (top row first), sRGB.
+    let px = [
+        [255, 0, 0, 255],
+        [0, 255, 0, 255],
+        [0, 0, 255, 0],
+        [255, 255, 255, 128],
+    ];
+    let img = Arc::new(ImageData::decode(&png(2, 2, &px), "t").unwrap());
+    assert_eq!((img.width, img.height), (2, 2));
+    let t = Texture::new(img.clone(), true, [Wrap::Repeat, Wrap::ClampToEdge]);
+    // Texel centres.
+    assert_eq!(
+        t.sample(Vec2::new(0.25, 0.25)),
+        Vec4::new(1.0, 0.0, 0.0, 1.0)
+    );
+    assert_eq!(
+        t.sample(Vec2::new(0.75, 0.25)),
+        Vec4::new(0.0, 1.0, 0.0, 1.0)
+    );
+    assert_eq!(
+        t.sample(Vec2::new(0.25, 0.75)),
+        Vec4::new(0.0, 0.0, 1.0, 0.0)
+    );
+    // Bilinear: the centre is the mean of the four (decoded) texels.
+    let c = t.sample(Vec2::new(0.5, 0.5));
+    let want = Vec4::new(0.5, 0.5, 0.5, (1.0 + 1.0 + 0.0 + 128.0 / 255.0) / 4.0);
+    assert!((c - want).abs().max_element() < 1e-6, "{c}");
+    // Repeat along u: u = 1.25 is u = 0.25. Clamp along v: v = -3 is the top row.
+    assert_eq!(
+        t.sample(Vec2::new(1.25, -3.0)),
+        Vec4::new(1.0, 0.0, 0.0, 1.0)
+    );
+    // Between the left column's centres, clamped vertically: half red, half blue.
+    let m = t.sample(Vec2::new(0.25, 0.5));
+    assert!(
+        (m - Vec4::new(0.5, 0.0, 0.5, 0.5)).abs().max_element() < 1e-6,
+        "{m}"
+    );
+    // Linear (data) decoding and mirrored repeat.
+    let lin = Texture::new(img.clone(), false, [Wrap::MirroredRepeat; 2]);
+    let w = lin.sample(Vec2::new(0.75, 0.75));
+    assert!(
+        (w - Vec4::new(1.0, 1.0, 1.0, 128.0 / 255.0))
+            .abs()
+            .max_element()
+            < 1e-6
+    );
+    assert_eq!(
+        lin.sample(Vec2::new(-0.25, 0.25)),
+        lin.sample(Vec2::new(0.25, 0.25))
+    );
+    assert_eq!(
+        lin.sample(Vec2::new(1.25, 0.25)),
+        lin.sample(Vec2::new(0.75, 0.25))
+    );
+    // sRGB decoding of a mid grey.
+    let grey = Arc::new(ImageData::decode(&png(1, 1, &[[128, 64, 200, 255]]), "g").unwrap());
+    let s = Texture::new(grey, true, [Wrap::Repeat; 2]).sample(Vec2::ZERO);
+    let want = Vec3::new(srgb_to_linear(128), srgb_to_linear(64), srgb_to_linear(200));
+    assert!((s.truncate() - want).abs().max_element() < 1e-6, "{s}");
+    // Not an image.
+    assert!(ImageData::decode(b"hello", "x").is_err());
+}
+
+/// The albedo the scene resolves where a ray along -z through (x, y) meets the quad at z = 0.
+fn albedo_at(scene: &Scene, x: f32, y: f32) -> Option<Color> {
+    let ray = Ray::new(Vec3A::new(x, y, 1.0), Vec3A::NEG_Z);
+    let hit = scene.intersect(&ray)?;
+    match scene.bsdf_at(&hit) {
+        Bsdf::Diffuse { albedo } => Some(albedo),
+        Bsdf::Plastic { kd, .. } => Some(kd),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn gltf_base_colour_texture_and_alpha_mask_at_known_coordinates() {
+    let dir = temp_dir("texture");
+    let mut g = Gltf::default();
+    let (pos, uv, idx) = quad(&mut g);
+    // 2 x 1: left texel opaque orange, right texel transparent.
+    let image = png(2, 1, &[[255, 128, 0, 255], [0, 0, 255, 0]]);
+    let image_view = g.view(&image);
+    let backdrop = g.floats(
+        &[
+            -5.0, -5.0, -1.0, 5.0, -5.0, -1.0, 5.0, 5.0, -1.0, -5.0, 5.0, -1.0,
+        ],
+        "VEC3",
+    );
+    let rest = format!(
+        r#""images": [{{"bufferView": {image_view}, "mimeType": "image/png"}}],
+         "samplers": [{{"wrapS": 33071, "wrapT": 33071}}],
+         "textures": [{{"source": 0, "sampler": 0}}],
+         "materials": [
+           {{"pbrMetallicRoughness": {{"baseColorTexture": {{"index": 0}}, "baseColorFactor": [1, 1, 1, 1], "metallicFactor": 0}}, "alphaMode": "MASK", "alphaCutoff": 0.5}},
+           {{"pbrMetallicRoughness": {{"baseColorFactor": [0.1, 0.2, 0.3, 1], "metallicFactor": 0}}}}],
+         "meshes": [{{"primitives": [
+            {{"attributes": {{"POSITION": {pos}, "TEXCOORD_0": {uv}}}, "indices": {idx}, "material": 0}},
+            {{"attributes": {{"POSITION": {backdrop}}}, "indices": {idx}, "material": 1}}]}}],
+         "nodes": [{{"mesh": 0}}]"#
+    );
+    let p = write(&dir, "t.gltf", g.json(Some(&g.data_uri()), &rest));
+    let model = load_model(&p).unwrap();
+    let t = model.materials[0].textures.base_color.as_ref().unwrap();
+    assert_eq!(t.wrap, [Wrap::ClampToEdge; 2]);
+    assert!(model.materials[0].textures.alpha.is_some());
+    let (desc, _) = load_model_scene(&p).unwrap();
+    let scene = Scene::build(&desc);
+    // Left quarter of the quad (u = 0.1, inside the left texel's flat region after
+    // clamping): the orange texel, decoded from sRGB.
+    let orange = Color::new(1.0, srgb_to_linear(128), 0.0);
+    let a = albedo_at(&scene, 0.1, 0.5).unwrap();
+    assert!((a - orange).abs().max_element() < 1e-5, "{a}");
+    // Right quarter: transparent, so the ray goes on to the backdrop.
+    let b = albedo_at(&scene, 0.9, 0.5).unwrap();
+    assert!(
+        (b - Color::new(0.1, 0.2, 0.3)).abs().max_element() < 1e-6,
+        "{b}"
+    );
+    // Shadow rays pass the hole too, and are stopped where the quad is opaque.
+    let shadow = |x: f32| {
+        let mut r = Ray::new(Vec3A::new(x, 0.5, 0.5), Vec3A::NEG_Z);
+        r.t_max = 1.4;
+        scene.occluded(&r)
+    };
+    assert!(shadow(0.1));
+    assert!(!shadow(0.9));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn gltf_cameras_lights_and_default_lighting() {
+    let dir = temp_dir("lights");
+    let mut g = Gltf::default();
+    let (pos, _, idx) = quad(&mut g);
+    let rest = format!(
+        r#""extensionsUsed": ["KHR_lights_punctual"],
+         "extensions": {{"KHR_lights_punctual": {{"lights": [
+            {{"type": "point", "color": [1, 0.5, 0.5], "intensity": 10}},
+            {{"type": "spot", "intensity": 20, "spot": {{"innerConeAngle": 0.2, "outerConeAngle": 0.5}}}},
+            {{"type": "directional", "intensity": 3}}]}}}},
+         "cameras": [{{"type": "perspective", "perspective": {{"yfov": 0.8, "aspectRatio": 2.0, "znear": 0.1}}}}],
+         "meshes": [{{"primitives": [{{"attributes": {{"POSITION": {pos}}}, "indices": {idx}}}]}}],
+         "nodes": [{{"mesh": 0}},
+            {{"camera": 0, "translation": [0.5, 0.5, 4]}},
+            {{"extensions": {{"KHR_lights_punctual": {{"light": 0}}}}, "translation": [1, 2, 3]}},
+            {{"extensions": {{"KHR_lights_punctual": {{"light": 1}}}}, "rotation": [-0.7071068, 0, 0, 0.7071068]}},
+            {{"extensions": {{"KHR_lights_punctual": {{"light": 2}}}}}}],
+         "scenes": [{{"nodes": [0, 1, 2, 3, 4]}}]"#
+    );
+    let p = write(&dir, "l.gltf", g.json(Some(&g.data_uri()), &rest));
+    let model = load_model(&p).unwrap();
+    assert_eq!(model.point_lights.len(), 1);
+    assert_eq!(model.point_lights[0].position, Vec3::new(1.0, 2.0, 3.0));
+    assert_eq!(model.point_lights[0].intensity, Color::new(10.0, 5.0, 5.0));
+    let spot = &model.spot_lights[0];
+    // Rotated -90 degrees about x: the spot's -z axis points down.
+    close(spot.direction, Vec3::NEG_Y);
+    assert_eq!((spot.inner_angle, spot.outer_angle), (0.2, 0.5));
+    close(model.directional_lights[0].direction, Vec3::NEG_Z);
+    let cam = model.camera.as_ref().unwrap();
+    assert_eq!(cam.eye, Vec3::new(0.5, 0.5, 4.0));
+    close(cam.look_at, Vec3::new(0.5, 0.5, 3.0));
+    assert_eq!((cam.width, cam.height), (640, 320));
+    let want_fov = (2.0 * (0.4f32.tan() * 2.0).atan()).to_degrees();
+    assert!((cam.fov_x_degrees - want_fov).abs() < 1e-4);
+    let (desc, log) = load_model_scene(&p).unwrap();
+    assert_eq!(desc.background, Color::ZERO);
+    assert!(
+        log.iter().any(|l| l.contains("using the model's camera")),
+        "{log:?}"
+    );
+    assert!(
+        log.iter().any(|l| l.contains("using the model's lights")),
+        "{log:?}"
+    );
+    let scene = Scene::build(&desc);
+    assert!(scene.lights.iter().any(|l| matches!(l, Light::Spot { .. })));
+    assert!(
+        scene
+            .lights
+            .iter()
+            .any(|l| matches!(l, Light::Directional { .. }))
+    );
+
+    // No camera and no lights: a framing camera, an environment and a key light.
+    let bare = format!(
+        r#""meshes": [{{"primitives": [{{"attributes": {{"POSITION": {pos}}}, "indices": {idx}}}]}}],
+         "nodes": [{{"mesh": 0}}]"#
+    );
+    let p = write(&dir, "bare.gltf", g.json(Some(&g.data_uri()), &bare));
+    let (desc, log) = load_model_scene(&p).unwrap();
+    assert!(
+        log.iter()
+            .any(|l| l.contains("no camera; framing it from the upper")),
+        "{log:?}"
+    );
+    assert!(
+        log.iter()
+            .any(|l| l.contains("no lights; added a default environment"))
+    );
+    assert!(desc.background.max_element() > 0.0);
+    assert_eq!(desc.directional_lights.len(), 1);
+    assert_eq!(desc.camera.look_at, Vec3::new(0.5, 0.5, 0.0));
+    assert!(desc.camera.eye.z > 1.0 && desc.camera.eye.y > 1.0);
+    assert_eq!(desc.render.integrator, IntegratorKind::Path);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Radiance along a ray straight down at the origin of a white plane y = 0.
+fn plane_radiance(light: &str, kind: IntegratorKind) -> f32 {
+    let dir = temp_dir(&format!("plane-{}", kind.name()));
+    let mut g = Gltf::default();
+    let pos = g.floats(
+        &[
+            -50.0, 0.0, -50.0, -50.0, 0.0, 50.0, 50.0, 0.0, 50.0, 50.0, 0.0, -50.0,
+        ],
+        "VEC3",
+    );
+    let idx = g.indices(&[0, 1, 2, 0, 2, 3]);
+    let rest = format!(
+        r#""extensionsUsed": ["KHR_lights_punctual"],
+         "extensions": {{"KHR_lights_punctual": {{"lights": [{light}]}}}},
+         "materials": [{{"pbrMetallicRoughness": {{"baseColorFactor": [0.5, 0.5, 0.5, 1], "metallicFactor": 0}}}}],
+         "meshes": [{{"primitives": [{{"attributes": {{"POSITION": {pos}}}, "indices": {idx}, "material": 0}}]}}],
+         "nodes": [{{"mesh": 0}},
+            {{"extensions": {{"KHR_lights_punctual": {{"light": 0}}}}, "translation": [0, 2, 0],
+              "rotation": [-0.3826834, 0, 0, 0.9238795]}}]"#
+    );
+    let p = write(&dir, "plane.gltf", g.json(Some(&g.data_uri()), &rest));
+    let (mut desc, _) = load_model_scene(&p).unwrap();
+    desc.render.integrator = kind;
+    let scene = Scene::build(&desc);
+    let integrator = Integrator::new(&scene, kind).unwrap();
+    let ray = Ray::new(Vec3A::new(0.0, 1.0, 0.0), Vec3A::NEG_Y);
+    let mut stats = TraceStats::default();
+    let n = 64;
+    let mut sum = 0.0;
+    for s in 0..n {
+        let mut sampler = Sampler::new(1, 0, s, n);
+        sum += integrator.li(&scene, &ray, &mut sampler, &mut stats).x;
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    sum / n as f32
+}
+
+#[test]
+fn directional_and_spot_lights_light_a_plane_as_expected() {
+    // The light node is rotated -45 degrees about x: it points down and towards -z.
+    let cos45 = std::f32::consts::FRAC_1_SQRT_2;
+    let albedo_over_pi = 0.5 / std::f32::consts::PI;
+    for kind in [IntegratorKind::Whitted, IntegratorKind::Path] {
+        // Directional: L = albedo / pi * E cos(45).
+        let l = plane_radiance(r#"{"type": "directional", "intensity": 2}"#, kind);
+        let want = albedo_over_pi * 2.0 * cos45;
+        assert!(
+            (l - want).abs() < 1e-4 * want.max(1.0),
+            "{kind:?}: {l} vs {want}"
+        );
+        // Spot at (0, 2, 0) pointing 45 degrees off the vertical: the origin is 45 degrees
+        // off its axis. Inside the inner cone (inner 0.9 rad): full intensity.
+        let l = plane_radiance(
+            r#"{"type": "spot", "intensity": 8, "spot": {"innerConeAngle": 0.9, "outerConeAngle": 1.2}}"#,
+            kind,
+        );
+        let want = albedo_over_pi * 8.0 / 4.0;
+        assert!((l - want).abs() < 1e-4, "{kind:?}: {l} vs {want}");
+        // Outside the outer cone: dark.
+        let l = plane_radiance(
+            r#"{"type": "spot", "intensity": 8, "spot": {"innerConeAngle": 0.2, "outerConeAngle": 0.5}}"#,
+            kind,
+        );
+        assert_eq!(l, 0.0, "{kind:?}");
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// OBJ / MTL.
+
+const BOX_OBJ: &str = "# groups, several materials, negative indices, CRLF\r\n\
+mtllib box.mtl\r\n\
+v 0 0 0\r\nv 1 0 0\r\nv 1 1 0\r\nv 0 1 0\r\n\
+vt 0 0\r\nvt 1 0\r\nvt 1 1\r\nvt 0 1\r\n\
+g front\r\nusemtl tex\r\nf 1/1 2/2 3/3 4/4\r\n\
+g back\r\nusemtl plastic\r\nf -1 -2 -3\r\n\
+usemtl mirror\r\nf -4 -3 -2\r\n\
+usemtl glass\r\nf 1 3 4\r\n\
+usemtl lamp\r\nf 2 3 4\r\n\
+usemtl nowhere\r\nf 1 2 4\r\n";
+
+const BOX_MTL: &str = "newmtl tex\r\nKd 1 1 1\r\nmap_Kd -s 1 1 1 tex.png\r\n\
+newmtl plastic\r\nKd 0.6 0.5 0.4\r\nKs 0.6 0.6 0.6\r\nNs 50\r\nillum 2\r\n\
+newmtl mirror\r\nKd 0.01 0.01 0.01\r\nKs 0.9 0.9 0.9\r\nillum 5\r\n\
+newmtl glass\r\nNi 1.4\r\nTf 1 0.5 1\r\nillum 7\r\n\
+newmtl lamp\r\nKd 0 0 0\r\nKe 5 4 3\r\nmap_Kd missing.png\r\n";
+
+#[test]
+fn obj_mtl_mapping_textures_and_warnings() {
+    let dir = temp_dir("obj");
+    write(&dir, "box.obj", BOX_OBJ);
+    write(&dir, "box.mtl", BOX_MTL);
+    // tex.png: 1 x 2, top texel red, bottom texel blue.
+    write(
+        &dir,
+        "tex.png",
+        png(1, 2, &[[255, 0, 0, 255], [0, 0, 255, 255]]),
+    );
+    let model = load_model(&dir.join("box.obj")).unwrap();
+    let by_name = |n: &str| {
+        model
+            .materials
+            .iter()
+            .find(|m| m.name.ends_with(n))
+            .unwrap_or_else(|| panic!("no {n}"))
+    };
+    let Bsdf::Plastic { kd, ks, exponent } = by_name("/plastic").bsdf else {
+        panic!()
+    };
+    // Kd + Ks = 1.2 at most: both scaled by 1 / 1.2.
+    assert!(
+        (kd - Color::new(0.5, 0.5 / 1.2, 0.4 / 1.2))
+            .abs()
+            .max_element()
+            < 1e-6,
+        "{kd}"
+    );
+    assert!((ks - Color::splat(0.5)).abs().max_element() < 1e-6);
+    assert_eq!(exponent, 50.0);
+    assert_eq!(
+        by_name("/mirror").bsdf,
+        Bsdf::Reflective {
+            tint: Color::splat(0.9),
+            exponent: None
+        }
+    );
+    let Bsdf::Transmissive {
+        ior, absorption, ..
+    } = by_name("/glass").bsdf
+    else {
+        panic!()
+    };
+    assert_eq!(ior, 1.4);
+    assert!(
+        (absorption - Color::new(0.0, 2f32.ln(), 0.0))
+            .abs()
+            .max_element()
+            < 1e-6
+    );
+    assert_eq!(by_name("/lamp").emission, Color::new(5.0, 4.0, 3.0));
+    assert!(by_name("/tex").textures.base_color.is_some());
+    // Warnings: the missing texture and the undefined material; a fallback for the latter.
+    let w = model.warnings.join("\n");
+    assert!(w.contains("missing.png"), "{w}");
+    assert!(w.contains("material `nowhere` is not defined"), "{w}");
+    assert!(model.materials.iter().any(|m| m.name == "fallback"));
+    // Groups: front and back (back split by material).
+    assert!(model.objects.iter().any(|o| o.name == "front"));
+    assert!(model.objects.iter().filter(|o| o.name == "back").count() >= 5);
+    // Negative indices: `f -1 -2 -3` is vertices 4 3 2.
+    let back = model.objects.iter().find(|o| o.name == "back").unwrap();
+    let ShapeDesc::Mesh(m) = &back.shape else {
+        panic!()
+    };
+    let tri = m.indices[0].map(|i| m.positions[i as usize]);
+    assert_eq!(
+        tri,
+        [
+            Vec3::new(0.0, 1.0, 0.0),
+            Vec3::new(1.0, 1.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0)
+        ]
+    );
+
+    // Texture lookup through OBJ's v-up coordinates: the bottom of the quad (v = 0 in the
+    // OBJ) shows the image's bottom texel (blue), the top shows red.
+    let mut desc = load_model_scene(&dir.join("box.obj")).unwrap().0;
+    desc.objects.retain(|o| o.name == "front");
+    let scene = Scene::build(&desc);
+    // (At the texel centres: OBJ v = 0.25 is image row 1's centre, v = 0.75 row 0's.)
+    let bottom = albedo_at(&scene, 0.5, 0.25).unwrap();
+    let top = albedo_at(&scene, 0.5, 0.75).unwrap();
+    assert!(
+        (bottom - Color::new(0.0, 0.0, 1.0)).abs().max_element() < 1e-6,
+        "{bottom}"
+    );
+    assert!(
+        (top - Color::new(1.0, 0.0, 0.0)).abs().max_element() < 1e-6,
+        "{top}"
+    );
+
+    // A missing MTL file: a warning and the fallback material everywhere.
+    std::fs::remove_file(dir.join("box.mtl")).unwrap();
+    let model = load_model(&dir.join("box.obj")).unwrap();
+    let w = model.warnings.join("\n");
+    assert!(w.contains("cannot read the MTL file"), "{w}");
+    assert!(w.contains("box.obj:2:8"), "names the mtllib line: {w}");
+    assert!(
+        model
+            .objects
+            .iter()
+            .all(|o| model.materials[o.material as usize].name == "fallback")
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+// ---------------------------------------------------------------------------------------
+// Scene files that include models.
+
+#[test]
+fn scene_files_include_gltf_models_with_transforms_and_overrides() {
+    let dir = temp_dir("include");
+    let mut g = Gltf::default();
+    let (pos, _, idx) = quad(&mut g);
+    let rest = format!(
+        r#""extensionsUsed": ["EXT_other"],
+         "materials": [{{"name": "paint", "pbrMetallicRoughness": {{"metallicFactor": 0}}}}, {{"name": "steel"}}],
+         "meshes": [{{"primitives": [{{"attributes": {{"POSITION": {pos}}}, "indices": {idx}, "material": 0}},
+                                    {{"attributes": {{"POSITION": {pos}}}, "indices": {idx}, "material": 1}}]}}],
+         "nodes": [{{"mesh": 0, "translation": [0, 0, 1]}}]"#
+    );
+    write(&dir, "q.gltf", g.json(Some(&g.data_uri()), &rest));
+    let scene = |object: &str| {
+        format!(
+            "[camera]\neye = [0, 0, 5]\nlook_at = [0, 0, 0]\nfov = 40\nwidth = 8\nheight = 8\n\
+             [materials.red]\ntype = \"diffuse\"\nalbedo = [1, 0, 0]\n\
+             [[objects]]\ntype = \"mesh\"\nfile = \"q.gltf\"\n{object}\n"
+        )
+    };
+    let p = write(
+        &dir,
+        "s.toml",
+        scene(
+            "translate = [1, 2, 3]\nscale = 2\nrotate = [0, 0, 90]\nmaterials = { paint = \"red\" }",
+        ),
+    );
+    let desc = load_scene_file(&p).unwrap();
+    assert_eq!(desc.objects.len(), 2);
+    assert_eq!(
+        desc.materials[desc.objects[0].material as usize].name,
+        "red"
+    );
+    assert_eq!(
+        desc.materials[desc.objects[1].material as usize].name,
+        "steel"
+    );
+    let ShapeDesc::Mesh(m) = &desc.objects[0].shape else {
+        panic!()
+    };
+    // (1, 0, 1) in the model: scale 2 -> (2, 0, 2), rotate 90 about z -> (0, 2, 2), + (1, 2, 3).
+    close(m.positions[1], Vec3::new(1.0, 4.0, 5.0));
+    assert!(
+        desc.warnings.iter().any(|w| w.contains("EXT_other")),
+        "{:?}",
+        desc.warnings
+    );
+    // One material for the whole model; an override naming no model material is an error.
+    let p = write(&dir, "s2.toml", scene("material = \"red\""));
+    let desc = load_scene_file(&p).unwrap();
+    assert!(
+        desc.objects
+            .iter()
+            .all(|o| desc.materials[o.material as usize].name == "red")
+    );
+    let p = write(&dir, "s3.toml", scene("materials = { nothing = \"red\" }"));
+    let Err(Error::Input(d)) = load_scene_file(&p) else {
+        panic!()
+    };
+    assert!(
+        d.message.contains("has no material named \"nothing\""),
+        "{d}"
+    );
+    assert_eq!(d.line, 13, "{d}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn scene_memory_is_reported_per_triangle() {
+    let dir = temp_dir("memory");
+    let mut g = Gltf::default();
+    let (pos, _, idx) = quad(&mut g);
+    let rest = format!(
+        r#""meshes": [{{"primitives": [{{"attributes": {{"POSITION": {pos}}}, "indices": {idx}}}]}}],
+         "nodes": [{{"mesh": 0}}]"#
+    );
+    let p = write(&dir, "q.gltf", g.json(Some(&g.data_uri()), &rest));
+    let (desc, _) = load_model_scene(&p).unwrap();
+    let scene = Scene::build(&desc);
+    assert_eq!(scene.stats().triangles, 2);
+    let bytes = scene.memory_bytes();
+    assert!(bytes > 2 * 36 && bytes < 100_000, "{bytes}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

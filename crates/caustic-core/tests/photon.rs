@@ -1,0 +1,882 @@
+//! The photon mapper: its kd-tree against brute force, the power of the emitted photons,
+//! agreement with a converged path tracer on cornell-diffuse (image mean and every 4x4
+//! block, corners and edges included), consistency (the error falls as photons are added)
+//! and determinism.
+
+mod common;
+
+use caustic_core::Color;
+use caustic_core::desc::{IntegratorKind, SceneDesc};
+use caustic_core::film::Film;
+use caustic_core::integrator::Integrator;
+use caustic_core::integrator::photon::emit::{allocate, emission};
+use caustic_core::integrator::photon::kdtree::{KdPoint, KdTree, KnnHeap};
+use caustic_core::integrator::photon::store::PhotonKind;
+use caustic_core::integrator::photon::{PhotonMaps, draw_photons};
+use caustic_core::render::{RenderRequest, render};
+use caustic_core::world::Scene;
+use glam::Vec3A;
+use proptest::prelude::*;
+use std::f32::consts::PI;
+use std::sync::OnceLock;
+
+// ---------------------------------------------------------------------------------------
+// kd-tree
+
+#[derive(Debug, Clone, Copy)]
+struct Pt {
+    p: [f32; 3],
+    id: u32,
+    axis: u8,
+}
+
+impl KdPoint for Pt {
+    fn position(&self) -> [f32; 3] {
+        self.p
+    }
+    fn axis(&self) -> usize {
+        self.axis as usize
+    }
+    fn set_axis(&mut self, axis: usize) {
+        self.axis = axis as u8;
+    }
+}
+
+fn d2(a: [f32; 3], b: [f32; 3]) -> f32 {
+    (0..3).map(|i| (a[i] - b[i]) * (a[i] - b[i])).sum()
+}
+
+/// The k smallest squared distances within the limit, by brute force, ascending.
+fn brute(points: &[[f32; 3]], q: [f32; 3], k: usize, max_d2: f32) -> Vec<f32> {
+    let mut d: Vec<f32> = points
+        .iter()
+        .map(|p| d2(*p, q))
+        .filter(|&d| d < max_d2)
+        .collect();
+    d.sort_by(f32::total_cmp);
+    d.truncate(k);
+    d
+}
+
+fn point() -> impl Strategy<Value = [f32; 3]> {
+    // A coarse grid as well as continuous values, so that ties and duplicates occur.
+    prop_oneof![
+        prop::array::uniform3(-10.0f32..10.0),
+        prop::array::uniform3((-4i32..4).prop_map(|i| i as f32 * 0.5)),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    #[test]
+    fn knn_equals_brute_force(
+        points in prop::collection::vec(point(), 0..400),
+        queries in prop::collection::vec(point(), 1..8),
+        k in 1usize..40,
+        radius in prop_oneof![Just(f32::INFINITY), 0.1f32..8.0],
+    ) {
+        let items: Vec<Pt> = points
+            .iter()
+            .enumerate()
+            .map(|(i, &p)| Pt { p, id: i as u32, axis: 0 })
+            .collect();
+        let tree = KdTree::build(items);
+        prop_assert_eq!(tree.len(), points.len());
+        let max_d2 = radius * radius;
+        let mut heap = KnnHeap::new(k);
+        for q in queries {
+            tree.knn(q, max_d2, &mut heap, |_, d2| Some(d2));
+            let mut got: Vec<f32> = heap.entries().iter().map(|e| e.0).collect();
+            got.sort_by(f32::total_cmp);
+            prop_assert_eq!(&got, &brute(&points, q, k, max_d2));
+            // The entries name the points they measure.
+            for &(d, i) in heap.entries() {
+                let item = &tree.items()[i as usize];
+                prop_assert_eq!(d, d2(item.p, q));
+                prop_assert_eq!(item.p, points[item.id as usize]);
+            }
+            // The nearest-point query agrees with k = 1.
+            let nearest = tree.nearest(q, max_d2, |_, d2| Some(d2)).map(|(_, d)| d);
+            prop_assert_eq!(nearest, brute(&points, q, 1, max_d2).first().copied());
+        }
+    }
+
+    #[test]
+    fn knn_with_a_filter_equals_brute_force(
+        points in prop::collection::vec(point(), 0..300),
+        q in point(),
+        k in 1usize..20,
+    ) {
+        // Only points with an even id count, ranked by a stretched distance (as the disc
+        // search ranks photons off the tangent plane).
+        let items: Vec<Pt> = points
+            .iter()
+            .enumerate()
+            .map(|(i, &p)| Pt { p, id: i as u32, axis: 0 })
+            .collect();
+        let tree = KdTree::build(items);
+        let key = |p: [f32; 3]| d2(p, q) + 3.0 * (p[1] - q[1]) * (p[1] - q[1]);
+        let mut heap = KnnHeap::new(k);
+        tree.knn(q, 25.0, &mut heap, |pt, _| (pt.id % 2 == 0).then(|| key(pt.p)));
+        let mut got: Vec<f32> = heap.entries().iter().map(|e| e.0).collect();
+        got.sort_by(f32::total_cmp);
+        let mut want: Vec<f32> = points
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| i % 2 == 0)
+            .map(|(_, p)| key(*p))
+            .filter(|&d| d < 25.0)
+            .collect();
+        want.sort_by(f32::total_cmp);
+        want.truncate(k);
+        prop_assert_eq!(got, want);
+    }
+
+    #[test]
+    fn allocation_is_proportional_and_complete(
+        weights in prop::collection::vec(prop_oneof![Just(0.0f64), 0.001f64..100.0], 1..20),
+        n in 0u64..100_000,
+    ) {
+        let counts = allocate(&weights, n);
+        let positive = weights.iter().filter(|w| **w > 0.0).count() as u64;
+        let total: u64 = counts.iter().sum();
+        if n == 0 || positive == 0 {
+            prop_assert_eq!(total, 0);
+        } else {
+            prop_assert!(total >= n && total <= n.max(positive) + positive);
+            let sum: f64 = weights.iter().sum();
+            for (c, w) in counts.iter().zip(&weights) {
+                prop_assert_eq!(*c == 0, *w == 0.0);
+                prop_assert!((*c as f64 - w / sum * n as f64).abs() <= 1.0 + 1e-9);
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Emission
+
+/// cornell-diffuse with a front wall: every photon that leaves the light lands somewhere.
+fn closed_cornell(width: u32, height: u32) -> SceneDesc {
+    let mut desc = common::cornell(false, width, height);
+    desc.objects.push(common::object(
+        "front",
+        common::quad(
+            [[-1., 0., 1.], [1., 0., 1.], [1., 2., 1.], [-1., 2., 1.]],
+            [0., 0., -1.],
+        ),
+        0,
+    ));
+    desc
+}
+
+#[test]
+fn emitted_photons_carry_the_lights_power() {
+    let scene = Scene::build(&common::cornell(false, 8, 8));
+    // The quad light: two one-sided triangles, Le = (17, 12, 4), area 0.5 x 0.5.
+    let expected = Color::new(17.0, 12.0, 4.0) * (PI * 0.25);
+    let total: Color = scene.lights.iter().map(|l| l.power()).sum();
+    assert!((total - expected).abs().max_element() < 1e-4 * expected.max_element());
+    for n in [1u64, 7, 1000, 65_537] {
+        let photons = emission(&scene, 3, n);
+        assert!(photons.len() as u64 >= n && photons.len() as u64 <= n + 2);
+        let sum = photons.iter().fold([0.0f64; 3], |s, (_, _, p)| {
+            [s[0] + p.x as f64, s[1] + p.y as f64, s[2] + p.z as f64]
+        });
+        for c in 0..3 {
+            let rel = (sum[c] - expected[c] as f64).abs() / expected[c] as f64;
+            assert!(
+                rel < 1e-5,
+                "n = {n}: channel {c}: {} vs {}",
+                sum[c],
+                expected[c]
+            );
+        }
+    }
+    // Cosine-distributed about the light's normal (-y): E[cos] = 2/3, E[cos^2] = 1/2;
+    // uniform over the light: mean point at its centre, mean x^2 = 0.25^2 / 3.
+    let photons = emission(&scene, 3, 100_000);
+    let n = photons.len() as f64;
+    let (mut c1, mut c2, mut px, mut pz, mut px2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for (_, ray, _) in &photons {
+        let cos = -ray.dir.normalize().y as f64;
+        assert!(cos > 0.0);
+        c1 += cos;
+        c2 += cos * cos;
+        px += ray.origin.x as f64;
+        pz += ray.origin.z as f64;
+        px2 += (ray.origin.x as f64).powi(2);
+        assert!(ray.origin.x.abs() <= 0.2501 && ray.origin.z.abs() <= 0.2501);
+    }
+    // Stratified: far tighter than the 1/sqrt(n) of independent samples.
+    assert!((c1 / n - 2.0 / 3.0).abs() < 1e-3, "E[cos] = {}", c1 / n);
+    assert!((c2 / n - 0.5).abs() < 1e-3, "E[cos^2] = {}", c2 / n);
+    assert!((px / n).abs() < 1e-3 && (pz / n).abs() < 1e-3);
+    assert!((px2 / n - 0.0625 / 3.0).abs() < 1e-4);
+}
+
+#[test]
+fn in_a_closed_box_the_direct_photons_carry_all_the_power() {
+    let mut desc = closed_cornell(8, 8);
+    desc.render.photon.global_photons = 20_000;
+    desc.render.photon.caustic_photons = 0;
+    let scene = Scene::build(&desc);
+    let maps = PhotonMaps::build(&scene, &desc.render.photon, 1);
+    let direct: Vec<_> = maps
+        .visibility
+        .items()
+        .iter()
+        .filter(|p| p.kind() == PhotonKind::Direct)
+        .collect();
+    assert_eq!(direct.len() as u64, maps.stats.global_emitted);
+    let sum: Color = direct.iter().map(|p| p.power()).sum();
+    let expected: Color = scene.lights.iter().map(|l| l.power()).sum();
+    assert!(
+        (sum - expected).abs().max_element() < 1e-3 * expected.max_element(),
+        "{sum} vs {expected}"
+    );
+    // Russian roulette divides by the largest channel of the albedo: a bounce never raises a
+    // photon's largest channel (grey walls keep the power as it is).
+    let p0 = direct[0].power().max_element();
+    let most = maps
+        .global
+        .items()
+        .iter()
+        .map(|p| p.power().max_element())
+        .fold(0.0, f32::max);
+    assert!(most <= p0 * 1.0001, "{most} vs {p0}");
+    assert!(maps.caustic.is_empty());
+}
+
+#[test]
+fn caustic_photons_are_aimed_at_the_spheres_and_stored_behind_them() {
+    let mut desc = common::cornell(true, 8, 8);
+    desc.render.photon.global_photons = 1000;
+    desc.render.photon.caustic_photons = 50_000;
+    let scene = Scene::build(&desc);
+    let maps = PhotonMaps::build(&scene, &desc.render.photon, 1);
+    let f = maps.stats.caustic_fraction;
+    // Each sphere subtends about 5 % of the light's cosine-weighted hemisphere; the map's
+    // cells are coarser than that but must cover it and not the whole hemisphere.
+    assert!(f > 0.08 && f < 0.4, "covered fraction {f}");
+    // Most aimed photons reach a sphere and then a wall.
+    assert!(
+        maps.caustic.len() > 20_000,
+        "{} caustic photons",
+        maps.caustic.len()
+    );
+    // The glass sphere's caustic: a bright spot on the floor under it.
+    let under_glass = maps
+        .caustic
+        .items()
+        .iter()
+        .filter(|p| p.position[1] < 1e-3 && (p.pos() - Vec3A::new(0.45, 0.0, 0.25)).length() < 0.3)
+        .count();
+    assert!(under_glass > 2_000, "{under_glass} under the glass sphere");
+    // Caustic photons cannot land on specular surfaces (the floor touches the spheres).
+    for p in maps.caustic.items().iter().filter(|p| p.position[1] > 1e-3) {
+        let on_sphere = [Vec3A::new(-0.45, 0.4, -0.3), Vec3A::new(0.45, 0.4, 0.25)]
+            .iter()
+            .any(|c| ((p.pos() - *c).length() - 0.4).abs() < 1e-3);
+        assert!(!on_sphere);
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Agreement with the path tracer on cornell-diffuse
+
+const W: u32 = 32;
+const H: u32 = 32;
+const BLOCK: u32 = 4;
+const SEEDS: u64 = 4;
+
+fn render_desc(desc: &SceneDesc, spp: u32, seed: u64, threads: usize) -> Film {
+    let mut desc = desc.clone();
+    desc.render.seed = seed;
+    let scene = Scene::build(&desc);
+    let integrator = Integrator::new(&scene, desc.render.integrator).unwrap();
+    let mut film = Film::new(desc.camera.width, desc.camera.height);
+    let request = RenderRequest {
+        spp,
+        samples: 0..spp,
+        seed,
+        threads: Some(threads),
+    };
+    render(&scene, &integrator, &request, &mut film, &|_| {}).unwrap();
+    film
+}
+
+/// Mean and standard error of each 4x4 block's mean (and of the whole image, last) over
+/// `SEEDS` independent renders, per channel.
+struct Stats {
+    mean: Vec<[f64; 3]>,
+    se: Vec<[f64; 3]>,
+    /// The largest red value of a pixel in the block, over the renders.
+    max: Vec<f64>,
+}
+
+fn block_stats(films: &[Film]) -> Stats {
+    let nb = (W / BLOCK * H / BLOCK) as usize;
+    let per_film: Vec<Vec<[f64; 3]>> = films
+        .iter()
+        .map(|f| {
+            let mut b = vec![[0.0f64; 3]; nb + 1];
+            for y in 0..H {
+                for x in 0..W {
+                    let i = ((y / BLOCK) * (W / BLOCK) + x / BLOCK) as usize;
+                    let p = f.pixel_f64(x, y);
+                    for c in 0..3 {
+                        b[i][c] += p[c] / (BLOCK * BLOCK) as f64;
+                        b[nb][c] += p[c] / (W * H) as f64;
+                    }
+                }
+            }
+            b
+        })
+        .collect();
+    let mut max = vec![0.0f64; nb + 1];
+    for f in films {
+        for y in 0..H {
+            for x in 0..W {
+                let i = ((y / BLOCK) * (W / BLOCK) + x / BLOCK) as usize;
+                max[i] = max[i].max(f.pixel_f64(x, y)[0]);
+            }
+        }
+    }
+    let n = films.len() as f64;
+    let mut mean = vec![[0.0; 3]; nb + 1];
+    let mut se = vec![[0.0; 3]; nb + 1];
+    for i in 0..=nb {
+        for c in 0..3 {
+            let m = per_film.iter().map(|b| b[i][c]).sum::<f64>() / n;
+            let var = per_film.iter().map(|b| (b[i][c] - m).powi(2)).sum::<f64>() / (n - 1.0);
+            mean[i][c] = m;
+            se[i][c] = (var / n).sqrt();
+        }
+    }
+    Stats { mean, se, max }
+}
+
+/// Path-traced cornell-diffuse, `SEEDS` renders of 256 spp at 32 x 32.
+fn reference() -> &'static Stats {
+    static REF: OnceLock<Stats> = OnceLock::new();
+    REF.get_or_init(|| {
+        let mut desc = common::cornell(false, W, H);
+        desc.render.integrator = IntegratorKind::Path;
+        let films: Vec<Film> = (0..SEEDS)
+            .map(|s| render_desc(&desc, 256, 100 + s, 2))
+            .collect();
+        block_stats(&films)
+    })
+}
+
+fn photon_desc() -> SceneDesc {
+    let mut desc = common::cornell(false, W, H);
+    desc.render.integrator = IntegratorKind::Photon;
+    desc.render.photon.global_photons = 100_000;
+    desc
+}
+
+#[test]
+fn final_gathering_agrees_with_the_path_tracer_on_cornell_diffuse() {
+    let reference = reference();
+    let desc = photon_desc();
+    // Each seed traces its own photon maps: the spread covers the maps' noise too.
+    let films: Vec<Film> = (0..SEEDS)
+        .map(|s| render_desc(&desc, 4, 200 + s, 2))
+        .collect();
+    let pm = block_stats(&films);
+    let nb = pm.mean.len() - 1;
+
+    // The image mean, per channel, within 2 %.
+    for c in 0..3 {
+        let (a, b) = (pm.mean[nb][c], reference.mean[nb][c]);
+        assert!(
+            (a - b).abs() < 0.02 * b,
+            "channel {c}: photon {a:.5} vs path {b:.5} ({:+.2} %)",
+            100.0 * (a / b - 1.0)
+        );
+    }
+
+    // Every 4x4 block (the corners and edges of the box among them) within the noise of
+    // both estimates (4 sigma) plus a bias budget of 4 % of the block's value for what
+    // density estimation is allowed to blur (the photon map's kernel is a disc of about
+    // 0.1 of the box, seen only through final gathering).
+    let mut worst = (0.0f64, 0usize, 0usize);
+    for i in 0..nb {
+        for c in 0..3 {
+            let (a, b) = (pm.mean[i][c], reference.mean[i][c]);
+            let sigma = (pm.se[i][c].powi(2) + reference.se[i][c].powi(2)).sqrt();
+            let allowed = 4.0 * sigma + 0.04 * b + 1e-4;
+            let excess = (a - b).abs() / allowed;
+            if excess > worst.0 {
+                worst = (excess, i, c);
+            }
+        }
+    }
+    let (excess, i, c) = worst;
+    eprintln!(
+        "worst block {i} (x {}, y {}) channel {c}: photon {:.4} path {:.4}, {:.2} of the tolerance",
+        i % (W / BLOCK) as usize,
+        i / (W / BLOCK) as usize,
+        pm.mean[i][c],
+        reference.mean[i][c],
+        excess
+    );
+    assert!(
+        excess <= 1.0,
+        "block {i} channel {c} is off by {excess:.2} x its tolerance"
+    );
+}
+
+/// Root-mean-square error of the blocks against the reference, relative to its mean; blocks
+/// that see the light and their neighbours are left out (their error is the pixel-coverage
+/// noise of the light's edge at few samples per pixel, the same for every photon count).
+fn block_rmse(films: &[Film]) -> f64 {
+    let s = block_stats(films);
+    let reference = reference();
+    let nb = s.mean.len() - 1;
+    let mut sum = 0.0;
+    let mut count = 0;
+    let bw = (W / BLOCK) as i64;
+    let near_light = |i: usize| {
+        let (x, y) = (i as i64 % bw, i as i64 / bw);
+        (-1..=1).any(|dy| {
+            (-1..=1).any(|dx| {
+                let (u, v) = (x + dx, y + dy);
+                (0..bw).contains(&u)
+                    && (0..bw).contains(&v)
+                    && reference.max[(v * bw + u) as usize] > 1.5
+            })
+        })
+    };
+    for i in (0..nb).filter(|&i| !near_light(i)) {
+        for c in 0..3 {
+            sum += (s.mean[i][c] - reference.mean[i][c]).powi(2);
+            count += 1;
+        }
+    }
+    let m = (0..3).map(|c| reference.mean[nb][c]).sum::<f64>() / 3.0;
+    (sum / count as f64).sqrt() / m
+}
+
+#[test]
+fn with_k_fixed_the_error_falls_as_photons_are_added() {
+    // The global map seen directly (no final gathering), k = 16: bias and noise both shrink
+    // with the photon count (a consistent estimator).
+    let mut errors = Vec::new();
+    for photons in [5_000u32, 20_000, 80_000] {
+        let mut desc = photon_desc();
+        desc.render.photon.global_photons = photons;
+        desc.render.photon.global_k = 16;
+        desc.render.photon.gather_rays = 0;
+        let films: Vec<Film> = (0..2).map(|s| render_desc(&desc, 4, 300 + s, 2)).collect();
+        errors.push((photons, block_rmse(&films)));
+    }
+    eprintln!("photons -> relative block RMSE: {errors:?}");
+    for w in errors.windows(2) {
+        assert!(w[1].1 < 0.85 * w[0].1, "the error did not fall: {errors:?}");
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Determinism and the photon picture
+
+#[test]
+fn same_seed_same_image_on_one_and_two_threads() {
+    let mut desc = common::cornell(true, 24, 16);
+    desc.render.integrator = IntegratorKind::Photon;
+    desc.render.photon.global_photons = 20_000;
+    desc.render.photon.caustic_photons = 20_000;
+    desc.render.photon.gather_rays = 4;
+    desc.render.seed = 5;
+    let scene = Scene::build(&desc);
+    let build = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| Integrator::new(&scene, IntegratorKind::Photon).unwrap())
+    };
+    let (one, two) = (build(1), build(2));
+    let (Integrator::Photon(a), Integrator::Photon(b)) = (&one, &two) else {
+        panic!("not a photon mapper");
+    };
+    for (x, y) in [
+        (a.maps().global.items(), b.maps().global.items()),
+        (a.maps().caustic.items(), b.maps().caustic.items()),
+        (a.maps().visibility.items(), b.maps().visibility.items()),
+    ] {
+        assert_eq!(x, y);
+    }
+    let image = |integrator: &Integrator, threads: usize| {
+        let mut film = Film::new(24, 16);
+        let request = RenderRequest {
+            spp: 2,
+            samples: 0..2,
+            seed: 5,
+            threads: Some(threads),
+        };
+        render(&scene, integrator, &request, &mut film, &|_| {}).unwrap();
+        film.to_rgb_f32()
+    };
+    let reference = image(&one, 1);
+    assert!(reference.iter().any(|v| *v > 0.0));
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&reference), bits(&image(&two, 2)));
+    assert_eq!(bits(&reference), bits(&image(&one, 2)));
+}
+
+#[test]
+fn the_photon_picture_shows_each_kind_in_its_colour() {
+    let mut desc = common::cornell(true, 64, 64);
+    desc.render.photon.global_photons = 20_000;
+    desc.render.photon.caustic_photons = 20_000;
+    let scene = Scene::build(&desc);
+    // Shadow photons are traced only when asked for (`caustic photons --shadow-photons`).
+    let maps = PhotonMaps::build(&scene, &desc.render.photon, 1);
+    let shadow = |maps: &PhotonMaps| {
+        maps.visibility
+            .items()
+            .iter()
+            .filter(|p| p.kind() == PhotonKind::Shadow)
+            .count()
+    };
+    assert_eq!(shadow(&maps), 0);
+    desc.render.photon.shadow_photons = true;
+    let maps = PhotonMaps::build(&scene, &desc.render.photon, 1);
+    assert!(shadow(&maps) > 0);
+    let (image, drawn) = draw_photons(&scene, &maps, 64, 64, usize::MAX);
+    assert_eq!(image.len(), 64 * 64 * 3);
+    assert_eq!(drawn, [1.0; 3]);
+    let count = |rgb: [f32; 3]| image.chunks(3).filter(|p| *p == rgb).count();
+    let (white, red, cyan) = (
+        count([1.0; 3]),
+        count([1.0, 0.1, 0.1]),
+        count([0.1, 0.8, 1.0]),
+    );
+    assert!(white > 500 && red > 20 && cyan > 20, "{white} {red} {cyan}");
+    // Shadow photons lie under the spheres: the lower half of the image.
+    let red_low = image
+        .chunks(3)
+        .enumerate()
+        .filter(|(i, p)| *p == [1.0, 0.1, 0.1] && i / 64 >= 32)
+        .count();
+    assert!(red_low * 2 > red, "{red_low} of {red} red pixels low");
+
+    // Thinned to at most 300 photons a map, every kind still shows, each in fewer pixels.
+    let (thin, drawn) = draw_photons(&scene, &maps, 64, 64, 300);
+    let sizes = [maps.global.len(), maps.caustic.len(), maps.visibility.len()];
+    for (share, len) in drawn.iter().zip(sizes) {
+        assert_eq!(*share, 1.0 / len.div_ceil(300) as f64, "{len} photons");
+    }
+    let count = |rgb: [f32; 3]| thin.chunks(3).filter(|p| *p == rgb).count();
+    let thin_counts = [
+        count([1.0; 3]),
+        count([1.0, 0.1, 0.1]),
+        count([0.1, 0.8, 1.0]),
+    ];
+    for (t, all) in thin_counts.iter().zip([white, red, cyan]) {
+        assert!(
+            *t > 0 && *t < all && *t <= 2 * 300,
+            "{thin_counts:?} of {white} {red} {cyan}"
+        );
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Light from the background
+
+/// Share of the cavity's sphere that its opening takes (a cap of height 1/2 of radius 1).
+const OPENING: f64 = 0.25;
+const CAVITY_ALBEDO: f64 = 0.5;
+
+/// A diffuse spherical cavity of radius 1 and albedo 1/2, open at the top where a cap of
+/// [`OPENING`] of the sphere is missing, in a uniform environment of radiance 1, seen from
+/// its centre looking down. Every point inside sees the opening with the same projected
+/// solid angle, pi [`OPENING`] (the form factor between two places on a sphere is the
+/// second's share of its area), and the rest of the sphere likewise, so the radiance inside
+/// is uniform: `L = rho (f + (1 - f) L)`, `L = rho f / (1 - rho (1 - f))` (0.2; 0.125 of it
+/// straight from the opening). A UV sphere of 40 rings and 96 segments: its facets and the
+/// polygon of the opening change this by about 1e-3.
+fn open_cavity(size: u32) -> SceneDesc {
+    let (rings, segments) = (40u32, 96u32);
+    let theta0 = (1.0f32 - 2.0 * OPENING as f32).acos();
+    let mut positions = Vec::new();
+    for i in 0..rings {
+        let theta = theta0 + (PI - theta0) * i as f32 / rings as f32;
+        for j in 0..segments {
+            let phi = 2.0 * PI * j as f32 / segments as f32;
+            positions.push(glam::Vec3::new(
+                theta.sin() * phi.cos(),
+                theta.cos(),
+                theta.sin() * phi.sin(),
+            ));
+        }
+    }
+    positions.push(glam::Vec3::NEG_Y);
+    let pole = rings * segments;
+    let mut indices = Vec::new();
+    for i in 0..rings {
+        for j in 0..segments {
+            let a = i * segments + j;
+            let b = i * segments + (j + 1) % segments;
+            if i + 1 == rings {
+                indices.push([a, b, pole]);
+            } else {
+                indices.push([a, b, b + segments]);
+                indices.push([a, b + segments, a + segments]);
+            }
+        }
+    }
+    let mut desc = SceneDesc {
+        camera: caustic_core::desc::CameraDesc {
+            eye: glam::Vec3::ZERO,
+            look_at: glam::Vec3::NEG_Y,
+            up: glam::Vec3::Z,
+            fov_x_degrees: 100.0,
+            width: size,
+            height: size,
+            ..Default::default()
+        },
+        materials: vec![common::diffuse("rough", [CAVITY_ALBEDO as f32; 3])],
+        objects: vec![common::object(
+            "cavity",
+            caustic_core::desc::ShapeDesc::Mesh(caustic_core::desc::MeshDesc {
+                positions,
+                indices,
+                ..Default::default()
+            }),
+            0,
+        )],
+        background: Color::ONE,
+        ..Default::default()
+    };
+    desc.render.photon.global_photons = 100_000;
+    desc
+}
+
+/// Mean of the channels over the pixels `x0..x1`, `y0..y1` of `seeds` renders (each with its
+/// own photon maps), and its standard error over the renders.
+fn region_mean(desc: &SceneDesc, spp: u32, seeds: u64, region: [u32; 4]) -> (f64, f64) {
+    let [x0, y0, x1, y1] = region;
+    let means: Vec<f64> = (0..seeds)
+        .map(|s| {
+            let f = render_desc(desc, spp, 500 + s, 2);
+            let sum: f64 = (y0..y1)
+                .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+                .map(|(x, y)| f.pixel_f64(x, y).iter().sum::<f64>() / 3.0)
+                .sum();
+            sum / ((x1 - x0) * (y1 - y0)) as f64
+        })
+        .collect();
+    let n = means.len() as f64;
+    let mean = means.iter().sum::<f64>() / n;
+    let var = means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    (mean, (var / n).sqrt())
+}
+
+/// The image mean (channels averaged) of `seeds` renders, each with its own photon maps:
+/// the mean over the renders and its standard error.
+fn replica_mean(desc: &SceneDesc, kind: IntegratorKind, spp: u32, seeds: u64) -> (f64, f64) {
+    let mut desc = desc.clone();
+    desc.render.integrator = kind;
+    let whole = [0, 0, desc.camera.width, desc.camera.height];
+    region_mean(&desc, spp, seeds, whole)
+}
+
+#[test]
+fn the_background_lights_an_open_cavity_through_the_photon_maps() {
+    let desc = open_cavity(16);
+    let (rho, f) = (CAVITY_ALBEDO, OPENING);
+    let expected = rho * f / (1.0 - rho * (1.0 - f));
+    // The environment emits its power, pi R^2 4 pi L for the ball of radius R it shines
+    // into, along lines through that ball; its photons go into the global map, first hits
+    // included.
+    let scene = Scene::build(&desc);
+    let env = caustic_core::integrator::photon::emit::Environment::of(&scene).unwrap();
+    let photons = emission(&scene, 3, 10_000);
+    assert!(photons.iter().all(|(l, ray, _)| {
+        let d = ray.dir.normalize();
+        let v = env.center - ray.origin;
+        *l == 0 && (v - d * v.dot(d)).length() <= env.radius * 1.0001
+    }));
+    let total: f64 = photons.iter().map(|(_, _, p)| p.x as f64).sum();
+    let power = 4.0 * (PI * env.radius) as f64 * (PI * env.radius) as f64;
+    assert!((total / power - 1.0).abs() < 1e-4, "{total} vs {power}");
+    let maps = PhotonMaps::build(&scene, &desc.render.photon, 1);
+    assert!(
+        maps.global.len() > 20_000 && maps.visibility.is_empty(),
+        "{} global, {} visibility photons",
+        maps.global.len(),
+        maps.visibility.len()
+    );
+
+    // The path tracer confirms the closed form for this mesh: within 4 standard errors and
+    // 0.5 % for the facets.
+    let (pt, pt_se) = replica_mean(&desc, IntegratorKind::Path, 64, 4);
+    eprintln!("path tracing: {pt:.5} +- {pt_se:.1e}");
+    assert!(
+        (pt - expected).abs() <= 4.0 * pt_se + 0.005 * expected,
+        "path tracing {pt:.5} +- {pt_se:.1e}, expected {expected:.5}"
+    );
+
+    // Photon mapping, with final gathering and with the global map seen directly: within 4
+    // standard errors (over seeds, so the maps' noise counts) and a density-estimation
+    // budget of 2 % (as for cornell-diffuse's image mean: discs on a curved surface, the opening's rim). Without the background's
+    // photons, gathering finds only the light straight from the opening (0.125).
+    for gather_rays in [desc.render.photon.gather_rays, 0] {
+        let mut d = desc.clone();
+        d.render.photon.gather_rays = gather_rays;
+        let (pm, pm_se) = replica_mean(&d, IntegratorKind::Photon, 4, 6);
+        eprintln!("{gather_rays} gather rays: {pm:.5} +- {pm_se:.1e}, expected {expected:.5}");
+        assert!(
+            (pm - expected).abs() <= 4.0 * pm_se + 0.02 * expected,
+            "photon mapping, {gather_rays} gather rays: {pm:.5} +- {pm_se:.1e}, expected \
+             {expected:.5}"
+        );
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// The caustic, counted once
+
+/// With `gather_rays = 0` the global map is seen directly; it also holds the photons that
+/// came through the glass sphere, which the caustic map adds already. The caustic under the
+/// glass sphere must come out as bright as with final gathering (where the global map is
+/// seen only one bounce away): it came out 70 % brighter when both maps counted it.
+#[test]
+fn without_final_gathering_the_caustic_is_counted_once() {
+    let mut desc = caustic_core::formats::builtin::cornell_spheres();
+    desc.camera.width = 128;
+    desc.camera.height = 128;
+    desc.render.integrator = IntegratorKind::Photon;
+    desc.render.photon.global_photons = 50_000;
+    desc.render.photon.caustic_photons = 200_000;
+    // The caustic's bright core (x 180..200, y 236..246 at 256x256).
+    let core = [90, 118, 100, 123];
+    let (gathered, gathered_se) = region_mean(&desc, 4, 4, core);
+    desc.render.photon.gather_rays = 0;
+    let (direct, direct_se) = region_mean(&desc, 4, 4, core);
+    eprintln!(
+        "caustic core: final gathering {gathered:.4} +- {gathered_se:.1e}, global map seen directly {direct:.4} +- {direct_se:.1e}"
+    );
+    // 4 standard errors and 5 % for the global map's blur, seen directly.
+    let allowed = 4.0 * gathered_se.hypot(direct_se) + 0.05 * gathered;
+    assert!(
+        (direct - gathered).abs() <= allowed,
+        "caustic core {direct:.4} without final gathering, {gathered:.4} with ({:+.1} %)",
+        100.0 * (direct / gathered - 1.0)
+    );
+}
+
+// ---------------------------------------------------------------------------------------
+// The [photon] table of scene files
+
+const CAMERA: &str = "
+[camera]
+eye = [0, 1, 3]
+look_at = [0, 1, 0]
+fov = 40
+width = 16
+height = 16
+";
+
+fn parse(photon: &str) -> caustic_core::Result<SceneDesc> {
+    let text = format!("{CAMERA}\n[photon]\n{photon}\n");
+    caustic_core::formats::parse_scene_str(&text, std::path::Path::new("test.toml"))
+}
+
+fn error_of(photon: &str) -> (usize, String) {
+    match parse(photon) {
+        Err(caustic_core::Error::Input(d)) => (d.line, d.message),
+        other => panic!("expected an input error for {photon:?}, got {other:?}"),
+    }
+}
+
+#[test]
+fn the_photon_table_is_read_and_checked() {
+    use caustic_core::desc::{PhotonFilter, PhotonSettings};
+    let defaults = parse("").unwrap().render.photon;
+    assert_eq!(defaults, PhotonSettings::default());
+    let s = parse(
+        "global_photons = 1000\ncaustic_photons = 0\nglobal_k = 10\ncaustic_k = 20\n\
+         global_radius = 0.5\ncaustic_radius = 0.1\ngather_rays = 0\nfilter = \"gaussian\"\n\
+         shadow_rays = 4\nshadow_photons = true\nmax_depth = 3",
+    )
+    .unwrap()
+    .render
+    .photon;
+    assert_eq!(
+        s,
+        PhotonSettings {
+            global_photons: 1000,
+            caustic_photons: 0,
+            global_k: 10,
+            caustic_k: 20,
+            global_radius: Some(0.5),
+            caustic_radius: Some(0.1),
+            gather_rays: 0,
+            filter: PhotonFilter::Gaussian,
+            shadow_rays: 4,
+            shadow_photons: true,
+            max_depth: 3,
+        }
+    );
+    // The [photon] table is on line 9 of the text, its key on line 10.
+    for (bad, needle) in [
+        ("photons = 5", "unknown field `photons`"),
+        (
+            "global_k = 0",
+            "photon.global_k must be a whole number from 1 to 4096, found 0",
+        ),
+        (
+            "caustic_radius = -1",
+            "photon.caustic_radius must be > 0, found -1",
+        ),
+        (
+            "global_radius = 0",
+            "photon.global_radius must be > 0, found 0",
+        ),
+        (
+            "filter = \"tent\"",
+            "photon.filter: unknown filter \"tent\"; expected one of \"box\", \"cone\", \"gaussian\"",
+        ),
+        ("gather_rays = 1.5", "expected a whole number"),
+        ("shadow_photons = 1", "invalid type"),
+        (
+            "global_photons = 100000001",
+            "photon.global_photons must be a whole number from 0 to 100000000",
+        ),
+    ] {
+        let (line, message) = error_of(bad);
+        assert!(message.contains(needle), "{bad}: {message}");
+        assert!(
+            line == 10 || (line == 9 && needle.starts_with("unknown")),
+            "{bad}: line {line}"
+        );
+    }
+}
+
+/// The coverage probes of the estimates cast rays straight along the normal, whose other
+/// components are -0.0 as often as +0.0: the BVH must not miss them.
+#[test]
+fn rays_with_negative_zero_components_hit() {
+    use caustic_core::geometry::Ray;
+    let scene = Scene::build(&common::cornell(false, 8, 8));
+    for d in [
+        [-0.0f32, -0.003, -0.0],
+        [0.0, -0.003, -0.0],
+        [-0.0, -0.003, 0.0],
+        [0.0, -0.003, 0.0],
+    ] {
+        let ray = Ray {
+            origin: Vec3A::new(0.01, 0.003, 0.02),
+            dir: d.into(),
+            t_max: 2.0,
+        };
+        assert_eq!(scene.intersect(&ray).map(|h| h.t), Some(1.0), "{d:?}");
+        assert!(scene.occluded(&ray), "{d:?}");
+    }
+}

@@ -1,0 +1,25 @@
+//! Loading what the user names: a TOML scene, or a model file (.obj, .gltf, .glb) rendered
+//! directly. Warnings and the importer's notes go to stderr.
+
+use caustic_core::Result;
+use caustic_core::desc::SceneDesc;
+use caustic_core::formats::{is_model_file, load_model_scene, load_scene_file};
+use std::path::Path;
+
+/// The scene at `path`; `quiet` silences the notes (never errors).
+pub fn load(path: &Path, quiet: bool) -> Result<SceneDesc> {
+    let (desc, notes) = if is_model_file(path) {
+        load_model_scene(path)?
+    } else {
+        (load_scene_file(path)?, Vec::new())
+    };
+    if !quiet {
+        for note in &notes {
+            eprintln!("{note}");
+        }
+        for warning in &desc.warnings {
+            eprintln!("warning: {warning}");
+        }
+    }
+    Ok(desc)
+}

@@ -1,0 +1,56 @@
+//! Writing what a render asked for: images (by extension) and render states (`.cstate`).
+
+use caustic_core::checkpoint::{RenderState, StateHeader, write_state};
+use caustic_core::film::Film;
+use caustic_core::image_io::{ImageFormat, PngOptions, write_image};
+use caustic_core::{Diagnostic, Result};
+use std::path::{Path, PathBuf};
+
+/// The extension of render-state files.
+pub const STATE_EXTENSION: &str = "cstate";
+
+/// True for a render-state path.
+pub fn is_state(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case(STATE_EXTENSION))
+}
+
+/// Checks every output path's extension before anything is rendered.
+pub fn check_extensions(outputs: &[PathBuf]) -> Result<()> {
+    for out in outputs {
+        if !is_state(out) {
+            ImageFormat::from_path(out).map_err(|_| {
+                Diagnostic::command_line(format!(
+                    "-o {}: unknown output format; use .png, .exr, .hdr, .pfm or .{STATE_EXTENSION}",
+                    out.display()
+                ))
+            })?;
+        }
+    }
+    Ok(())
+}
+
+/// Writes every output: images of the film, and the render state to `.cstate` outputs.
+pub fn write_all(
+    outputs: &[PathBuf],
+    film: &Film,
+    header: &StateHeader,
+    png: &PngOptions,
+) -> Result<()> {
+    let mut rgb = None;
+    for out in outputs {
+        if is_state(out) {
+            write_state(
+                out,
+                &RenderState {
+                    header: header.clone(),
+                    film: film.clone(),
+                },
+            )?;
+        } else {
+            let rgb = rgb.get_or_insert_with(|| film.to_rgb_f32());
+            write_image(out, film.width(), film.height(), rgb, png)?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,410 @@
+//! Never lose a render: time limits, interrupts, checkpoints and resume, split and merge,
+//! all through the real `caustic` binary.
+
+mod common;
+
+use caustic_core::checkpoint::read_state;
+use common::{caustic, spawn, stderr, temp_dir};
+use std::path::Path;
+use std::process::{Child, Command};
+use std::time::{Duration, Instant};
+
+/// The raw accumulators of a render state (sums and counts, bit for bit).
+fn film_bits(path: &Path) -> Vec<u8> {
+    let state = read_state(path).unwrap();
+    let mut raw = Vec::new();
+    state.film.write_raw(&mut raw).unwrap();
+    raw
+}
+
+const SMALL: [&str; 6] = ["--width", "24", "--height", "20", "--integrator", "path"];
+
+fn args<'a>(extra: &[&'a str]) -> Vec<&'a str> {
+    let mut v = vec!["render"];
+    v.extend_from_slice(&SMALL);
+    v.extend_from_slice(extra);
+    v
+}
+
+#[test]
+fn a_time_limited_render_resumed_equals_the_uninterrupted_one() {
+    let dir = temp_dir("prog-resume");
+    let full = caustic(
+        &dir,
+        &args(&["--spp", "37", "-o", "full.cstate", "-o", "full.exr"]),
+    );
+    assert!(full.status.success(), "{}", stderr(&full));
+    // A limit this short stops after the first pass.
+    let part = caustic(
+        &dir,
+        &args(&[
+            "--spp",
+            "37",
+            "--time-limit",
+            "1ms",
+            "-o",
+            "cut.exr",
+            "--checkpoint",
+            "cut.cstate",
+        ]),
+    );
+    assert!(part.status.success(), "{}", stderr(&part));
+    assert!(stderr(&part).contains("resume with"), "{}", stderr(&part));
+    let state = read_state(&dir.join("cut.cstate")).unwrap();
+    assert!(state.header.samples_done < 37);
+    assert!(caustic_core::image_io::read_image(&dir.join("cut.exr")).is_ok());
+    let resumed = caustic(&dir, &["render", "--resume", "cut.cstate"]);
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    assert_eq!(
+        read_state(&dir.join("cut.cstate"))
+            .unwrap()
+            .header
+            .samples_done,
+        37
+    );
+    assert_eq!(
+        film_bits(&dir.join("cut.cstate")),
+        film_bits(&dir.join("full.cstate"))
+    );
+    let a = caustic_core::image_io::read_image(&dir.join("cut.exr")).unwrap();
+    let b = caustic_core::image_io::read_image(&dir.join("full.exr")).unwrap();
+    assert_eq!(a, b, "the resumed image equals the uninterrupted one");
+}
+
+#[test]
+fn resume_refuses_another_render_and_says_what_differs() {
+    let dir = temp_dir("prog-refuse");
+    let o = caustic(
+        &dir,
+        &args(&["--spp", "4", "--seed", "1", "-o", "a.cstate"]),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = caustic(
+        &dir,
+        &args(&["--spp", "8", "--seed", "2", "--resume", "a.cstate"]),
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert!(err.contains("spp: 4") && err.contains("seed: 1"), "{err}");
+    let o = caustic(&dir, &["render", "--resume", "missing.cstate"]);
+    assert_eq!(o.status.code(), Some(2));
+    std::fs::write(
+        dir.join("junk.cstate"),
+        b"caustic-render-state 1\n99999\nxx",
+    )
+    .unwrap();
+    let o = caustic(&dir, &["render", "--resume", "junk.cstate"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("junk.cstate"));
+}
+
+#[test]
+fn parts_merged_equal_the_whole_render() {
+    let dir = temp_dir("prog-parts");
+    let whole = caustic(
+        &dir,
+        &args(&["--spp", "9", "-o", "whole.cstate", "-o", "whole.pfm"]),
+    );
+    assert!(whole.status.success(), "{}", stderr(&whole));
+    // Parts rendered as separate processes, in parallel, like a farm would.
+    let children: Vec<Child> = (1..=3)
+        .map(|i| {
+            let part = format!("{i}/3");
+            let out = format!("part{i}.cstate");
+            spawn(&dir, &args(&["--spp", "9", "--part", &part, "-o", &out]))
+        })
+        .collect();
+    for child in children {
+        let o = child.wait_with_output().unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let merged = caustic(
+        &dir,
+        &[
+            "merge",
+            "part3.cstate",
+            "part1.cstate",
+            "part2.cstate",
+            "-o",
+            "merged.cstate",
+            "-o",
+            "merged.pfm",
+        ],
+    );
+    assert!(merged.status.success(), "{}", stderr(&merged));
+    assert_eq!(
+        film_bits(&dir.join("merged.cstate")),
+        film_bits(&dir.join("whole.cstate"))
+    );
+    assert_eq!(
+        std::fs::read(dir.join("merged.pfm")).unwrap(),
+        std::fs::read(dir.join("whole.pfm")).unwrap()
+    );
+
+    // Duplicates, gaps and foreign parts are refused; a gap is allowed when asked for.
+    let dup = caustic(
+        &dir,
+        &[
+            "merge",
+            "part1.cstate",
+            "part1.cstate",
+            "part2.cstate",
+            "-o",
+            "x.exr",
+        ],
+    );
+    assert_eq!(dup.status.code(), Some(2));
+    assert!(stderr(&dup).contains("given twice"), "{}", stderr(&dup));
+    let gap = caustic(
+        &dir,
+        &["merge", "part1.cstate", "part3.cstate", "-o", "x.exr"],
+    );
+    assert_eq!(gap.status.code(), Some(2));
+    assert!(
+        stderr(&gap).contains("missing parts: 2/3"),
+        "{}",
+        stderr(&gap)
+    );
+    let allowed = caustic(
+        &dir,
+        &[
+            "merge",
+            "part1.cstate",
+            "part3.cstate",
+            "--allow-partial",
+            "-o",
+            "x.exr",
+        ],
+    );
+    assert!(allowed.status.success(), "{}", stderr(&allowed));
+    assert!(stderr(&allowed).contains("missing parts: 2/3"));
+    let other = caustic(
+        &dir,
+        &args(&[
+            "--spp",
+            "9",
+            "--seed",
+            "5",
+            "--part",
+            "2/3",
+            "-o",
+            "other.cstate",
+        ]),
+    );
+    assert!(other.status.success());
+    let foreign = caustic(
+        &dir,
+        &[
+            "merge",
+            "part1.cstate",
+            "other.cstate",
+            "part3.cstate",
+            "-o",
+            "x.exr",
+        ],
+    );
+    assert_eq!(foreign.status.code(), Some(2));
+    assert!(stderr(&foreign).contains("seed"), "{}", stderr(&foreign));
+    assert!(!dir.join("x.exr.tmp").exists());
+}
+
+/// Waits until `path` exists (the render has finished at least one pass).
+fn wait_for(path: &Path, limit: Duration) {
+    let start = Instant::now();
+    while !path.exists() {
+        assert!(start.elapsed() < limit, "{} never appeared", path.display());
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+fn signal(child: &Child, name: &str) {
+    let status = Command::new("kill")
+        .args([format!("-{name}"), child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+}
+
+#[test]
+fn sigint_stops_within_two_seconds_writes_everything_and_resumes_exactly() {
+    let dir = temp_dir("prog-sigint");
+    let long = [
+        "--spp",
+        "6000",
+        "--width",
+        "12",
+        "--height",
+        "10",
+        "--integrator",
+        "path",
+    ];
+    let mut render_args = vec!["render"];
+    render_args.extend_from_slice(&long);
+    render_args.extend_from_slice(&[
+        "-o",
+        "out.png",
+        "-o",
+        "out.exr",
+        "--checkpoint",
+        "run.cstate",
+    ]);
+    let child = spawn(&dir, &render_args);
+    wait_for(&dir.join("run.cstate"), Duration::from_secs(30));
+    let sent = Instant::now();
+    signal(&child, "INT");
+    let o = child.wait_with_output().unwrap();
+    assert!(
+        sent.elapsed() < Duration::from_secs(2),
+        "took {:?}",
+        sent.elapsed()
+    );
+    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    assert!(stderr(&o).contains("interrupted"), "{}", stderr(&o));
+    for f in ["out.png", "out.exr"] {
+        assert!(
+            caustic_core::image_io::read_image(&dir.join(f)).is_ok(),
+            "{f}"
+        );
+    }
+    let state = read_state(&dir.join("run.cstate")).unwrap();
+    assert!(state.header.samples_done > 0 && state.header.samples_done < 6000);
+
+    let resumed = caustic(&dir, &["render", "--resume", "run.cstate", "--quiet"]);
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    let mut whole_args = vec!["render"];
+    whole_args.extend_from_slice(&long);
+    whole_args.extend_from_slice(&["-o", "whole.cstate", "--quiet"]);
+    let whole = caustic(&dir, &whole_args);
+    assert!(whole.status.success());
+    assert_eq!(
+        film_bits(&dir.join("run.cstate")),
+        film_bits(&dir.join("whole.cstate"))
+    );
+}
+
+#[test]
+fn sigterm_exits_143_and_a_second_interrupt_ends_at_once_without_truncated_files() {
+    let dir = temp_dir("prog-sigterm");
+    let long = [
+        "render",
+        "--spp",
+        "100000",
+        "--width",
+        "12",
+        "--height",
+        "10",
+        "--integrator",
+        "path",
+        "-o",
+        "a.exr",
+        "--checkpoint",
+        "a.cstate",
+    ];
+    let child = spawn(&dir, &long);
+    wait_for(&dir.join("a.cstate"), Duration::from_secs(30));
+    signal(&child, "TERM");
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(143), "{}", stderr(&o));
+
+    let child = spawn(
+        &dir,
+        &[
+            "render",
+            "--spp",
+            "100000",
+            "--width",
+            "12",
+            "--height",
+            "10",
+            "--integrator",
+            "path",
+            "-o",
+            "b.exr",
+            "--checkpoint",
+            "b.cstate",
+        ],
+    );
+    wait_for(&dir.join("b.cstate"), Duration::from_secs(30));
+    signal(&child, "INT");
+    signal(&child, "INT");
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130));
+    // Whatever was written is whole: every output that exists reads back.
+    if dir.join("b.exr").exists() {
+        assert!(caustic_core::image_io::read_image(&dir.join("b.exr")).is_ok());
+    }
+    assert!(read_state(&dir.join("b.cstate")).is_ok());
+}
+
+#[test]
+fn requests_that_cannot_fit_are_refused_before_allocating() {
+    let dir = temp_dir("prog-huge");
+    let o = caustic(
+        &dir,
+        &[
+            "render", "--width", "65536", "--height", "65536", "--spp", "1",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("GiB"), "{}", stderr(&o));
+}
+
+#[test]
+fn preview_every_rewrites_the_output_while_the_render_runs() {
+    let dir = temp_dir("prog-preview");
+    let child = spawn(
+        &dir,
+        &[
+            "render",
+            "--spp",
+            "100000",
+            "--width",
+            "12",
+            "--height",
+            "10",
+            "--integrator",
+            "path",
+            "--preview-every",
+            "50ms",
+            "-o",
+            "live.pfm",
+        ],
+    );
+    // The preview appears long before a 100000-spp render could finish.
+    wait_for(&dir.join("live.pfm"), Duration::from_secs(30));
+    let first = caustic_core::image_io::read_image(&dir.join("live.pfm")).unwrap();
+    let start = Instant::now();
+    let mut changed = false;
+    while start.elapsed() < Duration::from_secs(20) && !changed {
+        std::thread::sleep(Duration::from_millis(100));
+        if let Ok(now) = caustic_core::image_io::read_image(&dir.join("live.pfm")) {
+            changed = now != first;
+        }
+    }
+    signal(&child, "TERM");
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(143), "{}", stderr(&o));
+    assert!(changed, "the preview was never rewritten");
+}
+
+#[test]
+fn a_state_from_another_caustic_version_is_refused() {
+    let dir = temp_dir("prog-version");
+    let o = caustic(&dir, &args(&["--spp", "2", "-o", "v.cstate"]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(dir.join("v.cstate")).unwrap();
+    let version = env!("CARGO_PKG_VERSION");
+    let old = format!("caustic_version = \"{version}\"");
+    // Same length, so the header's byte count stays right.
+    let new = format!("caustic_version = \"{}\"", "9".repeat(version.len()));
+    let at = bytes
+        .windows(old.len())
+        .position(|w| w == old.as_bytes())
+        .expect("the header names the version");
+    let mut edited = bytes.clone();
+    edited[at..at + old.len()].copy_from_slice(new.as_bytes());
+    std::fs::write(dir.join("v.cstate"), edited).unwrap();
+    let o = caustic(&dir, &["render", "--resume", "v.cstate"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("caustic version"), "{}", stderr(&o));
+}
