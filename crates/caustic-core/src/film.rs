@@ -47,9 +47,9 @@ impl PixelSum {
         if !is_valid_sample(l) {
             return false;
         }
-        self.sum[0] += f64::from(l.x);
-        self.sum[1] += f64::from(l.y);
-        self.sum[2] += f64::from(l.z);
+        self.sum[0] += f64::from(l.r());
+        self.sum[1] += f64::from(l.g());
+        self.sum[2] += f64::from(l.b());
         true
     }
 
@@ -80,7 +80,7 @@ impl PixelSum {
 /// Whether a radiance sample may be accumulated: every component finite and not negative.
 #[inline]
 pub fn is_valid_sample(l: Color) -> bool {
-    l.is_finite() && l.cmpge(Color::ZERO).all()
+    l.is_finite() && l.is_non_negative()
 }
 
 /// An image being rendered: per pixel the sum of its radiance samples and their count.
@@ -200,7 +200,7 @@ impl Film {
         let mut out = Vec::with_capacity(self.pixels.len() * 3);
         for p in &self.pixels {
             let c = p.mean();
-            out.extend_from_slice(&[c.x, c.y, c.z]);
+            out.extend_from_slice(&c.to_array());
         }
         out
     }

@@ -10,6 +10,7 @@
 pub mod accel;
 pub mod camera;
 pub mod checkpoint;
+pub mod color;
 pub mod desc;
 pub mod error;
 pub mod files;
@@ -25,10 +26,9 @@ pub mod sampling;
 pub mod texture;
 pub mod world;
 
+pub use color::Color;
 pub use error::{Diagnostic, Error, Result};
 
-/// Linear RGB (sRGB/Rec.709 primaries).
-pub type Color = glam::Vec3A;
 /// 3-vector of positions and directions in scene descriptions.
 pub type Vec3 = glam::Vec3;
 /// 2-vector.

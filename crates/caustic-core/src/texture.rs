@@ -229,7 +229,7 @@ impl Texture {
     /// The colour at `uv` (linear RGB).
     #[inline]
     pub fn color(&self, uv: Vec2) -> Color {
-        Color::from(self.sample(uv).truncate())
+        Color::from(self.sample(uv).truncate().to_array())
     }
 
     /// The mean of every texel, decoded (linear RGB and alpha).

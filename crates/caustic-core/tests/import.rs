@@ -726,7 +726,7 @@ fn plane_radiance(light: &str, kind: IntegratorKind) -> f32 {
     let mut sum = 0.0;
     for s in 0..n {
         let mut sampler = Sampler::new(1, 0, s, n);
-        sum += integrator.li(&scene, &ray, &mut sampler, &mut stats).x;
+        sum += integrator.li(&scene, &ray, &mut sampler, &mut stats).r();
     }
     let _ = std::fs::remove_dir_all(&dir);
     sum / n as f32

@@ -182,8 +182,13 @@ fn emitted_photons_carry_the_lights_power() {
         let photons = emission(&scene, 3, n);
         assert!(photons.len() as u64 >= n && photons.len() as u64 <= n + 2);
         let sum = photons.iter().fold([0.0f64; 3], |s, (_, _, p)| {
-            [s[0] + p.x as f64, s[1] + p.y as f64, s[2] + p.z as f64]
+            [
+                s[0] + p.r() as f64,
+                s[1] + p.g() as f64,
+                s[2] + p.b() as f64,
+            ]
         });
+        let expected = expected.to_array();
         for c in 0..3 {
             let rel = (sum[c] - expected[c] as f64).abs() / expected[c] as f64;
             assert!(
@@ -702,7 +707,7 @@ fn the_background_lights_an_open_cavity_through_the_photon_maps() {
         let v = env.center - ray.origin;
         *l == 0 && (v - d * v.dot(d)).length() <= env.radius * 1.0001
     }));
-    let total: f64 = photons.iter().map(|(_, _, p)| p.x as f64).sum();
+    let total: f64 = photons.iter().map(|(_, _, p)| p.r() as f64).sum();
     let power = 4.0 * (PI * env.radius) as f64 * (PI * env.radius) as f64;
     assert!((total / power - 1.0).abs() < 1e-4, "{total} vs {power}");
     let maps = PhotonMaps::build(&scene, &desc.render.photon, 1);

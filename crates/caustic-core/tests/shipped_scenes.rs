@@ -89,6 +89,6 @@ fn the_shipped_gltf_sample_renders_with_its_camera_and_lights() {
     render(&scene, &integrator, &request, &mut film, &|_| {}).unwrap();
     // Red on the left, green on the right, as in the canonical box.
     let (left, right) = (film.pixel(0, 8), film.pixel(15, 8));
-    assert!(left.x > 2.0 * left.y, "{left}");
-    assert!(right.y > 2.0 * right.x, "{right}");
+    assert!(left.r() > 2.0 * left.g(), "{left}");
+    assert!(right.g() > 2.0 * right.r(), "{right}");
 }

@@ -3,6 +3,7 @@
 
 mod common;
 
+use caustic_core::Color;
 use caustic_core::desc::{CameraDesc, MeshDesc, SceneDesc, ShapeDesc};
 use caustic_core::film::Film;
 use caustic_core::integrator::{Integrator, TraceStats};
@@ -131,15 +132,18 @@ fn cornell_spheres_has_the_expected_light_and_colours() {
     // The lamp is visible at the top centre with its own radiance.
     let lamp = film.pixel(32, 6);
     assert!(
-        (lamp - Vec3A::new(17.0, 12.0, 4.0)).length() < 1e-3,
+        Vec3A::from(lamp - Color::new(17.0, 12.0, 4.0)).length() < 1e-3,
         "{lamp}"
     );
     // The left wall is red, the right wall green.
     let left = film.pixel(2, 32);
     let right = film.pixel(61, 32);
-    assert!(left.x > 3.0 * left.y && left.x > 3.0 * left.z, "{left}");
     assert!(
-        right.y > 2.0 * right.x && right.y > 2.0 * right.z,
+        left.r() > 3.0 * left.g() && left.r() > 3.0 * left.b(),
+        "{left}"
+    );
+    assert!(
+        right.g() > 2.0 * right.r() && right.g() > 2.0 * right.b(),
         "{right}"
     );
 }

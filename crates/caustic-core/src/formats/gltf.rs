@@ -494,7 +494,7 @@ impl<'a> Importer<'a> {
             .unwrap_or(1.5);
         let smooth = roughness <= SMOOTH_ROUGHNESS;
         let exponent = phong_exponent(roughness);
-        let rgb = Color::from(base.truncate());
+        let rgb = Color::from(base.truncate().to_array());
         let bsdf = if metallic >= 0.5 {
             Bsdf::Reflective {
                 tint: rgb,

@@ -812,7 +812,7 @@ fn glass(ior: f32, tf: Option<Color>) -> Bsdf {
     let absorption = match tf {
         Some(tf) if tf.max_element() > 0.0 && tf.min_element() < tf.max_element() => {
             let rel = (tf / tf.max_element()).max(Color::splat(1e-3));
-            -Color::new(rel.x.ln(), rel.y.ln(), rel.z.ln())
+            -Color::new(rel.r().ln(), rel.g().ln(), rel.b().ln())
         }
         _ => Color::ZERO,
     };

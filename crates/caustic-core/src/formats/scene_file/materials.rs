@@ -69,14 +69,14 @@ impl<'a> Parser<'a> {
                 let m: PlasticIn = self.de(value, p)?;
                 let kd = self.unit_color(&m.kd, &format!("{p}.kd"))?;
                 let ks = self.unit_color(&m.ks, &format!("{p}.ks"))?;
-                let sum = (kd + ks).to_array();
+                let (kd_rgb, ks_rgb, sum) = (kd.to_array(), ks.to_array(), (kd + ks).to_array());
                 if let Some(i) = sum.iter().position(|s| *s > 1.0 + 1e-6) {
                     let msg = format!(
                         "{p}: kd + ks must be at most 1 per channel (energy conservation); \
                          in channel {} it is {} + {} = {}",
                         ["red", "green", "blue"][i],
-                        kd[i],
-                        ks[i],
+                        kd_rgb[i],
+                        ks_rgb[i],
                         sum[i]
                     );
                     return Err(self.error(&m.ks.span(), msg));

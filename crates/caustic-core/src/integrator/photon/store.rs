@@ -9,6 +9,7 @@
 //! its kind and the kd-tree's split axis.
 
 use super::kdtree::KdPoint;
+use crate::Color;
 use glam::{Vec2, Vec3A};
 
 /// Which map a photon belongs to and what it means.
@@ -49,7 +50,7 @@ const CAUSTIC_PATH: u8 = 1 << 4;
 impl Photon {
     /// A photon at `position` of `power`, arrived from direction `wi` (unit, pointing away
     /// from the surface, towards where the light came from) on a surface of unit normal `n`.
-    pub fn new(position: Vec3A, power: Vec3A, wi: Vec3A, n: Vec3A, kind: PhotonKind) -> Self {
+    pub fn new(position: Vec3A, power: Color, wi: Vec3A, n: Vec3A, kind: PhotonKind) -> Self {
         Photon {
             position: position.into(),
             power: power.into(),
@@ -67,8 +68,8 @@ impl Photon {
 
     /// Its power.
     #[inline]
-    pub fn power(&self) -> Vec3A {
-        Vec3A::from(self.power)
+    pub fn power(&self) -> Color {
+        Color::from(self.power)
     }
 
     /// The direction it came from (unit, away from the surface).
@@ -142,7 +143,7 @@ const _: () = assert!(std::mem::size_of::<IrradiancePoint>() == 32);
 
 impl IrradiancePoint {
     /// A point of unit normal `n`.
-    pub fn new(position: Vec3A, irradiance: Vec3A, radius: f32, n: Vec3A) -> Self {
+    pub fn new(position: Vec3A, irradiance: Color, radius: f32, n: Vec3A) -> Self {
         IrradiancePoint {
             position: position.into(),
             irradiance: irradiance.into(),
@@ -237,7 +238,7 @@ mod tests {
             let phi = i as f32 * 2.399_963;
             let r = (1.0 - z * z).max(0.0).sqrt();
             let v = Vec3A::new(r * phi.cos(), r * phi.sin(), z).normalize();
-            let p = Photon::new(Vec3A::ZERO, Vec3A::ONE, v, v, PhotonKind::Global);
+            let p = Photon::new(Vec3A::ZERO, Color::ONE, v, v, PhotonKind::Global);
             assert!(p.wi().dot(v) > 0.99999, "{v} -> {}", p.wi());
             let n = p.normal();
             assert!(
@@ -254,7 +255,7 @@ mod tests {
             Vec3A::Z,
             Vec3A::NEG_Z,
         ] {
-            let p = Photon::new(Vec3A::ZERO, Vec3A::ONE, v, v, PhotonKind::Shadow);
+            let p = Photon::new(Vec3A::ZERO, Color::ONE, v, v, PhotonKind::Shadow);
             assert!(p.wi().dot(v) > 0.99999 && p.normal().dot(v) > 0.999);
             assert_eq!(p.kind(), PhotonKind::Shadow);
         }
@@ -270,7 +271,7 @@ mod tests {
             PhotonKind::Shadow,
         ] {
             for caustic_path in [false, true] {
-                let mut p = Photon::new(Vec3A::ZERO, Vec3A::ONE, Vec3A::Z, Vec3A::Z, kind);
+                let mut p = Photon::new(Vec3A::ZERO, Color::ONE, Vec3A::Z, Vec3A::Z, kind);
                 if caustic_path {
                     p = p.on_caustic_path();
                 }
