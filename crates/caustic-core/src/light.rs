@@ -347,13 +347,21 @@ pub struct LightSampler {
     pmf: Vec<f32>,
 }
 
+/// How strongly an emitter of total power `power` is chosen among others, by light sampling
+/// and by photon emission alike: the mean of its channels.
+pub fn power_weight(power: Color) -> f64 {
+    power.element_sum() as f64 / 3.0
+}
+
+/// The [`power_weight`] of each light.
+pub fn power_weights(lights: &[Light]) -> Vec<f64> {
+    lights.iter().map(|l| power_weight(l.power())).collect()
+}
+
 impl LightSampler {
-    /// The sampler over `lights` (power = mean of the channels of [`Light::power`]).
+    /// The sampler over `lights`, each in proportion to its [`power_weight`].
     pub fn new(lights: &[Light]) -> Self {
-        let powers: Vec<f64> = lights
-            .iter()
-            .map(|l| l.power().element_sum() as f64 / 3.0)
-            .collect();
+        let powers = power_weights(lights);
         let total: f64 = powers.iter().sum();
         if total <= 0.0 {
             return LightSampler::default();

@@ -52,6 +52,24 @@ pub struct SurfaceHit {
     pub prim: u32,
 }
 
+impl SurfaceHit {
+    /// The transmittance of the segment `ray` travelled to reach this hit, when that
+    /// segment lay inside an absorbing dielectric (the ray hit the back of a transmissive
+    /// surface with non-zero absorption): Beer's law, `exp(-absorption * distance)`.
+    /// `None` where nothing was absorbed, so that callers skip the multiplication.
+    #[inline]
+    pub fn interior_transmittance(&self, bsdf: &Bsdf, ray: &Ray) -> Option<Color> {
+        match bsdf {
+            Bsdf::Transmissive { absorption, .. }
+                if !self.front_face && *absorption != Color::ZERO =>
+            {
+                Some((-*absorption * (self.t * ray.dir.length())).exp())
+            }
+            _ => None,
+        }
+    }
+}
+
 /// Counts that `caustic check` and the render summary report.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SceneStats {

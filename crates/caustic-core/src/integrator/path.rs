@@ -60,12 +60,8 @@ impl PathTracer {
                 break;
             };
             let bsdf = scene.bsdf_at(&hit);
-            if let Bsdf::Transmissive { absorption, .. } = bsdf
-                && !hit.front_face
-                && absorption != Color::ZERO
-            {
-                // The segment just travelled lay inside the medium (Beer's law).
-                beta *= (-absorption * (hit.t * ray.dir.length())).exp();
+            if let Some(transmittance) = hit.interior_transmittance(&bsdf, &ray) {
+                beta *= transmittance;
             }
 
             // ---- emission found by the BSDF sample (weighted against light sampling)

@@ -52,16 +52,12 @@ impl Whitted {
                     l += *tint * self.trace(scene, &next, depth + 1, stats);
                 }
             }
-            Bsdf::Transmissive {
-                ior, absorption, ..
-            } => {
+            Bsdf::Transmissive { ior, .. } => {
                 if depth < self.max_depth {
                     l += self.dielectric(scene, &hit, wo, *ior, depth, stats);
                 }
-                if !hit.front_face && *absorption != Color::ZERO {
-                    // The segment just travelled lay inside the medium (Beer's law).
-                    let distance = hit.t * ray.dir.length();
-                    l *= (-*absorption * distance).exp();
+                if let Some(transmittance) = hit.interior_transmittance(&bsdf, ray) {
+                    l *= transmittance;
                 }
             }
         }

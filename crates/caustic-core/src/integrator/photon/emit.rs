@@ -35,7 +35,7 @@ use crate::Color;
 use crate::accel::Shape;
 use crate::geometry::Frame;
 use crate::geometry::{Ray, spawn_ray};
-use crate::light::Light;
+use crate::light::{Light, power_weight, power_weights};
 use crate::material::Bsdf;
 use crate::sampling::{Sampler, mix64, uniform_disk, uniform_sphere};
 use crate::world::Scene;
@@ -133,13 +133,9 @@ impl Environment {
 /// Emission weights (mean power over the channels) of the lights, then of the environment
 /// if there is one.
 fn emitter_weights(scene: &Scene, env: Option<&Environment>) -> Vec<f64> {
-    let mut w: Vec<f64> = scene
-        .lights
-        .iter()
-        .map(|l| l.power().element_sum() as f64 / 3.0)
-        .collect();
+    let mut w = power_weights(&scene.lights);
     if let Some(e) = env {
-        w.push(e.power().element_sum() as f64 / 3.0);
+        w.push(power_weight(e.power()));
     }
     w
 }
@@ -255,10 +251,7 @@ pub fn emit(
     let lights = &scene.lights;
     let env = Environment::of(scene);
     let global_emitted = allocate(&emitter_weights(scene, env.as_ref()), global_photons);
-    let weights: Vec<f64> = lights
-        .iter()
-        .map(|l| l.power().element_sum() as f64 / 3.0)
-        .collect();
+    let weights = power_weights(lights);
 
     let targets = if caustic_photons > 0 {
         specular_balls(scene)
@@ -443,17 +436,6 @@ fn scatter(
     Some((bs.wi, weight / q, bs.delta))
 }
 
-/// Beer's-law attenuation of the segment that just ended at `hit` inside a medium.
-#[inline]
-fn absorb(bsdf: &Bsdf, hit: &crate::world::SurfaceHit, ray: &Ray, power: &mut Color) {
-    if let Bsdf::Transmissive { absorption, .. } = bsdf
-        && !hit.front_face
-        && *absorption != Color::ZERO
-    {
-        *power *= (-*absorption * (hit.t * ray.dir.length())).exp();
-    }
-}
-
 /// Where a global photon's first hit goes.
 #[derive(Debug, Clone, Copy)]
 enum FirstHit {
@@ -481,7 +463,9 @@ fn trace_global(
             return;
         };
         let bsdf = scene.bsdf_at(&hit);
-        absorb(&bsdf, &hit, &ray, &mut power);
+        if let Some(transmittance) = hit.interior_transmittance(&bsdf, &ray) {
+            power *= transmittance;
+        }
         let dir = ray.dir.normalize();
         let stores = !bsdf.is_delta() && !bsdf.is_black();
         if let (0, FirstHit::Direct { shadow }) = (bounce, first) {
@@ -546,7 +530,9 @@ fn trace_caustic(
             return;
         };
         let bsdf = scene.bsdf_at(&hit);
-        absorb(&bsdf, &hit, &ray, &mut power);
+        if let Some(transmittance) = hit.interior_transmittance(&bsdf, &ray) {
+            power *= transmittance;
+        }
         let dir = ray.dir.normalize();
         if !bsdf.is_delta() {
             if bounce > 0 && !bsdf.is_black() {

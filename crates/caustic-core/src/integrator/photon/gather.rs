@@ -30,6 +30,7 @@
 //! times.
 
 use super::PhotonMapper;
+use super::delta_walk::{DeltaEnd, follow_delta};
 use super::estimate::{self, NEAREST_SLACK, Photons, Query, lookup_irradiance};
 use super::kdtree::KnnHeap;
 use super::store::PhotonKind;
@@ -91,35 +92,31 @@ impl PhotonMapper {
         sampler: &mut Sampler,
         stats: &mut TraceStats,
     ) -> Color {
-        let mut l = Color::ZERO;
-        let mut beta = Color::ONE;
-        let mut ray = *camera_ray;
-        for _ in 0..=self.settings.max_depth {
-            stats.rays += 1;
-            let Some(hit) = scene.intersect(&ray) else {
-                return l + beta * scene.background;
-            };
-            let bsdf = scene.bsdf_at(&hit);
-            attenuate(&bsdf, &hit, &ray, &mut beta);
-            l += beta * scene.emitted(&hit);
-            if bsdf.is_black() {
-                break;
+        let end = follow_delta(
+            scene,
+            *camera_ray,
+            Color::ONE,
+            false,
+            self.settings.max_depth,
+            &mut || sampler.next_4d(),
+            |hit, beta, _| Some(beta * scene.emitted(hit)),
+            stats,
+        );
+        match end {
+            DeltaEnd::Done(l) => l,
+            DeltaEnd::Surface {
+                hit,
+                bsdf,
+                wo,
+                beta,
+                l,
+                ..
+            } => {
+                // Every camera hit takes one 4-D sample; the last one's goes unused.
+                let _ = sampler.next_4d();
+                l + beta * self.shade(scene, &hit, wo, &bsdf, sampler, stats)
             }
-            let wo = -ray.dir.normalize();
-            let [u_lobe, ux, uy, _] = sampler.next_4d();
-            if bsdf.is_delta() {
-                let Some(bs) = bsdf.sample(wo, hit.ns, hit.front_face, u_lobe, Vec2::new(ux, uy))
-                else {
-                    break;
-                };
-                beta *= bs.weight;
-                ray = spawn_ray(hit.p, hit.p_error, hit.n, bs.wi);
-                continue;
-            }
-            l += beta * self.shade(scene, &hit, wo, &bsdf, sampler, stats);
-            break;
         }
-        l
     }
 
     /// Radiance leaving the first non-delta camera hit towards the camera (no emission).
@@ -221,50 +218,40 @@ impl PhotonMapper {
         let Some(bs) = bsdf.sample(wo, x.ns, x.front_face, u_lobe, Vec2::new(ux, uy)) else {
             return Color::ZERO;
         };
-        let mut beta = bs.weight;
-        let mut ray = spawn_ray(x.p, x.p_error, x.n, bs.wi);
-        let mut through_delta = bs.delta;
-        let mut length = 0.0f32;
-        let mut l = Color::ZERO;
-        for _ in 0..=self.settings.max_depth {
-            stats.rays += 1;
-            let Some(y) = scene.intersect(&ray) else {
-                return l + beta * scene.background;
-            };
-            length += y.t * ray.dir.length();
-            let bsdf_y = scene.bsdf_at(&y);
-            attenuate(&bsdf_y, &y, &ray, &mut beta);
-            let le = scene.emitted(&y);
-            if le != Color::ZERO {
-                if !through_delta {
-                    // Direct light found by the BSDF sample, weighted against light samples.
-                    let p_light = light_pdf(scene, x.p, &y);
-                    let w = power_heuristic(bs.pdf, p_light);
-                    l += beta * le * w;
-                } else if self.maps().caustic.is_empty() {
-                    // No caustic map: caustics come from the gather rays.
-                    l += beta * le;
-                }
+        let no_caustic_map = self.maps().caustic.is_empty();
+        let emission = |y: &SurfaceHit, beta: Color, through_delta: bool| {
+            let le = scene.emitted(y);
+            if le == Color::ZERO {
+                None
+            } else if !through_delta {
+                // Direct light found by the BSDF sample, weighted against light samples.
+                let p_light = light_pdf(scene, x.p, y);
+                let w = power_heuristic(bs.pdf, p_light);
+                Some(beta * le * w)
+            } else {
+                // No caustic map: caustics come from the gather rays.
+                no_caustic_map.then(|| beta * le)
             }
-            if bsdf_y.is_black() {
-                return l;
+        };
+        let ray = spawn_ray(x.p, x.p_error, x.n, bs.wi);
+        let max_depth = self.settings.max_depth;
+        let next_4d = &mut || rng.next_4d();
+        match follow_delta(
+            scene, ray, bs.weight, bs.delta, max_depth, next_4d, emission, stats,
+        ) {
+            DeltaEnd::Done(l) => l,
+            DeltaEnd::Surface {
+                hit: y,
+                bsdf: bsdf_y,
+                wo: wo_y,
+                length,
+                beta,
+                l,
+            } => {
+                l + beta
+                    * self.radiance_at(scene, &y, wo_y, &bsdf_y, length, 0, rng, scratch, stats)
             }
-            let wo_y = -ray.dir.normalize();
-            if bsdf_y.is_delta() {
-                let [u_lobe, ux, uy, _] = rng.next_4d();
-                let Some(s) = bsdf_y.sample(wo_y, y.ns, y.front_face, u_lobe, Vec2::new(ux, uy))
-                else {
-                    return l;
-                };
-                beta *= s.weight;
-                through_delta = true;
-                ray = spawn_ray(y.p, y.p_error, y.n, s.wi);
-                continue;
-            }
-            return l + beta
-                * self.radiance_at(scene, &y, wo_y, &bsdf_y, length, 0, rng, scratch, stats);
         }
-        l
     }
 
     /// Radiance leaving the non-delta point `y` towards `wo` by direct light (one shadow
@@ -401,50 +388,31 @@ impl PhotonMapper {
             return Color::ZERO;
         }
         beta /= q;
-        let mut through_delta = bs.delta;
-        let mut ray = spawn_ray(y.p, y.p_error, y.n, bs.wi);
-        let mut length = 0.0f32;
-        let mut l = Color::ZERO;
-        for _ in 0..=self.settings.max_depth {
-            stats.rays += 1;
-            let Some(z) = scene.intersect(&ray) else {
-                return l + beta * scene.background;
-            };
-            length += z.t * ray.dir.length();
-            let bsdf_z = scene.bsdf_at(&z);
-            attenuate(&bsdf_z, &z, &ray, &mut beta);
-            if through_delta && self.maps().caustic.is_empty() {
-                l += beta * scene.emitted(&z);
+        let no_caustic_map = self.maps().caustic.is_empty();
+        // Light reached through a specular chain is the caustic map's, when there is one.
+        let emission = |z: &SurfaceHit, beta: Color, through_delta: bool| {
+            (through_delta && no_caustic_map).then(|| beta * scene.emitted(z))
+        };
+        let ray = spawn_ray(y.p, y.p_error, y.n, bs.wi);
+        let max_depth = self.settings.max_depth;
+        let next_4d = &mut || rng.next_4d();
+        match follow_delta(
+            scene, ray, beta, bs.delta, max_depth, next_4d, emission, stats,
+        ) {
+            DeltaEnd::Done(l) => l,
+            DeltaEnd::Surface {
+                hit: z,
+                bsdf: bsdf_z,
+                wo: wo_z,
+                length,
+                beta,
+                l,
+            } => {
+                let level = level + 1;
+                l + beta
+                    * self.radiance_at(scene, &z, wo_z, &bsdf_z, length, level, rng, scratch, stats)
             }
-            if bsdf_z.is_black() {
-                return l;
-            }
-            let wo_z = -ray.dir.normalize();
-            if bsdf_z.is_delta() {
-                let [u_lobe, ux, uy, _] = rng.next_4d();
-                let Some(s) = bsdf_z.sample(wo_z, z.ns, z.front_face, u_lobe, Vec2::new(ux, uy))
-                else {
-                    return l;
-                };
-                beta *= s.weight;
-                through_delta = true;
-                ray = spawn_ray(z.p, z.p_error, z.n, s.wi);
-                continue;
-            }
-            return l + beta
-                * self.radiance_at(
-                    scene,
-                    &z,
-                    wo_z,
-                    &bsdf_z,
-                    length,
-                    level + 1,
-                    rng,
-                    scratch,
-                    stats,
-                );
         }
-        l
     }
 
     /// One light sample at the camera hit `x`, weighted against `n_gather` BSDF samples.
@@ -539,15 +507,4 @@ fn sampler_seed(sampler: &mut Sampler) -> u32 {
     let a = sampler.next_1d().to_bits() as u64;
     let b = sampler.next_1d().to_bits() as u64;
     mix64((a << 32) | b) as u32
-}
-
-/// Beer's law over the segment that just ended at `hit` inside a medium.
-#[inline]
-fn attenuate(bsdf: &Bsdf, hit: &SurfaceHit, ray: &Ray, beta: &mut Color) {
-    if let Bsdf::Transmissive { absorption, .. } = bsdf
-        && !hit.front_face
-        && *absorption != Color::ZERO
-    {
-        *beta *= (-*absorption * (hit.t * ray.dir.length())).exp();
-    }
 }

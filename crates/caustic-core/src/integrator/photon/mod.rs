@@ -13,6 +13,7 @@
 //! - [`estimate`]: radiance and irradiance estimates (disc search, filters).
 //! - [`gather`]: the rendering pass.
 
+mod delta_walk;
 pub mod emit;
 pub mod estimate;
 pub mod gather;
