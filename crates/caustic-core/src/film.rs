@@ -89,43 +89,26 @@ pub fn is_valid_sample(l: Color) -> bool {
 /// samples are handled and how tiles merge.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Film {
-    width: u32,
-    height: u32,
-    pixels: Vec<PixelSum>,
-    dropped: u64,
+    /// The whole image as one tile at (0, 0): films and tiles accumulate alike.
+    whole: FilmTile,
 }
 
 impl Film {
     /// A black film of `width` x `height` pixels with no samples.
     pub fn new(width: u32, height: u32) -> Film {
-        let n = width as usize * height as usize;
         Film {
-            width,
-            height,
-            pixels: vec![PixelSum::default(); n],
-            dropped: 0,
+            whole: FilmTile::new(0, 0, width, height),
         }
     }
 
     /// Width in pixels.
     pub fn width(&self) -> u32 {
-        self.width
+        self.whole.width
     }
 
     /// Height in pixels.
     pub fn height(&self) -> u32 {
-        self.height
-    }
-
-    #[inline]
-    fn index(&self, x: u32, y: u32) -> usize {
-        assert!(
-            x < self.width && y < self.height,
-            "pixel ({x}, {y}) outside a {}x{} film",
-            self.width,
-            self.height
-        );
-        y as usize * self.width as usize + x as usize
+        self.whole.height
     }
 
     /// Adds the radiance sample `l` to pixel `(x, y)`.
@@ -140,16 +123,13 @@ impl Film {
     /// [`dropped_samples`]: Film::dropped_samples
     #[inline]
     pub fn add_sample(&mut self, x: u32, y: u32, l: Color) {
-        let i = self.index(x, y);
-        if !self.pixels[i].add(l) {
-            self.dropped += 1;
-        }
+        self.whole.add_sample(x, y, l);
     }
 
     /// How many samples were dropped because they had a NaN, infinite or negative component,
     /// including those of merged tiles and films.
     pub fn dropped_samples(&self) -> u64 {
-        self.dropped
+        self.whole.dropped
     }
 
     /// How many samples pixel `(x, y)` has taken, dropped ones included.
@@ -158,12 +138,12 @@ impl Film {
     ///
     /// If `(x, y)` is outside the film.
     pub fn samples(&self, x: u32, y: u32) -> u64 {
-        self.pixels[self.index(x, y)].count
+        self.whole.samples(x, y)
     }
 
     /// Samples taken over the whole film, dropped ones included.
     pub fn total_samples(&self) -> u64 {
-        self.pixels.iter().map(|p| p.count).sum()
+        self.whole.pixels.iter().map(|p| p.count).sum()
     }
 
     /// The mean radiance of pixel `(x, y)`: black when it has no samples.
@@ -172,7 +152,7 @@ impl Film {
     ///
     /// If `(x, y)` is outside the film.
     pub fn pixel(&self, x: u32, y: u32) -> Color {
-        self.pixels[self.index(x, y)].mean()
+        self.whole.pixels[self.whole.index(x, y)].mean()
     }
 
     /// The mean radiance of pixel `(x, y)` at full (`f64`) precision; zero when it has no
@@ -182,7 +162,7 @@ impl Film {
     ///
     /// If `(x, y)` is outside the film.
     pub fn pixel_f64(&self, x: u32, y: u32) -> [f64; 3] {
-        self.pixels[self.index(x, y)].mean_f64()
+        self.whole.pixels[self.whole.index(x, y)].mean_f64()
     }
 
     /// The raw sum of the accepted samples of pixel `(x, y)`, per channel.
@@ -191,14 +171,14 @@ impl Film {
     ///
     /// If `(x, y)` is outside the film.
     pub fn pixel_sum(&self, x: u32, y: u32) -> [f64; 3] {
-        self.pixels[self.index(x, y)].sum
+        self.whole.pixels[self.whole.index(x, y)].sum
     }
 
     /// The image as linear RGB `f32`: row-major, row 0 at the top, three values per pixel
     /// (`width * height * 3` in all). Pixels without samples are black.
     pub fn to_rgb_f32(&self) -> Vec<f32> {
-        let mut out = Vec::with_capacity(self.pixels.len() * 3);
-        for p in &self.pixels {
+        let mut out = Vec::with_capacity(self.whole.pixels.len() * 3);
+        for p in &self.whole.pixels {
             let c = p.mean();
             out.extend_from_slice(&c.to_array());
         }
@@ -208,17 +188,17 @@ impl Film {
     /// The mean over all pixels of their mean radiance (each pixel counts once, whatever its
     /// sample count). Black for an empty (zero-sized) film.
     pub fn mean_color(&self) -> Color {
-        if self.pixels.is_empty() {
+        if self.whole.pixels.is_empty() {
             return Color::ZERO;
         }
         let mut acc = [0.0f64; 3];
-        for p in &self.pixels {
+        for p in &self.whole.pixels {
             let m = p.mean_f64();
             acc[0] += m[0];
             acc[1] += m[1];
             acc[2] += m[2];
         }
-        let n = self.pixels.len() as f64;
+        let n = self.whole.pixels.len() as f64;
         Color::new(
             (acc[0] / n) as f32,
             (acc[1] / n) as f32,
@@ -236,11 +216,11 @@ impl Film {
         assert!(tile_size > 0, "tile size must be positive");
         let mut tiles = Vec::new();
         let mut y0 = 0;
-        while y0 < self.height {
-            let h = tile_size.min(self.height - y0);
+        while y0 < self.whole.height {
+            let h = tile_size.min(self.whole.height - y0);
             let mut x0 = 0;
-            while x0 < self.width {
-                let w = tile_size.min(self.width - x0);
+            while x0 < self.whole.width {
+                let w = tile_size.min(self.whole.width - x0);
                 tiles.push(FilmTile::new(x0, y0, w, h));
                 x0 += w;
             }
@@ -256,28 +236,28 @@ impl Film {
     /// If the tile does not lie inside the film.
     pub fn merge_tile(&mut self, tile: &FilmTile) {
         assert!(
-            u64::from(tile.x0) + u64::from(tile.width) <= u64::from(self.width)
-                && u64::from(tile.y0) + u64::from(tile.height) <= u64::from(self.height),
+            u64::from(tile.x0) + u64::from(tile.width) <= u64::from(self.whole.width)
+                && u64::from(tile.y0) + u64::from(tile.height) <= u64::from(self.whole.height),
             "tile {}x{} at ({}, {}) outside a {}x{} film",
             tile.width,
             tile.height,
             tile.x0,
             tile.y0,
-            self.width,
-            self.height
+            self.whole.width,
+            self.whole.height
         );
         let tw = tile.width as usize;
         if tw == 0 {
-            self.dropped += tile.dropped;
+            self.whole.dropped += tile.dropped;
             return;
         }
         for (ty, row) in tile.pixels.chunks_exact(tw).enumerate() {
-            let start = (tile.y0 as usize + ty) * self.width as usize + tile.x0 as usize;
-            for (dst, src) in self.pixels[start..start + tw].iter_mut().zip(row) {
+            let start = (tile.y0 as usize + ty) * self.whole.width as usize + tile.x0 as usize;
+            for (dst, src) in self.whole.pixels[start..start + tw].iter_mut().zip(row) {
                 dst.add_sum(src);
             }
         }
-        self.dropped += tile.dropped;
+        self.whole.dropped += tile.dropped;
     }
 
     /// Copies the pixels of the rectangle `x0..x0 + w` by `y0..y0 + h` from `other` (a film
@@ -287,31 +267,31 @@ impl Film {
     ///
     /// If the sizes differ or the rectangle leaves the film.
     pub fn copy_rect_from(&mut self, other: &Film, x0: u32, y0: u32, w: u32, h: u32) {
-        assert!(self.width == other.width && self.height == other.height);
-        assert!(x0 + w <= self.width && y0 + h <= self.height);
+        assert!(self.whole.width == other.whole.width && self.whole.height == other.whole.height);
+        assert!(x0 + w <= self.whole.width && y0 + h <= self.whole.height);
         for y in y0..y0 + h {
-            let start = (y * self.width + x0) as usize;
+            let start = (y * self.whole.width + x0) as usize;
             let end = start + w as usize;
-            self.pixels[start..end].copy_from_slice(&other.pixels[start..end]);
+            self.whole.pixels[start..end].copy_from_slice(&other.whole.pixels[start..end]);
         }
     }
 
     /// Sets the dropped-sample count (when assembling a film from stored parts).
     pub fn set_dropped_samples(&mut self, dropped: u64) {
-        self.dropped = dropped;
+        self.whole.dropped = dropped;
     }
 
     /// Writes the raw accumulators (sums and counts of every pixel, then the dropped count),
     /// little-endian, for checkpoints. [`Film::read_raw`] reads them back bit for bit.
     pub fn write_raw(&self, w: &mut impl std::io::Write) -> std::io::Result<()> {
-        let mut buf = Vec::with_capacity(self.pixels.len() * 32 + 8);
-        for p in &self.pixels {
+        let mut buf = Vec::with_capacity(self.whole.pixels.len() * 32 + 8);
+        for p in &self.whole.pixels {
             for c in p.sum {
                 buf.extend_from_slice(&c.to_le_bytes());
             }
             buf.extend_from_slice(&p.count.to_le_bytes());
         }
-        buf.extend_from_slice(&self.dropped.to_le_bytes());
+        buf.extend_from_slice(&self.whole.dropped.to_le_bytes());
         w.write_all(&buf)
     }
 
@@ -338,10 +318,14 @@ impl Film {
             })
             .collect();
         Some(Film {
-            width,
-            height,
-            pixels,
-            dropped: word(4 * n),
+            whole: FilmTile {
+                x0: 0,
+                y0: 0,
+                width,
+                height,
+                pixels,
+                dropped: word(4 * n),
+            },
         })
     }
 
@@ -352,17 +336,17 @@ impl Film {
     /// [`Error::Input`] when the sizes differ (films from renders that do not belong
     /// together); this film is then unchanged.
     pub fn merge(&mut self, other: &Film) -> crate::Result<()> {
-        if self.width != other.width || self.height != other.height {
+        if self.whole.width != other.whole.width || self.whole.height != other.whole.height {
             return Err(Error::from(Diagnostic::command_line(format!(
                 "cannot merge a {}x{} film into a {}x{} one: the parts of a render must have \
                  the same size",
-                other.width, other.height, self.width, self.height
+                other.whole.width, other.whole.height, self.whole.width, self.whole.height
             ))));
         }
-        for (dst, src) in self.pixels.iter_mut().zip(&other.pixels) {
+        for (dst, src) in self.whole.pixels.iter_mut().zip(&other.whole.pixels) {
             dst.add_sum(src);
         }
-        self.dropped += other.dropped;
+        self.whole.dropped += other.whole.dropped;
         Ok(())
     }
 }

@@ -82,6 +82,23 @@ impl Light {
         let t = ((cos - cos_outer) / (cos_inner - cos_outer).max(1e-7)).clamp(0.0, 1.0);
         t * t
     }
+
+    /// The radiant intensity of a point or spot light in the unit direction `w` away from
+    /// it; zero for every other light.
+    #[inline]
+    pub fn intensity_towards(&self, w: Vec3A) -> Color {
+        match self {
+            Light::Point { intensity, .. } => *intensity,
+            Light::Spot {
+                direction,
+                intensity,
+                cos_inner,
+                cos_outer,
+                ..
+            } => *intensity * Light::spot_falloff(w.dot(*direction), *cos_inner, *cos_outer),
+            _ => Color::ZERO,
+        }
+    }
 }
 
 impl Light {

@@ -419,6 +419,18 @@ impl Scene {
         &self.materials[hit.material as usize]
     }
 
+    /// The nearest surface along `ray` and its BSDF, with `beta` (a throughput or a
+    /// photon's power) attenuated by Beer's law when the ray ran inside absorbing glass.
+    #[inline]
+    pub fn next_surface(&self, ray: &Ray, beta: &mut Color) -> Option<(SurfaceHit, Bsdf)> {
+        let hit = self.intersect(ray)?;
+        let bsdf = self.bsdf_at(&hit);
+        if let Some(transmittance) = hit.interior_transmittance(&bsdf, ray) {
+            *beta *= transmittance;
+        }
+        Some((hit, bsdf))
+    }
+
     /// The scattering model at a hit, with any spatially varying parameter resolved there.
     #[inline]
     pub fn bsdf_at(&self, hit: &SurfaceHit) -> Bsdf {

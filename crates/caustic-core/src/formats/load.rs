@@ -183,15 +183,7 @@ pub fn framing_camera_above(min: Vec3, max: Vec3) -> CameraDesc {
     let center = 0.5 * (min + max);
     let radius = (0.5 * (max - min)).length().max(1e-6);
     let distance = radius / (FRAMING_FOV.to_radians() * 0.5).sin();
-    CameraDesc {
-        eye: center + FRAMING_VIEW_ABOVE.normalize() * distance,
-        look_at: center,
-        up: Vec3::Y,
-        fov_x_degrees: FRAMING_FOV,
-        width: FRAMING_SIZE,
-        height: FRAMING_SIZE,
-        ..Default::default()
-    }
+    framing(center + FRAMING_VIEW_ABOVE.normalize() * distance, center)
 }
 
 /// A square camera on the +z side of the box `min`..`max`, looking along -z at its centre,
@@ -201,7 +193,11 @@ pub fn framing_camera(min: Vec3, max: Vec3) -> CameraDesc {
     let half = (0.5 * (max - min)).max(Vec3::splat(1e-6));
     let tan = (FRAMING_FOV.to_radians() * 0.5).tan();
     let distance = half.x.max(half.y) / tan * 1.05 + half.z;
-    let eye = center + Vec3::Z * distance;
+    framing(center + Vec3::Z * distance, center)
+}
+
+/// The framing camera at `eye`, looking at `center`: square, [`FRAMING_FOV`] wide.
+fn framing(eye: Vec3, center: Vec3) -> CameraDesc {
     CameraDesc {
         eye,
         look_at: center,

@@ -107,38 +107,9 @@ fn direct_light(
     let mut l = Color::ZERO;
     for light in &scene.lights {
         match light {
-            Light::Point {
-                position,
-                intensity,
-            } => {
-                l += light_from_point(
-                    scene,
-                    hit,
-                    wo,
-                    bsdf,
-                    *position,
-                    *position,
-                    |_| *intensity,
-                    stats,
-                );
-            }
-            Light::Spot {
-                position,
-                direction,
-                intensity,
-                cos_inner,
-                cos_outer,
-            } => {
-                l += light_from_point(
-                    scene,
-                    hit,
-                    wo,
-                    bsdf,
-                    *position,
-                    *position,
-                    |w| *intensity * Light::spot_falloff(w.dot(*direction), *cos_inner, *cos_outer),
-                    stats,
-                );
+            Light::Point { position, .. } | Light::Spot { position, .. } => {
+                let towards = |w| light.intensity_towards(w);
+                l += light_from_point(scene, hit, wo, bsdf, *position, *position, towards, stats);
             }
             Light::Directional { .. } => {
                 l += light_from_direction(scene, hit, wo, bsdf, light, stats);

@@ -459,13 +459,9 @@ fn trace_global(
     // not on the background's, which the caustic map does not hold.
     let mut specular_so_far = matches!(first, FirstHit::Direct { .. });
     for bounce in 0..MAX_BOUNCES {
-        let Some(hit) = scene.intersect(&ray) else {
+        let Some((hit, bsdf)) = scene.next_surface(&ray, &mut power) else {
             return;
         };
-        let bsdf = scene.bsdf_at(&hit);
-        if let Some(transmittance) = hit.interior_transmittance(&bsdf, &ray) {
-            power *= transmittance;
-        }
         let dir = ray.dir.normalize();
         let stores = !bsdf.is_delta() && !bsdf.is_black();
         if let (0, FirstHit::Direct { shadow }) = (bounce, first) {
@@ -526,13 +522,9 @@ fn trace_caustic(
     caustic: &mut Vec<Photon>,
 ) {
     for bounce in 0..MAX_BOUNCES {
-        let Some(hit) = scene.intersect(&ray) else {
+        let Some((hit, bsdf)) = scene.next_surface(&ray, &mut power) else {
             return;
         };
-        let bsdf = scene.bsdf_at(&hit);
-        if let Some(transmittance) = hit.interior_transmittance(&bsdf, &ray) {
-            power *= transmittance;
-        }
         let dir = ray.dir.normalize();
         if !bsdf.is_delta() {
             if bounce > 0 && !bsdf.is_black() {

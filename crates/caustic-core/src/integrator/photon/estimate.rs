@@ -18,7 +18,7 @@ use crate::Color;
 use crate::desc::PhotonFilter;
 use crate::geometry::{Frame, Ray};
 use crate::material::Bsdf;
-use crate::world::Scene;
+use crate::world::{Scene, SurfaceHit};
 use glam::Vec3A;
 use std::f32::consts::{PI, TAU};
 
@@ -88,6 +88,20 @@ pub struct Query<'a> {
     pub wo: Vec3A,
     /// The BSDF.
     pub bsdf: &'a Bsdf,
+}
+
+impl<'a> Query<'a> {
+    /// The query at a surface hit, seen from `wo`, with the hit's BSDF `bsdf`.
+    pub fn at(hit: &SurfaceHit, wo: Vec3A, bsdf: &'a Bsdf) -> Query<'a> {
+        Query {
+            p: hit.p,
+            n: hit.n,
+            ns: hit.ns,
+            front_face: hit.front_face,
+            wo,
+            bsdf,
+        }
+    }
 }
 
 /// Radiance leaving `q` towards `q.wo` by the photons of `map` (the heap's capacity is k).

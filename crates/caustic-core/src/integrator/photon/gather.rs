@@ -35,6 +35,7 @@ use super::estimate::{self, NEAREST_SLACK, Photons, Query, lookup_irradiance};
 use super::kdtree::KnnHeap;
 use super::store::PhotonKind;
 use crate::Color;
+use crate::desc::PhotonFilter;
 use crate::geometry::{Ray, spawn_ray};
 use crate::integrator::TraceStats;
 use crate::integrator::direct::{light_pdf, power_heuristic, sample_light};
@@ -178,28 +179,26 @@ impl PhotonMapper {
             } else {
                 Photons::NotCausticPaths
             };
-            let k = self.settings.global_k.max(1) as usize;
-            let heap = scratch.global.get_or_insert_with(|| KnnHeap::new(k));
-            let q = Query {
-                p: x.p,
-                n: x.n,
-                ns: x.ns,
-                front_face: x.front_face,
-                wo,
-                bsdf,
-            };
-            let r2 = maps.global_radius * maps.global_radius;
-            l += estimate::radiance(
-                &maps.global,
-                heap,
-                &q,
-                r2,
-                self.settings.filter,
-                Some(scene),
-                photons,
-            );
+            let q = Query::at(x, wo, bsdf);
+            l += self.global_radiance(scene, &q, &mut scratch, self.settings.filter, photons);
         }
         l
+    }
+
+    /// The global map's radiance estimate at `q` (the heap of `scratch` made on first use).
+    fn global_radiance(
+        &self,
+        scene: &Scene,
+        q: &Query,
+        scratch: &mut Scratch,
+        filter: PhotonFilter,
+        photons: Photons,
+    ) -> Color {
+        let maps = self.maps();
+        let k = self.settings.global_k.max(1) as usize;
+        let heap = scratch.global.get_or_insert_with(|| KnnHeap::new(k));
+        let r2 = maps.global_radius * maps.global_radius;
+        estimate::radiance(&maps.global, heap, q, r2, filter, Some(scene), photons)
     }
 
     /// One gather ray from `x`: the radiance it brings back, weighted by f cos / pdf.
@@ -296,25 +295,8 @@ impl PhotonMapper {
             }
             (Some(_), None) => {}
             (None, _) => {
-                let k = self.settings.global_k.max(1) as usize;
-                let heap = scratch.global.get_or_insert_with(|| KnnHeap::new(k));
-                let q = Query {
-                    p: y.p,
-                    n: y.n,
-                    ns: y.ns,
-                    front_face: y.front_face,
-                    wo,
-                    bsdf,
-                };
-                l += estimate::radiance(
-                    &maps.global,
-                    heap,
-                    &q,
-                    r2,
-                    crate::desc::PhotonFilter::Box,
-                    Some(scene),
-                    Photons::All,
-                );
+                let q = Query::at(y, wo, bsdf);
+                l += self.global_radiance(scene, &q, scratch, PhotonFilter::Box, Photons::All);
             }
         }
         l
@@ -343,20 +325,14 @@ impl PhotonMapper {
         {
             return *albedo * FRAC_1_PI * Color::from(ip.irradiance);
         }
-        let q = Query {
-            p: x.p,
-            n: x.n,
-            ns: x.ns,
-            front_face: x.front_face,
-            wo,
-            bsdf,
-        };
+        let q = Query::at(x, wo, bsdf);
+        let filter = self.settings.filter;
         estimate::radiance(
             &maps.caustic,
             &mut scratch.caustic,
             &q,
             r2,
-            self.settings.filter,
+            filter,
             Some(scene),
             Photons::All,
         )
