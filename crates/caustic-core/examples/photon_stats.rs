@@ -1,5 +1,5 @@
 //! Builds the photon maps of a scene file and prints their sizes and timings; with a second
-//! argument, also draws the stored photons there (the report's figure 15):
+//! argument, also draws the stored photons there (docs/report.md, figure 15):
 //! `cargo run --release --example photon_stats -- scenes/cornell-spheres.toml [photons.png]`.
 
 use caustic_core::formats::load_scene_file;

@@ -1,5 +1,5 @@
-//! The report's view-plane camera: the image plane at z = -1 in camera space, with the
-//! tangent of half the field of view spanning it (ERRATA's corrected formulas), and an
+//! A view-plane camera: the image plane at z = -1 in camera space, spanned by the
+//! tangent of half the field of view on each axis, and an
 //! optional thin lens for depth of field.
 
 use crate::desc::CameraDesc;
@@ -31,7 +31,7 @@ impl Camera {
         let u = Vec3A::from(desc.up).cross(w).normalize();
         let v = w.cross(u);
         let tan_half_x = (desc.fov_x_degrees.to_radians() * 0.5).tan();
-        // ERRATA: the tangents, not the angles, scale with the aspect ratio.
+        // The tangents, not the angles, scale with the aspect ratio (equal pixel pitch).
         let tan_half_y = tan_half_x * desc.height as f32 / desc.width as f32;
         let focus_distance = desc
             .focus_distance

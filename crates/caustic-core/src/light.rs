@@ -3,7 +3,8 @@
 //!
 //! Area lights are listed per emissive primitive, for sampling. [`EmitterObject`] groups
 //! the primitives of one emissive object, for the Whitted integrator, which treats each
-//! such object as a point light at its centre (hard shadows, the report's figure 19).
+//! such object as a point light at its centre (hard shadows, as classic Whitted ray
+//! tracing).
 
 use crate::Color;
 use crate::geometry::Frame;

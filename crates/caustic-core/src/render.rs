@@ -114,7 +114,7 @@ pub struct RenderReport {
 }
 
 impl RenderReport {
-    /// Adds another report's counts and time.
+    /// Adds the counts and time of another render's report.
     pub fn add(&mut self, other: &RenderReport) {
         self.elapsed += other.elapsed;
         self.samples += other.samples;

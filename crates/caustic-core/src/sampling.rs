@@ -3,7 +3,7 @@
 //! [`Sampler`] gives the numbers of one pixel sample. Each number is a hash of (seed,
 //! pixel, sample index, dimension), so an image never depends on thread count, tile order
 //! or timing. The pixel positions of a sample count that is a square are stratified like the
-//! report's jittered grid, sqrt(spp) x sqrt(spp) cells with one sample in each: by
+//! jittered grid, sqrt(spp) x sqrt(spp) cells with one sample in each: by
 //! correlated multi-jittered sampling (Kensler 2013; also one sample in each of the spp thin
 //! rows and columns), or at powers of two by the first two dimensions of an Owen-scrambled
 //! Sobol sequence, whose every power-of-two prefix is a (0, k, 2)-net. Other counts, and

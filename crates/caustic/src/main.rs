@@ -24,7 +24,7 @@ enum Command {
         /// The scene file, or a model (.obj, .gltf, .glb).
         scene: PathBuf,
     },
-    /// Draw the stored photons over the scene (the report's figure 15).
+    /// Draw the stored photons over the scene (as figure 15 of docs/report.md).
     Photons(cli::photons::PhotonsArgs),
     /// Run the benchmark suite (BVH rays/s, integrator samples/s).
     Bench(cli::bench::BenchArgs),

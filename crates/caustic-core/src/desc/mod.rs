@@ -64,7 +64,7 @@ pub struct PathSettings {
     pub max_depth: Option<u32>,
     /// Bounces before Russian roulette starts.
     pub rr_start: u32,
-    /// Shadow rays per hit (the report's NUM_SHADOW_RAYS).
+    /// Shadow rays per hit.
     pub shadow_rays: u32,
 }
 
@@ -196,7 +196,7 @@ impl Default for RenderSettings {
     }
 }
 
-/// The report's view-plane camera, optionally with a thin lens.
+/// A pinhole camera looking through a view plane, optionally with a thin lens.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CameraDesc {
     /// Eye position.

@@ -1,5 +1,4 @@
-//! Implicit spheres (ERRATA's corrected form of the report's test, in the numerically
-//! careful arrangement of Haines et al., "Precision Improvements for Ray/Sphere
+//! Implicit spheres: the quadratic ray/sphere test in the numerically careful arrangement of Haines et al., "Precision Improvements for Ray/Sphere
 //! Intersection", Ray Tracing Gems 2019).
 
 use super::{Ray, gamma};
@@ -22,7 +21,7 @@ impl Sphere {
         let a = ray.dir.length_squared();
         let b = f.dot(ray.dir);
         // Squared distance from the centre to the ray's line, without the cancellation
-        // of b^2 - a c (ERRATA: m2 = L^2 - D^2 with squared terms).
+        // of b^2 - a c.
         let l = f - ray.dir * (b / a);
         let r2 = self.radius * self.radius;
         let disc = a * (r2 - l.length_squared());

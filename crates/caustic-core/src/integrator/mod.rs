@@ -13,7 +13,7 @@ use crate::geometry::Ray;
 use crate::sampling::Sampler;
 use crate::world::Scene;
 
-/// Counters each worker keeps while tracing (summed for the report at the end).
+/// Counters each worker keeps while tracing (summed for the summary at the end).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct TraceStats {
     /// Rays traced: camera, bounce and shadow rays.

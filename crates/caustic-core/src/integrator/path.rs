@@ -112,7 +112,7 @@ impl PathTracer {
             ray = spawn_ray(hit.p, hit.p_error, hit.n, bs.wi);
             depth += 1;
 
-            // ---- Russian roulette (ERRATA: continue with probability q in (0, 1])
+            // ---- Russian roulette: continue with probability q in (0, 1], weight 1/q
             if depth >= self.rr_start {
                 let q = (beta.max_element() * eta_scale).min(0.95);
                 if q <= 0.0 || u_rr >= q {

@@ -3,7 +3,7 @@
 
 use glam::Vec3A;
 
-/// Mirror direction of `wo` about `n` (ERRATA: R = 2 (N.L) N - L).
+/// Mirror direction of `wo` about `n`: R = 2 (n . wo) n - wo.
 #[inline]
 pub fn reflect(wo: Vec3A, n: Vec3A) -> Vec3A {
     2.0 * wo.dot(n) * n - wo

@@ -1,5 +1,5 @@
-//! The report's glossy lobe: cos^n about the mirror (or refraction) direction, sampled
-//! with the Phong-lobe warp (pdf (n+1)/(2 pi) cos^n, ERRATA). As a reflector it is the
+//! A glossy lobe: cos^n about the mirror (or refraction) direction, sampled with the
+//! Phong-lobe warp (pdf (n+1)/(2 pi) cos^n; Lafortune and Willems 1994). As a reflector it is the
 //! specular half of the modified Phong BRDF, ks (n+2)/(2 pi) cos^n(alpha): reciprocal,
 //! and never reflecting more than ks.
 

@@ -28,7 +28,7 @@ pub struct BsdfSample {
     pub eta: f32,
 }
 
-/// How a surface scatters light. Exponents `n` are the report's Phong-lobe exponents.
+/// How a surface scatters light. Exponents `n` are Phong-lobe exponents (cos^n).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Bsdf {
     /// Lambertian reflector, f = albedo / pi.

@@ -1,5 +1,5 @@
-//! The energy-conserving modified Phong BRDF (Lafortune and Willems 1994), the report's
-//! "modified Blinn-Phong" as ERRATA corrects it:
+//! The energy-conserving modified Phong BRDF (Lafortune and Willems, "Using the Modified
+//! Phong Reflectance Model for Physically Based Rendering", 1994):
 //! f = kd / pi + ks (n + 2) / (2 pi) cos^n(alpha), alpha the angle between `wi` and the
 //! mirror direction of `wo`. With kd + ks <= 1 it never reflects more than it receives.
 

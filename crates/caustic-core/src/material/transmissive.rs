@@ -1,5 +1,5 @@
 //! Dielectrics: smooth glass (Fresnel chooses reflection or refraction, one ray) and the
-//! report's glossy refraction (figure 14): the same Fresnel choice, then a cos^n lobe about
+//! glossy refraction: the same Fresnel choice, then a cos^n lobe about
 //! the ideal reflected or refracted direction. A lobe direction that falls on the wrong
 //! side of the surface carries zero weight.
 //!

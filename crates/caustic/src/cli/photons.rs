@@ -1,4 +1,4 @@
-//! `caustic photons`: draw the stored photons over the scene, like the report's figure 15
+//! `caustic photons`: draw the stored photons over the scene, like figure 15 of docs/report.md
 //! (global photons white, shadow photons red, caustic photons cyan).
 
 use caustic_core::Result;
@@ -17,7 +17,7 @@ pub struct PhotonsArgs {
     /// Output image.
     #[arg(short, long = "output", default_value = "photons.png")]
     output: PathBuf,
-    /// Photons to emit into each map (the report's figure 15 used 10 000).
+    /// Photons to emit into each map (figure 15 of docs/report.md used 10 000).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100_000_000))]
     photons: Option<u32>,
     /// Also store and draw shadow photons.

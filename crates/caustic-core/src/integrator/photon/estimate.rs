@@ -1,10 +1,10 @@
-//! Density estimates from a photon map (ERRATA's radiance estimate):
+//! Density estimates from a photon map (Jensen 1996, eq. 8):
 //! `L(x, w) ~= 1/(pi r^2) sum_p f(x, w_p, w) Phi_p`, `r` the radius of the disc holding the
 //! k nearest photons, optionally weighted by a cone or Gaussian filter with its
 //! normalisation (Jensen 2001).
 //!
-//! The search is a *disc* on the query's surface, not a sphere (the report's figure 16
-//! artifact): a photon counts only if the normal stored with it agrees with the query's
+//! The search is a *disc* on the query's surface, not a sphere (a sphere gathers the
+//! photons of a nearby wall and of the other side of a thin surface): a photon counts only if the normal stored with it agrees with the query's
 //! (`dot >= 0.9`, so photons of the other wall at a corner, or of the other side of a thin
 //! surface, are not gathered), and photons are ranked by a distance that stretches the
 //! normal direction by [`PLANE_STRETCH`], so that the photons found lie in a flat
@@ -235,7 +235,7 @@ pub const SECTORS: u32 = 8;
 /// The share of the search disc about `p` (normal `n`, squared radius `r2`) that lies on the
 /// surface, in eighths: near a wall corner or the edge of a surface half the disc holds no
 /// photons because there is no surface there, and dividing by the whole disc's area would
-/// darken the edge by up to half (the report's figure 16). A sector counts if one of the
+/// darken the edge by up to half. A sector counts if one of the
 /// found photons lies in it (in the outer ring, `r/2 .. r`, where an interior sector holds
 /// about 6 of 64 photons); an empty sector is probed with two short rays, along the surface
 /// from `p` to a point `3r/4` out and down onto the surface there: it counts if the surface

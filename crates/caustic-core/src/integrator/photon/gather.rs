@@ -19,7 +19,7 @@
 //!   non-delta `y`, a full radiance estimate with its BSDF.
 //!
 //! With `gather_rays = 0` the global map's radiance estimate at `x` replaces final
-//! gathering (fast, blotchy: the report's figures 17 and 18); it leaves out the global
+//! gathering (fast, blotchy; `docs/report.md`, figures 17 and 18); it leaves out the global
 //! photons of caustic paths (light, specular+, `x`) when there is a caustic map, which
 //! holds that light already.
 //!
@@ -171,9 +171,8 @@ impl PhotonMapper {
             }
             l += sum / n_gather as f32;
         } else {
-            // No final gathering: the global map's estimate seen directly (the report's
-            // figures 17 and 18), less its photons of caustic paths when the caustic map
-            // above has counted that light.
+            // No final gathering: the global map's estimate seen directly, less its
+            // photons of caustic paths when the caustic map above has counted that light.
             let photons = if maps.caustic.is_empty() {
                 Photons::All
             } else {

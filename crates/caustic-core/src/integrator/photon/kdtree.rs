@@ -1,5 +1,6 @@
-//! A kd-tree over a flat array of points (the report's "Kd-tree and nearest neighbor
-//! search", as ERRATA corrects it): no pointers, built in O(n log n) by median selection,
+//! A kd-tree over a flat array of points (the left-balanced photon map tree of Jensen,
+//! "Realistic Image Synthesis Using Photon Mapping", 2001, ch. 6): no pointers, built in
+//! O(n log n) by median selection,
 //! queried for the k nearest points within a maximum radius with a bounded max-heap.
 //!
 //! Layout: the tree over `items[lo..hi]` has its root at the median `m = lo + (hi - lo) / 2`,

@@ -1,5 +1,5 @@
-//! Photon mapping (report: "Photon mapping", "Kd-tree and nearest neighbor search"; Jensen
-//! 1996, with ERRATA's corrections): an emission pass builds a global, a caustic and a
+//! Photon mapping (Jensen, "Global Illumination using Photon Maps", 1996; Christensen,
+//! "Faster Photon Map Global Illumination", 1999): an emission pass builds a global, a caustic and a
 //! visibility (direct and shadow photon) map once, then each camera ray is rendered with
 //! direct light by shadow rays, specular surfaces by tracing, caustics from the caustic map
 //! and indirect light by final gathering over irradiance precomputed at photon positions
@@ -246,8 +246,8 @@ impl PhotonMapper {
     }
 }
 
-/// The stored photons drawn over a black image as `scene.camera` sees them (the report's
-/// figure 15): global and direct photons white, shadow photons red, caustic photons cyan,
+/// The stored photons drawn over a black image as `scene.camera` sees them (as in Jensen
+/// 1996's pictures of photon maps): global and direct photons white, shadow photons red, caustic photons cyan,
 /// each as one pixel where it is visible from the camera. Linear RGB, row-major, `width` x
 /// `height` (the camera's aspect ratio is kept by scaling its film).
 ///
