@@ -26,6 +26,16 @@ fn args<'a>(extra: &[&'a str]) -> Vec<&'a str> {
     v
 }
 
+/// A render far too long to finish during a test (100000 spp), for interrupting.
+fn endless<'a>(extra: &[&'a str]) -> Vec<&'a str> {
+    let mut v = vec![
+        "render", "--spp", "100000", "--width", "12", "--height", "10",
+    ];
+    v.extend_from_slice(&["--integrator", "path"]);
+    v.extend_from_slice(extra);
+    v
+}
+
 #[test]
 fn a_time_limited_render_resumed_equals_the_uninterrupted_one() {
     let dir = temp_dir("prog-resume");
@@ -285,45 +295,13 @@ fn sigint_stops_within_two_seconds_writes_everything_and_resumes_exactly() {
 #[test]
 fn sigterm_exits_143_and_a_second_interrupt_ends_at_once_without_truncated_files() {
     let dir = temp_dir("prog-sigterm");
-    let long = [
-        "render",
-        "--spp",
-        "100000",
-        "--width",
-        "12",
-        "--height",
-        "10",
-        "--integrator",
-        "path",
-        "-o",
-        "a.exr",
-        "--checkpoint",
-        "a.cstate",
-    ];
-    let child = spawn(&dir, &long);
+    let child = spawn(&dir, &endless(&["-o", "a.exr", "--checkpoint", "a.cstate"]));
     wait_for(&dir.join("a.cstate"), Duration::from_secs(30));
     signal(&child, "TERM");
     let o = child.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(143), "{}", stderr(&o));
 
-    let child = spawn(
-        &dir,
-        &[
-            "render",
-            "--spp",
-            "100000",
-            "--width",
-            "12",
-            "--height",
-            "10",
-            "--integrator",
-            "path",
-            "-o",
-            "b.exr",
-            "--checkpoint",
-            "b.cstate",
-        ],
-    );
+    let child = spawn(&dir, &endless(&["-o", "b.exr", "--checkpoint", "b.cstate"]));
     wait_for(&dir.join("b.cstate"), Duration::from_secs(30));
     signal(&child, "INT");
     signal(&child, "INT");
@@ -354,21 +332,7 @@ fn preview_every_rewrites_the_output_while_the_render_runs() {
     let dir = temp_dir("prog-preview");
     let child = spawn(
         &dir,
-        &[
-            "render",
-            "--spp",
-            "100000",
-            "--width",
-            "12",
-            "--height",
-            "10",
-            "--integrator",
-            "path",
-            "--preview-every",
-            "50ms",
-            "-o",
-            "live.pfm",
-        ],
+        &endless(&["--preview-every", "50ms", "-o", "live.pfm"]),
     );
     // The preview appears long before a 100000-spp render could finish.
     wait_for(&dir.join("live.pfm"), Duration::from_secs(30));
