@@ -1,6 +1,6 @@
 //! caustic's tooling around the renderer: [`compare`] renders a scene with each integrator
 //! and measures their error against a reference (contact sheets, error images, convergence
-//! plots, an HTML page); [`bench`] is the fixed benchmark suite of `caustic bench`.
+//! plots, an HTML page); [`bench`](mod@bench) is the fixed benchmark suite of `caustic bench`.
 
 #![warn(missing_docs)]
 
