@@ -1,0 +1,185 @@
+//! glTF materials: images decoded once each, textures with their samplers' wrap modes, and
+//! metallic-roughness materials mapped onto caustic's as `docs/import.md` describes.
+
+use std::sync::Arc;
+
+use glam::Vec4;
+
+use super::uri::read_uri;
+use super::{Importer, SMOOTH_ROUGHNESS, phong_exponent};
+use crate::formats::model::fallback_material;
+use crate::material::{Bsdf, Material};
+use crate::texture::{AlphaMask, ImageData, MaterialTextures, Texture, Wrap};
+use crate::{Color, Result};
+
+impl Importer<'_> {
+    /// Decodes image `index` once; `None` (after a warning) when it cannot be read.
+    fn image(&mut self, image: gltf::Image) -> Result<Option<Arc<ImageData>>> {
+        let i = image.index();
+        if let Some(done) = self.images.get(&i) {
+            return Ok(done.clone());
+        }
+        let name = image.name().map_or_else(
+            || format!("images[{i}]"),
+            |n| format!("images[{i}] \"{n}\""),
+        );
+        let decoded = match image.source() {
+            gltf::image::Source::View { view, .. } => {
+                let bytes = self.view_bytes(&view, &name)?;
+                ImageData::decode(bytes, name.clone())
+            }
+            gltf::image::Source::Uri { uri, .. } => read_uri(uri, &self.dir())
+                .and_then(|bytes| ImageData::decode(&bytes, uri.to_string())),
+        };
+        let result = match decoded {
+            Ok(img) => Some(Arc::new(img)),
+            Err(why) => {
+                self.warn(format!(
+                    "{name}: {why}; the textures that use it are left out"
+                ));
+                None
+            }
+        };
+        self.images.insert(i, result.clone());
+        Ok(result)
+    }
+
+    /// A texture of a material: its image decoded, its sampler's wrap modes.
+    fn texture(
+        &mut self,
+        info: &gltf::texture::Info,
+        srgb: bool,
+        what: &str,
+    ) -> Result<Option<Arc<Texture>>> {
+        if info.tex_coord() != 0 {
+            self.warn(format!(
+                "{what} uses TEXCOORD_{}; only TEXCOORD_0 is read, so it is mapped with that",
+                info.tex_coord()
+            ));
+        }
+        let texture = info.texture();
+        let Some(image) = self.image(texture.source())? else {
+            return Ok(None);
+        };
+        let sampler = texture.sampler();
+        let wrap = |m: gltf::texture::WrappingMode| match m {
+            gltf::texture::WrappingMode::ClampToEdge => Wrap::ClampToEdge,
+            gltf::texture::WrappingMode::MirroredRepeat => Wrap::MirroredRepeat,
+            gltf::texture::WrappingMode::Repeat => Wrap::Repeat,
+        };
+        Ok(Some(Arc::new(Texture::new(
+            image,
+            srgb,
+            [wrap(sampler.wrap_s()), wrap(sampler.wrap_t())],
+        ))))
+    }
+
+    // --- materials ----------------------------------------------------------------------
+
+    pub(super) fn material(&mut self, m: &gltf::Material) -> Result<u32> {
+        if let Some(&i) = self.material_index.get(&m.index()) {
+            return Ok(i);
+        }
+        let material = match m.index() {
+            None => fallback_material(),
+            Some(i) => self.convert_material(m, i)?,
+        };
+        let index = self.materials.len() as u32;
+        self.materials.push(material);
+        self.material_index.insert(m.index(), index);
+        Ok(index)
+    }
+
+    fn convert_material(&mut self, m: &gltf::Material, i: usize) -> Result<Material> {
+        let what = m.name().map_or_else(
+            || format!("materials[{i}]"),
+            |n| format!("materials[{i}] \"{n}\""),
+        );
+        let pbr = m.pbr_metallic_roughness();
+        let base = Vec4::from(pbr.base_color_factor()).clamp(Vec4::ZERO, Vec4::ONE);
+        let mut metallic = pbr.metallic_factor().clamp(0.0, 1.0);
+        let mut roughness = pbr.roughness_factor().clamp(0.0, 1.0);
+        if let Some(info) = pbr.metallic_roughness_texture()
+            && let Some(t) =
+                self.texture(&info, false, &format!("{what} metallicRoughnessTexture"))?
+        {
+            // caustic's material kind is not spatially varying: the texture's mean is used.
+            let mean = t.average();
+            roughness *= mean.y;
+            metallic *= mean.z;
+        }
+        let mut transmission = m.transmission().map_or(0.0, |t| t.transmission_factor());
+        if let Some(t) = m.transmission()
+            && let Some(info) = t.transmission_texture()
+            && let Some(tex) = self.texture(&info, false, &format!("{what} transmissionTexture"))?
+        {
+            transmission *= tex.average().x;
+        }
+        let ior = m
+            .ior()
+            .filter(|i| i.is_finite() && *i >= 1.0)
+            .unwrap_or(1.5);
+        let smooth = roughness <= SMOOTH_ROUGHNESS;
+        let exponent = phong_exponent(roughness);
+        let rgb = Color::from(base.truncate());
+        let bsdf = if metallic >= 0.5 {
+            Bsdf::Reflective {
+                tint: rgb,
+                exponent: (!smooth).then_some(exponent),
+            }
+        } else if transmission >= 0.5 {
+            Bsdf::Transmissive {
+                ior,
+                exponent: (!smooth).then_some(exponent),
+                absorption: Color::ZERO,
+            }
+        } else if exponent < 1.0 {
+            Bsdf::Diffuse { albedo: rgb }
+        } else {
+            let f0 = ((ior - 1.0) / (ior + 1.0)).powi(2);
+            Bsdf::Plastic {
+                kd: rgb * (1.0 - f0),
+                ks: Color::splat(f0),
+                exponent,
+            }
+        };
+        let strength = m.emissive_strength().unwrap_or(1.0).max(0.0);
+        let emission = (Color::from(m.emissive_factor()) * strength).max(Color::ZERO);
+        let mut textures = MaterialTextures::default();
+        if let Some(info) = pbr.base_color_texture() {
+            textures.base_color = self.texture(&info, true, &format!("{what} baseColorTexture"))?;
+        }
+        if let Some(info) = m.emissive_texture()
+            && emission.max_element() > 0.0
+        {
+            textures.emission = self.texture(&info, true, &format!("{what} emissiveTexture"))?;
+        }
+        let cutoff = match m.alpha_mode() {
+            gltf::material::AlphaMode::Opaque => None,
+            gltf::material::AlphaMode::Mask => Some(m.alpha_cutoff().unwrap_or(0.5)),
+            gltf::material::AlphaMode::Blend => {
+                self.warn(format!(
+                    "{what}: alphaMode BLEND is rendered as MASK with alphaCutoff 0.5"
+                ));
+                Some(0.5)
+            }
+        };
+        if let Some(cutoff) = cutoff {
+            textures.alpha = Some(AlphaMask {
+                texture: textures.base_color.clone(),
+                channel: 3,
+                factor: base.w,
+                cutoff,
+            });
+        }
+        Ok(Material {
+            name: m
+                .name()
+                .map_or_else(|| format!("materials[{i}]"), str::to_string),
+            bsdf,
+            emission,
+            two_sided_emission: m.double_sided(),
+            textures,
+        })
+    }
+}

@@ -1,0 +1,98 @@
+//! Line splitting and number parsing shared by the OBJ and MTL readers, with the byte
+//! offset of every token kept so that each problem names its line and column.
+
+use std::path::Path;
+
+use crate::{Diagnostic, Error, Result};
+
+/// Checks that `bytes` (the contents of `path`, a `what` file) are UTF-8; the error points
+/// at the line and column of the first bad byte.
+pub(super) fn utf8<'a>(bytes: &'a [u8], path: &Path, what: &str) -> Result<&'a str> {
+    std::str::from_utf8(bytes).map_err(|e| {
+        // The line itself cannot be shown: it is not text.
+        let at = e.valid_up_to();
+        let valid = std::str::from_utf8(&bytes[..at]).unwrap_or_default();
+        let msg = format!("the {what} file is not UTF-8 text");
+        let mut d = Diagnostic::at_offset(path, valid, at, msg);
+        d.source_line = None;
+        d.into()
+    })
+}
+
+/// Lines of `text` with the byte offset where each starts, `\r` and comments removed.
+pub(super) fn lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
+    let mut start = 0;
+    text.split('\n').map(move |raw| {
+        let at = start;
+        start += raw.len() + 1;
+        let line = raw.strip_suffix('\r').unwrap_or(raw);
+        let line = line.find('#').map_or(line, |i| &line[..i]);
+        (at, line)
+    })
+}
+
+/// One line split into its keyword and arguments, with absolute byte offsets.
+pub(super) struct Line<'a> {
+    at: usize,
+    text: &'a str,
+    /// The first word.
+    pub keyword: &'a str,
+    /// Where the first word starts.
+    pub keyword_at: usize,
+    /// The other words and where each starts.
+    pub args: Vec<(usize, &'a str)>,
+}
+
+impl<'a> Line<'a> {
+    /// Splits the line `text` that starts at byte `at`; `None` for a blank line.
+    pub fn split(at: usize, text: &'a str) -> Option<Self> {
+        let mut toks = text
+            .split_whitespace()
+            .map(|t| (at + (t.as_ptr() as usize - text.as_ptr() as usize), t));
+        let (keyword_at, keyword) = toks.next()?;
+        Some(Line {
+            at,
+            text,
+            keyword,
+            keyword_at,
+            args: toks.collect(),
+        })
+    }
+
+    /// The rest of the line after the keyword, trimmed (names may hold spaces), and its
+    /// offset.
+    pub fn rest(&self) -> (usize, &'a str) {
+        let after = &self.text[self.keyword_at - self.at + self.keyword.len()..];
+        let trimmed = after.trim_start();
+        let offset = self.at + (self.text.len() - trimmed.len());
+        (offset, trimmed.trim_end())
+    }
+
+    /// The offset just past the line's last character.
+    pub fn end(&self) -> usize {
+        self.at + self.text.len()
+    }
+}
+
+/// Parses every token of `args` as a finite `f32`; `err` makes the error at a token.
+pub(super) fn numbers(
+    args: &[(usize, &str)],
+    err: &impl Fn(usize, String) -> Error,
+) -> Result<Vec<f32>> {
+    args.iter()
+        .map(|&(at, t)| match t.parse::<f32>() {
+            Ok(x) if x.is_finite() => Ok(x),
+            Ok(_) => Err(err(at, format!("expected a finite number, found `{t}`"))),
+            Err(_) => Err(err(at, format!("expected a number, found `{t}`"))),
+        })
+        .collect()
+}
+
+/// Where a diagnostic points, as `file:line:column`, for warnings.
+pub(super) fn location(d: &Diagnostic) -> String {
+    if d.line > 0 {
+        format!("{}:{}:{}", d.file.display(), d.line, d.column)
+    } else {
+        d.file.display().to_string()
+    }
+}
