@@ -21,6 +21,9 @@
 //!   viewer or a later run sees either the old file or the complete new one, never a part;
 //!   on failure the temporary file is removed and the target is left as it was.
 
+pub(crate) mod decode;
+mod rgbe;
+
 use std::fmt;
 use std::fs::File;
 use std::io::{self, BufReader, BufWriter, Read, Seek, Write};
@@ -307,7 +310,7 @@ pub fn write_image_as(
     atomic_write(path, |w| match format {
         ImageFormat::Png => encode_png(w, width, height, &clean, png),
         ImageFormat::Exr => encode_exr(w, width, height, &clean),
-        ImageFormat::Hdr => encode_hdr(w, width, height, &clean),
+        ImageFormat::Hdr => rgbe::encode(w, width, height, &clean),
         ImageFormat::Pfm => encode_pfm(w, width, height, &clean),
     })
 }
@@ -319,11 +322,18 @@ fn encode_png(
     rgb: &[f32],
     png: &PngOptions,
 ) -> io::Result<()> {
-    use image::ImageEncoder;
     let bytes = to_srgb8(rgb, png);
-    image::codecs::png::PngEncoder::new(w)
-        .write_image(&bytes, width, height, image::ExtendedColorType::Rgb8)
-        .map_err(io::Error::other)
+    let mut encoder = png::Encoder::new(w, width, height);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    // Fast deflate with adaptive filtering, set in this order (the compression level also
+    // sets a filter): the settings caustic has always written PNGs with, so that a render
+    // gives the same bytes.
+    encoder.set_compression(png::Compression::Fast);
+    encoder.set_filter(png::Filter::Adaptive);
+    let mut writer = encoder.write_header()?;
+    writer.write_image_data(&bytes)?;
+    Ok(writer.finish()?)
 }
 
 fn encode_exr(w: &mut BufWriter<File>, width: u32, height: u32, rgb: &[f32]) -> io::Result<()> {
@@ -347,28 +357,6 @@ fn exr_to_io(e: exr::error::Error) -> io::Error {
         exr::error::Error::Io(e) => e,
         other => io::Error::other(other.to_string()),
     }
-}
-
-/// The largest value an RGBE exponent byte holds comfortably; above it the exponent wraps.
-const RGBE_MAX: f32 = 1.0e38;
-/// Below this (close to 2^-126) the RGBE exponent would underflow; such values become 0.
-const RGBE_MIN: f32 = 1.0e-37;
-
-fn encode_hdr(w: &mut BufWriter<File>, width: u32, height: u32, rgb: &[f32]) -> io::Result<()> {
-    let pixels: Vec<image::Rgb<f32>> = rgb
-        .chunks_exact(3)
-        .map(|c| {
-            let max = c[0].max(c[1]).max(c[2]);
-            if max < RGBE_MIN {
-                image::Rgb([0.0; 3])
-            } else {
-                image::Rgb([0, 1, 2].map(|k| c[k].clamp(0.0, RGBE_MAX)))
-            }
-        })
-        .collect();
-    image::codecs::hdr::HdrEncoder::new(w)
-        .encode(&pixels, width as usize, height as usize)
-        .map_err(io::Error::other)
 }
 
 fn encode_pfm(w: &mut BufWriter<File>, width: u32, height: u32, rgb: &[f32]) -> io::Result<()> {
@@ -407,31 +395,17 @@ pub fn read_image(path: &Path) -> crate::Result<(u32, u32, Vec<f32>)> {
     let invalid = |e: &dyn fmt::Display| bad(format!("not a valid {format} image: {e}"));
     match format {
         ImageFormat::Png => {
-            let img =
-                decode_with_image(reader, image::ImageFormat::Png).map_err(|e| invalid(&e))?;
-            let (w, h) = (img.width(), img.height());
-            let mut data = img.into_rgb32f().into_raw();
+            let img = decode::decode_png(reader).map_err(|e| invalid(&e))?;
+            let mut data = img.to_rgb_f32();
             for v in &mut data {
                 *v = srgb_decode(*v);
             }
-            Ok((w, h, data))
+            Ok((img.width, img.height, data))
         }
-        ImageFormat::Hdr => {
-            let img =
-                decode_with_image(reader, image::ImageFormat::Hdr).map_err(|e| invalid(&e))?;
-            let (w, h) = (img.width(), img.height());
-            Ok((w, h, img.into_rgb32f().into_raw()))
-        }
+        ImageFormat::Hdr => rgbe::decode(reader).map_err(|e| invalid(&e)),
         ImageFormat::Exr => read_exr(reader).map_err(|e| invalid(&e)),
         ImageFormat::Pfm => read_pfm(reader).map_err(|e| invalid(&e)),
     }
-}
-
-fn decode_with_image(
-    reader: BufReader<File>,
-    format: image::ImageFormat,
-) -> image::ImageResult<image::DynamicImage> {
-    image::ImageReader::with_format(reader, format).decode()
 }
 
 fn read_exr(reader: impl Read + Seek + Send) -> Result<(u32, u32, Vec<f32>), String> {

@@ -91,29 +91,33 @@ impl ImageData {
 
     /// Decodes a PNG or JPEG image (the format is told by its first bytes). The error says
     /// why in words, for a diagnostic.
+    ///
+    /// Greyscale is repeated into red, green and blue, 16-bit samples are rounded to 8 bits
+    /// and images without alpha are opaque; an image whose decoded samples would take more
+    /// than 512 MiB is refused before they are allocated.
     pub fn decode(bytes: &[u8], name: impl Into<String>) -> Result<Self, String> {
-        let format = image::guess_format(bytes)
-            .map_err(|_| "not a PNG or JPEG image (unknown format)".to_string())?;
-        if !matches!(format, image::ImageFormat::Png | image::ImageFormat::Jpeg) {
-            return Err(format!(
-                "{format:?} images are not supported (only PNG and JPEG)"
-            ));
+        use crate::image_io::decode;
+        let format = decode::format_name(bytes)
+            .ok_or_else(|| "not a PNG or JPEG image (unknown format)".to_string())?;
+        let img = match format {
+            "Png" => decode::decode_png(std::io::Cursor::new(bytes)),
+            "Jpeg" => decode::decode_jpeg(bytes),
+            _ => {
+                return Err(format!(
+                    "{format} images are not supported (only PNG and JPEG)"
+                ));
+            }
         }
-        let img = image::load_from_memory_with_format(bytes, format)
-            .map_err(|e| format!("cannot decode the {format:?} image: {e}"))?;
-        let has_alpha = img.color().has_alpha();
-        let rgba = img.to_rgba8();
-        let (width, height) = rgba.dimensions();
-        if width == 0 || height == 0 {
+        .map_err(|e| format!("cannot decode the {format} image: {e}"))?;
+        if img.width == 0 || img.height == 0 {
             return Err("the image is empty (0 pixels)".into());
         }
-        let texels = rgba.pixels().map(|p| p.0).collect();
         Ok(ImageData {
             name: name.into(),
-            width,
-            height,
-            texels,
-            has_alpha,
+            width: img.width,
+            height: img.height,
+            texels: img.to_rgba8(),
+            has_alpha: img.layout.has_alpha(),
         })
     }
 

@@ -52,10 +52,14 @@ fn srgb_to_linear(c: u8) -> f32 {
 
 /// A PNG of `w` x `h` RGBA pixels, row-major from the top.
 fn png(w: u32, h: u32, px: &[[u8; 4]]) -> Vec<u8> {
-    let img = image::RgbaImage::from_fn(w, h, |x, y| image::Rgba(px[(y * w + x) as usize]));
-    let mut out = std::io::Cursor::new(Vec::new());
-    img.write_to(&mut out, image::ImageFormat::Png).unwrap();
-    out.into_inner()
+    let mut out = Vec::new();
+    let mut encoder = png::Encoder::new(&mut out, w, h);
+    encoder.set_color(png::ColorType::Rgba);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header().unwrap();
+    writer.write_image_data(px.as_flattened()).unwrap();
+    writer.finish().unwrap();
+    out
 }
 
 // ---------------------------------------------------------------------------------------
