@@ -64,6 +64,8 @@ pub fn load_gltf(path: &Path) -> Result<Model> {
 
 /// Parses glTF data (JSON or GLB) read from `path` (which locates external files).
 pub fn parse_gltf(bytes: &[u8], path: &Path) -> Result<Model> {
+    // A last guard around the `gltf` crate's parsing and validation, which index some
+    // arrays unchecked (see `Importer::new`); caustic's own reading checks every offset.
     let guarded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         Importer::new(bytes, path).and_then(Importer::run)
     }));
@@ -77,6 +79,8 @@ fn whole(path: &Path, msg: impl Into<String>) -> Error {
     Diagnostic::whole_file(path, msg).into()
 }
 
+/// One import: the document, its buffers, and what has been read of it so far. Each part
+/// of the format is read by an `impl` block in its own file.
 struct Importer<'a> {
     path: &'a Path,
     doc: std::rc::Rc<gltf::Document>,

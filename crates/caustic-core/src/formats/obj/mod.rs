@@ -1,4 +1,4 @@
-//! Wavefront OBJ (+ MTL) loading into [`MeshDesc`](crate::desc::MeshDesc)es.
+//! Wavefront OBJ (+ MTL) loading into [`MeshDesc`]es.
 //!
 //! One parser reads the text line by line, so that every problem is a [`Diagnostic`]
 //! naming the OBJ (or MTL) file and the line and column of the bad token, and no input can
