@@ -7,10 +7,8 @@
 
 mod codec_common;
 
-use caustic_core::Error;
-use caustic_core::image_io::read_image;
 use caustic_core::texture::ImageData;
-use codec_common::{check_table, fnv, noise, scratch};
+use codec_common::{check_table, fnv, noise, read_bytes};
 use png::{BitDepth, ColorType};
 
 /// Big-endian 16-bit samples.
@@ -228,18 +226,7 @@ fn texture_line(name: &str, bytes: &[u8]) -> String {
 }
 
 fn reference_line(name: &str, bytes: &[u8]) -> String {
-    let path = scratch(&format!("{name}.png"));
-    std::fs::write(&path, bytes).unwrap();
-    let line = match read_image(&path) {
-        Ok((w, h, rgb)) => {
-            let bits = rgb.iter().flat_map(|v| v.to_bits().to_le_bytes());
-            format!("{name} {w}x{h} {:016x}", fnv(bits))
-        }
-        Err(Error::Input(d)) => format!("{name} error: {}", d.message),
-        Err(e) => format!("{name} other error: {e}"),
-    };
-    let _ = std::fs::remove_file(&path);
-    line
+    read_bytes(name, &format!("{name}.png"), bytes)
 }
 
 #[test]

@@ -7,9 +7,8 @@
 
 mod codec_common;
 
-use caustic_core::Error;
-use caustic_core::image_io::{PngOptions, ToneMap, read_image, write_image};
-use codec_common::{check_table, fnv, noise, scratch};
+use caustic_core::image_io::{PngOptions, ToneMap, write_image};
+use codec_common::{check_table, fnv, noise, read_bytes, read_line, scratch};
 
 /// `n` values spread over [lo, hi), from deterministic noise.
 fn values(n: usize, seed: u64, lo: f32, hi: f32) -> Vec<f32> {
@@ -119,17 +118,6 @@ fn png_output_is_byte_identical() {
         }
     }
     check_table("PNG output", &got, PNG_OUTPUT);
-}
-
-fn read_line(name: &str, path: &std::path::Path) -> String {
-    match read_image(path) {
-        Ok((w, h, rgb)) => {
-            let bits = rgb.iter().flat_map(|v| v.to_bits().to_le_bytes());
-            format!("{name} {w}x{h} {:016x}", fnv(bits))
-        }
-        Err(Error::Input(d)) => format!("{name} error: {}", d.message),
-        Err(e) => format!("{name} other error: {e}"),
-    }
 }
 
 #[test]
@@ -262,13 +250,7 @@ fn hdr_files() -> Vec<(&'static str, Vec<u8>)> {
 fn hdr_files_read_as_before() {
     let got: Vec<String> = hdr_files()
         .into_iter()
-        .map(|(name, bytes)| {
-            let path = scratch(&format!("{name}.hdr"));
-            std::fs::write(&path, bytes).unwrap();
-            let line = read_line(name, &path);
-            let _ = std::fs::remove_file(&path);
-            line
-        })
+        .map(|(name, bytes)| read_bytes(name, &format!("{name}.hdr"), &bytes))
         .collect();
     check_table("HDR reading", &got, HDR_READING);
 }

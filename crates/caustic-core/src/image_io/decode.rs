@@ -77,6 +77,10 @@ fn png_error(e: png::DecodingError) -> String {
     }
 }
 
+fn unsupported_png(color: png::ColorType, depth: png::BitDepth) -> String {
+    format!("The encoder or decoder for Png does not support the color type `{color:?}{depth:?}`")
+}
+
 /// Decodes a PNG image.
 pub(crate) fn decode_png(reader: impl BufRead + Seek) -> Result<Decoded, String> {
     let limits = png::Limits {
@@ -90,22 +94,19 @@ pub(crate) fn decode_png(reader: impl BufRead + Seek) -> Result<Decoded, String>
     decoder.set_transformations(png::Transformations::EXPAND);
     let mut reader = decoder.read_info().map_err(png_error)?;
     let (color, depth) = reader.output_color_type();
-    let layout = match (color, depth) {
-        (png::ColorType::Grayscale, png::BitDepth::Eight | png::BitDepth::Sixteen) => Layout::Luma,
-        (png::ColorType::GrayscaleAlpha, png::BitDepth::Eight | png::BitDepth::Sixteen) => {
-            Layout::LumaAlpha
-        }
-        (png::ColorType::Rgb, png::BitDepth::Eight | png::BitDepth::Sixteen) => Layout::Rgb,
-        (png::ColorType::Rgba, png::BitDepth::Eight | png::BitDepth::Sixteen) => Layout::Rgba,
-        // EXPAND turns palettes and samples below 8 bits into these; kept as a refusal.
-        (color, depth) => {
-            return Err(format!(
-                "The encoder or decoder for Png does not support the color type \
-                 `{color:?}/{depth:?}`"
-            ));
-        }
+    let wide = match depth {
+        png::BitDepth::Eight => false,
+        png::BitDepth::Sixteen => true,
+        // EXPAND leaves no palette and no sample below 8 bits; refused should one remain.
+        _ => return Err(unsupported_png(color, depth)),
     };
-    let wide = depth == png::BitDepth::Sixteen;
+    let layout = match color {
+        png::ColorType::Grayscale => Layout::Luma,
+        png::ColorType::GrayscaleAlpha => Layout::LumaAlpha,
+        png::ColorType::Rgb => Layout::Rgb,
+        png::ColorType::Rgba => Layout::Rgba,
+        png::ColorType::Indexed => return Err(unsupported_png(color, depth)),
+    };
     let (width, height) = reader.info().size();
     let bytes_per_sample = if wide { 2 } else { 1 };
     let size = checked_size(width, height, layout.channels() * bytes_per_sample)?;
@@ -177,13 +178,13 @@ pub(crate) fn decode_jpeg(bytes: &[u8]) -> Result<Decoded, String> {
     })
 }
 
-// The conversions below are the `image` crate's, step for step: channel counts that match
-// convert each sample on its own (8-bit to 8-bit unchanged, 16-bit to 8-bit by
-// `(v + 128) / 257`, to f32 by division); greyscale to colour goes through f32 (a sample
-// times the reciprocal of its maximum, back to 8 bits by rounding), which can differ from
-// the direct formulas in the last bit.
+// The conversions below are the `image` crate's, step for step: RGB and RGBA samples
+// convert one by one (8-bit to 8-bit unchanged, 16-bit to 8-bit by `(v + 128) / 257`, to
+// f32 by division by the maximum); greyscale expands to colour through f32 (a sample times
+// the reciprocal of its maximum, back to 8 bits by rounding), which can differ from the
+// direct formulas in the last bit of an f32.
 
-/// An 8- or 16-bit sample to f32 in [0, 1], by the reciprocal (greyscale expansion).
+/// An 8- or 16-bit sample.
 trait Sample: Copy {
     const MAX: f32;
     fn to_f32(self) -> f32;

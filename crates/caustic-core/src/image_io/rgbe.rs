@@ -107,10 +107,6 @@ pub(super) fn encode(w: &mut impl Write, width: u32, height: u32, rgb: &[f32]) -
     Ok(())
 }
 
-// ---------------------------------------------------------------------------------------
-// Reading
-// ---------------------------------------------------------------------------------------
-
 fn format_error(what: impl Display) -> String {
     format!("Format error decoding Hdr: {what}")
 }

@@ -1,8 +1,11 @@
 //! Helpers shared by the codec tests: pixel fingerprints, deterministic noise, scratch files
 //! and expectation tables that print themselves when they no longer hold.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU32, Ordering};
+
+use caustic_core::Error;
+use caustic_core::image_io::read_image;
 
 /// FNV-1a, 64 bits: a fingerprint of decoded pixels.
 pub fn fnv(bytes: impl IntoIterator<Item = u8>) -> u64 {
@@ -51,4 +54,26 @@ pub fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("caustic-codecs-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(format!("{}-{name}", N.fetch_add(1, Ordering::Relaxed)))
+}
+
+/// Reads `path` with `read_image`: its size and a fingerprint of the values, or the message
+/// of the refusal.
+pub fn read_line(name: &str, path: &Path) -> String {
+    match read_image(path) {
+        Ok((w, h, rgb)) => {
+            let bits = rgb.iter().flat_map(|v| v.to_bits().to_le_bytes());
+            format!("{name} {w}x{h} {:016x}", fnv(bits))
+        }
+        Err(Error::Input(d)) => format!("{name} error: {}", d.message),
+        Err(e) => format!("{name} other error: {e}"),
+    }
+}
+
+/// [`read_line`] of `bytes` written to a scratch file called `file_name`.
+pub fn read_bytes(name: &str, file_name: &str, bytes: &[u8]) -> String {
+    let path = scratch(file_name);
+    std::fs::write(&path, bytes).unwrap();
+    let line = read_line(name, &path);
+    let _ = std::fs::remove_file(&path);
+    line
 }
