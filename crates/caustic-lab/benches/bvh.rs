@@ -3,7 +3,9 @@
 //! closed room of 12 triangles with spheres in it, 14 to 64 primitives), the flat layout
 //! against the BVH (`cargo bench --bench bvh -- small`), which sets `FLAT_MAX_PRIMS`.
 //!
-//! `cargo bench --bench bvh`; the rays/s figure is criterion's throughput. `caustic bench`
+//! `cargo bench --bench bvh`; the rays/s figure is criterion's throughput. With
+//! `--features embree` (and Debian's libembree-dev installed), Embree 3 traces the same
+//! rays after a check that it finds the same hits. `caustic bench`
 //! measures the same things with the same ray sets, as a quick fixed suite.
 
 use caustic_core::accel::{Accel, Layout, Shape};
@@ -31,28 +33,83 @@ fn bench_shapes(c: &mut Criterion, name: &str, shapes: Vec<Shape>) {
     let accel = Accel::build(&shapes);
     let primary = primary_rays(&accel, RAYS);
     let bounce = bounce_rays(&accel, &primary);
-    group.throughput(Throughput::Elements(primary.len() as u64));
-    group.bench_function("primary closest hit", |b| {
-        b.iter(|| {
-            primary
-                .iter()
-                .filter(|r| accel.closest_hit(r).is_some())
-                .count()
-        })
-    });
-    group.throughput(Throughput::Elements(bounce.len() as u64));
-    group.bench_function("bounce closest hit", |b| {
-        b.iter(|| {
-            bounce
-                .iter()
-                .filter(|r| accel.closest_hit(r).is_some())
-                .count()
-        })
-    });
-    group.bench_function("bounce any hit", |b| {
-        b.iter(|| bounce.iter().filter(|r| accel.occluded(r)).count())
-    });
+    let closest = |r: &Ray| accel.closest_hit(r).is_some();
+    let any = |r: &Ray| accel.occluded(r);
+    ray_benches(&mut group, "", [&primary, &bounce], closest, any);
+    #[cfg(feature = "embree")]
+    embree_yardstick(&mut group, &shapes, &accel, &primary, &bounce);
     group.finish();
+}
+
+/// The same rays through Embree 3, after checking that it finds the same hits.
+#[cfg(feature = "embree")]
+fn embree_yardstick(
+    group: &mut criterion::BenchmarkGroup<criterion::measurement::WallTime>,
+    shapes: &[Shape],
+    accel: &Accel,
+    primary: &[Ray],
+    bounce: &[Ray],
+) {
+    use caustic_lab::embree::EmbreeScene;
+    let Some(embree) = EmbreeScene::new(shapes) else {
+        eprintln!("Embree could not build the scene (a sphere among the shapes, or an error)");
+        return;
+    };
+    // The two must agree: the same triangle, or the same distance to 1e-4 (a shared edge).
+    for (name, rays) in [("primary", primary), ("bounce", bounce)] {
+        let differ = rays
+            .iter()
+            .filter(|r| match (accel.closest_hit(r), embree.closest_hit(r)) {
+                (None, None) => false,
+                (Some(a), Some((t, prim))) => {
+                    a.prim != prim && (a.t - t).abs() > 1e-4 * a.t.max(1.0)
+                }
+                _ => true,
+            })
+            .count();
+        eprintln!(
+            "embree vs caustic, {name} rays: {differ} of {} differ",
+            rays.len()
+        );
+    }
+    let closest = |r: &Ray| embree.closest_hit(r).is_some();
+    let any = |r: &Ray| embree.occluded(r);
+    ray_benches(group, "embree ", [primary, bounce], closest, any);
+}
+
+/// Rays per second of closest hits on the primary and bounce rays and of any hits on the
+/// bounce rays, each bench named with `prefix`.
+fn ray_benches(
+    group: &mut criterion::BenchmarkGroup<criterion::measurement::WallTime>,
+    prefix: &str,
+    [primary, bounce]: [&[Ray]; 2],
+    closest: impl Fn(&Ray) -> bool,
+    any: impl Fn(&Ray) -> bool,
+) {
+    bench_rays(
+        group,
+        &format!("{prefix}primary closest hit"),
+        primary,
+        &closest,
+    );
+    bench_rays(
+        group,
+        &format!("{prefix}bounce closest hit"),
+        bounce,
+        &closest,
+    );
+    bench_rays(group, &format!("{prefix}bounce any hit"), bounce, &any);
+}
+
+/// Rays per second of `hit` over `rays`.
+fn bench_rays(
+    group: &mut criterion::BenchmarkGroup<criterion::measurement::WallTime>,
+    name: &str,
+    rays: &[Ray],
+    hit: impl Fn(&Ray) -> bool,
+) {
+    group.throughput(Throughput::Elements(rays.len() as u64));
+    group.bench_function(name, |b| b.iter(|| rays.iter().filter(|r| hit(r)).count()));
 }
 
 fn bvh(c: &mut Criterion) {

@@ -1,15 +1,19 @@
-//! Drawing for the comparison's pictures: text in a real font, anti-aliased lines and
-//! discs on an 8-bit sRGB raster ([`Canvas`]), and the same primitives as SVG elements
+//! Drawing for the comparison's pictures: text in a real font (its outlines, read by
+//! ab_glyph), anti-aliased lines and discs on an 8-bit sRGB raster drawn by tiny-skia
+//! ([`Canvas`]), and the same primitives as SVG elements
 //! ([`Svg`]), behind one [`Painter`] trait so that the plot is laid out once for both.
 //!
 //! The font is DejaVu Sans 2.37 (from Debian's `fonts-dejavu-core` package, file
 //! `DejaVuSans.ttf`), embedded in the binary; its licence (Bitstream Vera, with the DejaVu
 //! changes in the public domain) is `assets/fonts/LICENSE-DejaVu.txt`.
 
-use ab_glyph::{Font, FontRef, PxScale, ScaleFont, point};
-use image::RgbImage;
+use ab_glyph::{Font, FontRef, OutlineCurve, PxScale, ScaleFont};
 use std::fmt::Write;
 use std::sync::LazyLock;
+use tiny_skia::{
+    Color, ColorU8, FillRule, LineCap, LineJoin, Paint, Path, PathBuilder, Pixmap, PixmapPaint,
+    Rect, Stroke, Transform,
+};
 
 /// An 8-bit sRGB colour.
 pub type Rgb = [u8; 3];
@@ -56,37 +60,58 @@ pub fn text_width(size: f32, text: &str) -> f32 {
     width
 }
 
-/// Coverage of `text` at `size` pixels: `(width, height, alpha)` with the baseline at row
-/// `ascent` (returned last), row-major.
-fn text_mask(size: f32, text: &str) -> (usize, usize, Vec<f32>, f32) {
-    let scale = PxScale::from(size);
-    let font = FONT.as_scaled(scale);
-    let ascent = font.ascent().ceil();
-    let width = text_width(size, text).ceil() as usize + 2;
-    let height = (font.ascent() - font.descent()).ceil() as usize + 2;
-    let mut mask = vec![0.0f32; width * height];
-    let mut caret = 1.0;
+/// The glyph outlines of `text` at `size` pixels as one path, starting at `x = 0` with the
+/// baseline at `y = 0` (`y` down); `None` when nothing would be drawn (blanks only).
+fn text_path(size: f32, text: &str) -> Option<Path> {
+    let font = FONT.as_scaled(PxScale::from(size));
+    // Font units are `y` up; the raster is `y` down.
+    let (sx, sy) = (font.h_scale_factor(), -font.v_scale_factor());
+    let mut path = PathBuilder::new();
+    let mut caret = 0.0;
     let mut prev = None;
     for c in text.chars() {
         let id = font.glyph_id(c);
         if let Some(p) = prev {
             caret += font.kern(p, id);
         }
-        let glyph = id.with_scale_and_position(scale, point(caret, ascent));
+        let at = |q: ab_glyph::Point| (caret + q.x * sx, q.y * sy);
+        let mut pen: Option<ab_glyph::Point> = None;
+        for curve in FONT.outline(id).map(|o| o.curves).unwrap_or_default() {
+            let (start, end) = match curve {
+                OutlineCurve::Line(a, b) | OutlineCurve::Quad(a, _, b) => (a, b),
+                OutlineCurve::Cubic(a, _, _, b) => (a, b),
+            };
+            // A curve that does not continue the last one starts a new contour.
+            if pen != Some(start) {
+                if pen.is_some() {
+                    path.close();
+                }
+                let (x, y) = at(start);
+                path.move_to(x, y);
+            }
+            match curve {
+                OutlineCurve::Line(_, b) => {
+                    let (x, y) = at(b);
+                    path.line_to(x, y);
+                }
+                OutlineCurve::Quad(_, c, b) => {
+                    let ((cx, cy), (x, y)) = (at(c), at(b));
+                    path.quad_to(cx, cy, x, y);
+                }
+                OutlineCurve::Cubic(_, c1, c2, b) => {
+                    let ((ax, ay), (bx, by), (x, y)) = (at(c1), at(c2), at(b));
+                    path.cubic_to(ax, ay, bx, by, x, y);
+                }
+            }
+            pen = Some(end);
+        }
+        if pen.is_some() {
+            path.close();
+        }
         caret += font.h_advance(id);
         prev = Some(id);
-        if let Some(outline) = FONT.outline_glyph(glyph) {
-            let b = outline.px_bounds();
-            outline.draw(|x, y, coverage| {
-                let (px, py) = (b.min.x as i64 + x as i64, b.min.y as i64 + y as i64);
-                if px >= 0 && py >= 0 && (px as usize) < width && (py as usize) < height {
-                    let a = &mut mask[py as usize * width + px as usize];
-                    *a = (*a + coverage).min(1.0);
-                }
-            });
-        }
     }
-    (width, height, mask, ascent)
+    path.finish()
 }
 
 /// What the plot draws with; coordinates are pixels, `y` down, in `f32`.
@@ -104,39 +129,82 @@ pub trait Painter {
     fn text_up(&mut self, pos: (f32, f32), size: f32, color: Rgb, text: &str);
 }
 
-/// An 8-bit sRGB raster that text and shapes are blended onto.
+/// An opaque 8-bit sRGB raster that text and shapes are drawn onto, anti-aliased, by
+/// tiny-skia (blending in sRGB values, as browsers draw SVG).
 pub struct Canvas {
-    /// The pixels.
-    pub image: RgbImage,
+    pixmap: Pixmap,
+}
+
+fn paint(color: Rgb) -> Paint<'static> {
+    let mut paint = Paint::default();
+    paint.set_color_rgba8(color[0], color[1], color[2], 255);
+    paint.anti_alias = true;
+    paint
 }
 
 impl Canvas {
-    /// A `width` x `height` canvas filled with `background`.
+    /// A `width` x `height` canvas filled with `background` (at least one pixel across).
     pub fn new(width: u32, height: u32, background: Rgb) -> Canvas {
-        Canvas {
-            image: RgbImage::from_pixel(width, height, image::Rgb(background)),
-        }
+        let mut pixmap = Pixmap::new(width.max(1), height.max(1)).expect("a canvas fits in memory");
+        pixmap.fill(Color::from_rgba8(
+            background[0],
+            background[1],
+            background[2],
+            255,
+        ));
+        Canvas { pixmap }
     }
 
-    /// Blends `color` over pixel `(x, y)` with opacity `alpha`; outside pixels are ignored.
-    pub fn blend(&mut self, x: i64, y: i64, color: Rgb, alpha: f32) {
-        if x < 0 || y < 0 || x >= self.image.width() as i64 || y >= self.image.height() as i64 {
-            return;
+    /// A canvas holding `rgb` (`width * height` sRGB triples, row-major), each pixel
+    /// enlarged to a `scale` x `scale` block (nearest neighbour: pixels stay visible).
+    pub fn from_rgb8(width: u32, height: u32, rgb: &[u8], scale: u32) -> Canvas {
+        let mut canvas = Canvas::new(width * scale, height * scale, WHITE);
+        let out_width = (width * scale) as usize;
+        for (i, px) in canvas.pixmap.pixels_mut().iter_mut().enumerate() {
+            let (x, y) = (
+                i % out_width / scale as usize,
+                i / out_width / scale as usize,
+            );
+            let j = (y * width as usize + x) * 3;
+            *px = ColorU8::from_rgba(rgb[j], rgb[j + 1], rgb[j + 2], 255).premultiply();
         }
-        let alpha = alpha.clamp(0.0, 1.0);
-        let p = self.image.get_pixel_mut(x as u32, y as u32);
-        for (dst, src) in p.0.iter_mut().zip(color) {
-            *dst = (f32::from(*dst) * (1.0 - alpha) + f32::from(src) * alpha).round() as u8;
-        }
+        canvas
+    }
+
+    /// Width in pixels.
+    pub fn width(&self) -> u32 {
+        self.pixmap.width()
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> u32 {
+        self.pixmap.height()
+    }
+
+    /// The colour of pixel `(x, y)`, which must be inside.
+    pub fn pixel(&self, x: u32, y: u32) -> Rgb {
+        let c = self
+            .pixmap
+            .pixel(x, y)
+            .expect("the pixel is inside")
+            .demultiply();
+        [c.red(), c.green(), c.blue()]
+    }
+
+    /// The pixels as sRGB triples, row-major, top row first.
+    pub fn to_rgb8(&self) -> Vec<u8> {
+        let pixels = self.pixmap.pixels().iter();
+        pixels
+            .flat_map(|p| [p.red(), p.green(), p.blue()])
+            .collect()
     }
 
     /// Copies `src` with its top-left corner at `(x, y)`.
-    pub fn blit(&mut self, src: &RgbImage, x: u32, y: u32) {
-        for (sx, sy, p) in src.enumerate_pixels() {
-            if x + sx < self.image.width() && y + sy < self.image.height() {
-                self.image.put_pixel(x + sx, y + sy, *p);
-            }
-        }
+    pub fn blit(&mut self, src: &Canvas, x: u32, y: u32) {
+        let paint = PixmapPaint::default();
+        let at = Transform::identity();
+        self.pixmap
+            .draw_pixmap(x as i32, y as i32, src.pixmap.as_ref(), &paint, at, None);
     }
 
     /// A one-pixel rectangle outline around `x..x + w` by `y..y + h` (drawn just inside).
@@ -144,115 +212,84 @@ impl Canvas {
         if w == 0 || h == 0 {
             return;
         }
-        let (x, y, w, h) = (x as i64, y as i64, w as i64, h as i64);
-        for i in 0..w {
-            self.blend(x + i, y, color, 1.0);
-            self.blend(x + i, y + h - 1, color, 1.0);
-        }
-        for j in 0..h {
-            self.blend(x, y + j, color, 1.0);
-            self.blend(x + w - 1, y + j, color, 1.0);
-        }
+        let (x, y, w, h) = (x as f32, y as f32, w as f32, h as f32);
+        self.fill_rect(x, y, w, 1.0, color);
+        self.fill_rect(x, y + h - 1.0, w, 1.0, color);
+        self.fill_rect(x, y, 1.0, h, color);
+        self.fill_rect(x + w - 1.0, y, 1.0, h, color);
     }
 
-    fn blit_mask(&mut self, x0: i64, y0: i64, w: usize, mask: &[f32], color: Rgb, up: bool) {
-        let h = mask.len() / w.max(1);
-        for row in 0..h {
-            for col in 0..w {
-                let a = mask[row * w + col];
-                if a > 0.0 {
-                    // Turned up: the mask's column becomes the row from the bottom.
-                    let (dx, dy) = if up {
-                        (row as i64, (w - 1 - col) as i64)
-                    } else {
-                        (col as i64, row as i64)
-                    };
-                    self.blend(x0 + dx, y0 + dy, color, a);
-                }
-            }
+    fn fill_text(&mut self, size: f32, text: &str, color: Rgb, at: Transform) {
+        if let Some(path) = text_path(size, text) {
+            // TrueType outlines are filled by the non-zero rule.
+            let paint = paint(color);
+            self.pixmap
+                .fill_path(&path, &paint, FillRule::Winding, at, None);
         }
     }
-}
-
-/// Distance from `p` to the segment `a`-`b`.
-fn segment_distance(p: (f32, f32), a: (f32, f32), b: (f32, f32)) -> f32 {
-    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-    let len2 = dx * dx + dy * dy;
-    let t = if len2 > 0.0 {
-        (((p.0 - a.0) * dx + (p.1 - a.1) * dy) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    let (cx, cy) = (a.0 + t * dx - p.0, a.1 + t * dy - p.1);
-    (cx * cx + cy * cy).sqrt()
 }
 
 impl Painter for Canvas {
     fn polyline(&mut self, points: &[(f32, f32)], width: f32, color: Rgb) {
-        if points.is_empty() {
+        let Some((first, rest)) = points.split_first() else {
             return;
+        };
+        let mut path = PathBuilder::new();
+        path.move_to(first.0, first.1);
+        for p in rest {
+            path.line_to(p.0, p.1);
         }
-        let half = width / 2.0;
-        let pad = half + 1.0;
-        let min_x = points.iter().map(|p| p.0).fold(f32::INFINITY, f32::min) - pad;
-        let max_x = points.iter().map(|p| p.0).fold(f32::NEG_INFINITY, f32::max) + pad;
-        let min_y = points.iter().map(|p| p.1).fold(f32::INFINITY, f32::min) - pad;
-        let max_y = points.iter().map(|p| p.1).fold(f32::NEG_INFINITY, f32::max) + pad;
-        let (x0, x1) = (min_x.floor().max(0.0) as i64, max_x.ceil() as i64);
-        let (y0, y1) = (min_y.floor().max(0.0) as i64, max_y.ceil() as i64);
-        let x1 = x1.min(self.image.width() as i64 - 1);
-        let y1 = y1.min(self.image.height() as i64 - 1);
-        // Coverage is the largest over the segments, so that joints are not blended twice.
-        for y in y0..=y1 {
-            for x in x0..=x1 {
-                let p = (x as f32 + 0.5, y as f32 + 0.5);
-                let d = if points.len() == 1 {
-                    segment_distance(p, points[0], points[0])
-                } else {
-                    points
-                        .windows(2)
-                        .map(|s| segment_distance(p, s[0], s[1]))
-                        .fold(f32::INFINITY, f32::min)
-                };
-                let coverage = (half + 0.5 - d).clamp(0.0, 1.0);
-                if coverage > 0.0 {
-                    self.blend(x, y, color, coverage);
-                }
-            }
-        }
+        let Some(path) = path.finish() else {
+            return;
+        };
+        let stroke = Stroke {
+            width,
+            line_cap: LineCap::Round,
+            line_join: LineJoin::Round,
+            ..Stroke::default()
+        };
+        let paint = paint(color);
+        self.pixmap
+            .stroke_path(&path, &paint, &stroke, Transform::identity(), None);
     }
 
     fn disc(&mut self, center: (f32, f32), radius: f32, color: Rgb) {
-        self.polyline(&[center], radius * 2.0, color);
+        if let Some(path) = PathBuilder::from_circle(center.0, center.1, radius) {
+            let paint = paint(color);
+            let at = Transform::identity();
+            self.pixmap
+                .fill_path(&path, &paint, FillRule::Winding, at, None);
+        }
     }
 
     fn fill_rect(&mut self, x: f32, y: f32, w: f32, h: f32, color: Rgb) {
-        let (x0, y0) = (x.round() as i64, y.round() as i64);
-        let (x1, y1) = ((x + w).round() as i64, (y + h).round() as i64);
-        for py in y0..y1 {
-            for px in x0..x1 {
-                self.blend(px, py, color, 1.0);
-            }
+        // Whole pixels, so that edges stay sharp.
+        let (x0, y0) = (x.round(), y.round());
+        let (x1, y1) = ((x + w).round(), (y + h).round());
+        if let Some(rect) = Rect::from_ltrb(x0, y0, x1, y1) {
+            let mut paint = paint(color);
+            paint.anti_alias = false;
+            self.pixmap
+                .fill_rect(rect, &paint, Transform::identity(), None);
         }
     }
 
     fn text(&mut self, pos: (f32, f32), size: f32, anchor: Anchor, color: Rgb, text: &str) {
-        let (w, _, mask, ascent) = text_mask(size, text);
         let shift = match anchor {
             Anchor::Start => 0.0,
             Anchor::Middle => text_width(size, text) / 2.0,
             Anchor::End => text_width(size, text),
         };
-        let x0 = (pos.0 - shift - 1.0).round() as i64;
-        let y0 = (pos.1 - ascent).round() as i64;
-        self.blit_mask(x0, y0, w, &mask, color, false);
+        let at = Transform::from_translate(pos.0 - shift, pos.1);
+        self.fill_text(size, text, color, at);
     }
 
     fn text_up(&mut self, pos: (f32, f32), size: f32, color: Rgb, text: &str) {
-        let (w, _, mask, ascent) = text_mask(size, text);
-        let x0 = (pos.0 - ascent).round() as i64;
-        let y0 = (pos.1 - w as f32 / 2.0).round() as i64;
-        self.blit_mask(x0, y0, w, &mask, color, true);
+        // Text coordinates (u along the line, v down from the baseline) go to
+        // x = pos.0 + v, y = pos.1 + width / 2 - u.
+        let half = text_width(size, text) / 2.0;
+        let at = Transform::from_row(0.0, -1.0, 1.0, 0.0, pos.0, pos.1 + half);
+        self.fill_text(size, text, color, at);
     }
 }
 
@@ -381,10 +418,36 @@ mod tests {
         assert!(text_width(28.0, "RMSE") > 1.9 * text_width(14.0, "RMSE"));
         let mut c = Canvas::new(80, 30, WHITE);
         c.text((2.0, 20.0), 16.0, Anchor::Start, BLACK, "Hg");
-        let dark = c.image.pixels().filter(|p| p.0[0] < 128).count();
+        let dark = c.to_rgb8().chunks(3).filter(|p| p[0] < 128).count();
         assert!(dark > 20, "{dark} dark pixels");
-        // Nothing is drawn left of the anchor or above the ascent.
-        assert!((0..30).all(|y| c.image.get_pixel(0, y).0 == WHITE));
+        // Nothing is drawn left of the anchor, nor above the tallest glyph (the font's
+        // ascent is 0.93 of the size: rows 0 to 4 stay white), nor below the descender.
+        assert!((0..30).all(|y| c.pixel(0, y) == WHITE));
+        assert!((0..80).all(|x| (0..4).chain(25..30).all(|y| c.pixel(x, y) == WHITE)));
+    }
+
+    #[test]
+    fn upward_text_is_centred_with_its_tops_to_the_left() {
+        let mut c = Canvas::new(40, 100, WHITE);
+        let (size, text) = (16.0, "Ruler");
+        c.text_up((24.0, 50.0), size, BLACK, text);
+        let ink: Vec<(u32, u32)> = (0..100)
+            .flat_map(|y| (0..40).map(move |x| (x, y)))
+            .filter(|&(x, y)| c.pixel(x, y)[0] < 128)
+            .collect();
+        let (top, bottom) = (
+            ink.iter().map(|p| p.1).min().unwrap(),
+            ink.iter().map(|p| p.1).max().unwrap(),
+        );
+        let half = text_width(size, text) / 2.0;
+        assert!((top as f32 - (50.0 - half)).abs() < 3.0, "top {top}");
+        assert!(
+            (bottom as f32 - (50.0 + half)).abs() < 3.0,
+            "bottom {bottom}"
+        );
+        // Capitals stand on the baseline: all ink is left of it ("Ruler" has no
+        // descender), within the cap height.
+        assert!(ink.iter().all(|p| p.0 < 24 && p.0 + 14 > 24), "{ink:?}");
     }
 
     #[test]

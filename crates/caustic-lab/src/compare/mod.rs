@@ -24,7 +24,7 @@ pub mod sheet;
 
 use caustic_core::desc::IntegratorKind;
 use caustic_core::film::Film;
-use caustic_core::image_io::{PngOptions, read_image, write_image};
+use caustic_core::image_io::{PngOptions, read_image, write_image, write_srgb8_png};
 use caustic_core::integrator::Integrator;
 use caustic_core::render::{PassJob, pass_schedule, render_pass};
 use caustic_core::world::Scene;
@@ -386,12 +386,9 @@ fn write_text(dir: &Path, name: String, text: &str) -> Result<String> {
     Ok(name)
 }
 
-fn write_png(dir: &Path, name: String, image: &image::RgbImage) -> Result<String> {
-    caustic_core::files::atomic_write(&dir.join(&name), |w| {
-        image
-            .write_to(w, image::ImageFormat::Png)
-            .map_err(std::io::Error::other)
-    })?;
+fn write_png(dir: &Path, name: String, picture: &draw::Canvas) -> Result<String> {
+    let (width, height) = (picture.width(), picture.height());
+    write_srgb8_png(&dir.join(&name), width, height, &picture.to_rgb8())?;
     Ok(name)
 }
 

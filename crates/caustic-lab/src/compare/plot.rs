@@ -6,7 +6,6 @@
 //! both axes.
 
 use super::draw::{Anchor, BLACK, Canvas, GREY, Painter, Rgb, Svg, WHITE, text_width};
-use image::RgbImage;
 
 /// One curve: `(x, y)` points, both positive, drawn in order.
 #[derive(Debug, Clone)]
@@ -234,10 +233,10 @@ fn draw(p: &mut impl Painter, series: &[Series], labels: &Labels) {
 }
 
 /// The plot as an image.
-pub fn plot_png(series: &[Series], labels: &Labels) -> RgbImage {
+pub fn plot_png(series: &[Series], labels: &Labels) -> Canvas {
     let mut canvas = Canvas::new(WIDTH, HEIGHT, WHITE);
     draw(&mut canvas, series, labels);
-    canvas.image
+    canvas
 }
 
 /// The plot as an SVG document.
@@ -297,6 +296,6 @@ mod tests {
         assert!(svg.contains(">path</text>") && svg.contains(">photon</text>"));
         assert_eq!(svg.matches("stroke-width=\"2.5\"").count(), 4); // curves and legend
         let png = plot_png(&series, &labels);
-        assert_eq!(png.dimensions(), (WIDTH, HEIGHT));
+        assert_eq!((png.width(), png.height()), (WIDTH, HEIGHT));
     }
 }

@@ -8,7 +8,6 @@ use super::Image;
 use super::draw::{Anchor, BLACK, Canvas, GREY, Painter, Rgb, WHITE, text_width};
 use super::metrics::Region;
 use caustic_core::image_io::{PngOptions, to_srgb8};
-use image::RgbImage;
 
 /// Images are enlarged to at least this width in the pictures.
 pub const MIN_PANEL: u32 = 220;
@@ -24,20 +23,9 @@ pub fn scale_for(width: u32) -> u32 {
 }
 
 /// The image as 8-bit sRGB (with the PNG settings), enlarged `scale` times.
-pub fn to_rgb8(image: &Image, png: &PngOptions, scale: u32) -> RgbImage {
+pub fn to_canvas(image: &Image, png: &PngOptions, scale: u32) -> Canvas {
     let bytes = to_srgb8(&image.rgb, png);
-    let small = RgbImage::from_raw(image.width, image.height, bytes)
-        .expect("an image holds width * height * 3 values");
-    enlarge(&small, scale)
-}
-
-fn enlarge(small: &RgbImage, scale: u32) -> RgbImage {
-    if scale == 1 {
-        return small.clone();
-    }
-    RgbImage::from_fn(small.width() * scale, small.height() * scale, |x, y| {
-        *small.get_pixel(x / scale, y / scale)
-    })
+    Canvas::from_rgb8(image.width, image.height, &bytes, scale)
 }
 
 /// Outlines `region` (in image pixels) on a picture enlarged `scale` times: white inside
@@ -67,9 +55,9 @@ pub struct Panel<'a> {
 
 /// The panels side by side on white, each labelled underneath; `region`, when given, is
 /// outlined on every image. All images must have the same size.
-pub fn contact_sheet(panels: &[Panel], region: Option<Region>, png: &PngOptions) -> RgbImage {
+pub fn contact_sheet(panels: &[Panel], region: Option<Region>, png: &PngOptions) -> Canvas {
     let Some(first) = panels.first() else {
-        return RgbImage::from_pixel(1, 1, image::Rgb(WHITE));
+        return Canvas::new(1, 1, WHITE);
     };
     let scale = scale_for(first.image.width);
     let (iw, ih) = (first.image.width * scale, first.image.height * scale);
@@ -86,7 +74,7 @@ pub fn contact_sheet(panels: &[Panel], region: Option<Region>, png: &PngOptions)
     let mut canvas = Canvas::new(width, height, WHITE);
     for (i, panel) in panels.iter().enumerate() {
         let x = PAD + i as u32 * (cell_w + PAD);
-        canvas.blit(&to_rgb8(panel.image, png, scale), x, PAD);
+        canvas.blit(&to_canvas(panel.image, png, scale), x, PAD);
         if let Some(r) = region {
             outline_region(&mut canvas, x, PAD, r, scale);
         }
@@ -113,7 +101,7 @@ pub fn contact_sheet(panels: &[Panel], region: Option<Region>, png: &PngOptions)
             canvas.text((xf, baseline), LINE_SIZE, Anchor::Start, GREY, line);
         }
     }
-    canvas.image
+    canvas
 }
 
 /// Viridis (matplotlib's perceptually uniform colour map by van der Walt and Smith) at
@@ -215,14 +203,14 @@ fn scale_label(v: f32) -> String {
 /// A false-colour picture of per-pixel errors (`width` x `height`, row-major) through
 /// [`viridis`] on the logarithmic scale of [`error_position`], with a labelled colour bar
 /// (one tick a decade) and a title.
-pub fn error_image(errors: &[f32], width: u32, height: u32, max: f32, title: &str) -> RgbImage {
+pub fn error_image(errors: &[f32], width: u32, height: u32, max: f32, title: &str) -> Canvas {
     let scale = scale_for(width);
-    let small = RgbImage::from_fn(width, height, |x, y| {
-        let e = errors[(y * width + x) as usize];
-        image::Rgb(viridis(error_position(e, max)))
-    });
-    let map = enlarge(&small, scale);
-    let (iw, ih) = map.dimensions();
+    let colors: Vec<u8> = errors
+        .iter()
+        .flat_map(|&e| viridis(error_position(e, max)))
+        .collect();
+    let map = Canvas::from_rgb8(width, height, &colors, scale);
+    let (iw, ih) = (map.width(), map.height());
     let top = PAD + LINE_HEIGHT + 8;
     let bar_x = PAD + iw + 14;
     let bar_w = 18;
@@ -258,9 +246,8 @@ pub fn error_image(errors: &[f32], width: u32, height: u32, max: f32, title: &st
     // The bar: the bottom of the scale at the bottom.
     for y in 0..bar_h {
         let t = 1.0 - y as f32 / (bar_h - 1) as f32;
-        for x in 0..bar_w {
-            canvas.blend((bar_x + x) as i64, (top + y) as i64, viridis(t), 1.0);
-        }
+        let (x, y) = (bar_x as f32, (top + y) as f32);
+        canvas.fill_rect(x, y, bar_w as f32, 1.0, viridis(t));
     }
     canvas.outline(bar_x, top, bar_w, bar_h, GREY);
     for (i, label) in labels.iter().enumerate() {
@@ -282,7 +269,7 @@ pub fn error_image(errors: &[f32], width: u32, height: u32, max: f32, title: &st
         BLACK,
         "absolute error (radiance)",
     );
-    canvas.image
+    canvas
 }
 
 #[cfg(test)]
@@ -347,9 +334,9 @@ mod tests {
             height: 1,
             rgb: vec![1.0, 1.0, 1.0, 0.0, 0.0, 0.0],
         };
-        let big = to_rgb8(&img, &PngOptions::default(), 3);
-        assert_eq!(big.dimensions(), (6, 3));
-        assert_eq!(big.get_pixel(2, 2).0, WHITE);
-        assert_eq!(big.get_pixel(3, 0).0, BLACK);
+        let big = to_canvas(&img, &PngOptions::default(), 3);
+        assert_eq!((big.width(), big.height()), (6, 3));
+        assert_eq!(big.pixel(2, 2), WHITE);
+        assert_eq!(big.pixel(3, 0), BLACK);
     }
 }
