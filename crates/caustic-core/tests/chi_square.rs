@@ -22,15 +22,15 @@
 //! Bonferroni correction every test runs at level `1e-4 / TESTS_IN_FILE`, so if every
 //! sampler is right the probability that any test of the file fails is at most `1e-4`.
 //! (The seeds are fixed, so a run is deterministic; the level says how unlucky a seed can
-//! be before a correct sampler fails.) The chi-square survival function is computed from
-//! the regularised upper incomplete gamma function `Q(k/2, x/2)` (series for `x < a + 1`,
-//! Lentz's continued fraction otherwise, Lanczos `ln Gamma`), checked below against the
-//! closed forms for even degrees of freedom and for one degree of freedom (erfc).
+//! be before a correct sampler fails.) The chi-square survival function and quantiles are
+//! the `statrs` crate's, checked below against standard tables.
 //!
 //! Negative controls (`*_rejects_*`) feed the harness a sampler and a pdf that differ by a
 //! few per cent and require it to reject: the tests have the power to fail. Tests whose
 //! documentation says FAILS demonstrate bugs in the library; each says what is wrong and
 //! how to fix it.
+
+mod common;
 
 use caustic_core::Color;
 use caustic_core::geometry::triangle::RayShear;
@@ -43,6 +43,7 @@ use caustic_core::sampling::{
     uniform_cone_pdf, uniform_disk, uniform_sphere, uniform_triangle,
 };
 use glam::{Vec2, Vec3A};
+use statrs::distribution::{ChiSquared, ContinuousCDF};
 use std::f64::consts::{PI, TAU};
 
 /// Upper bound on the number of goodness-of-fit tests in this file (Bonferroni).
@@ -76,101 +77,22 @@ impl Rng {
 
 // ---------------------------------------------------------------- chi-square distribution
 
-/// ln Gamma(x), x > 0 (Lanczos, g = 7, 9 coefficients: relative error below 1e-13).
-fn ln_gamma(x: f64) -> f64 {
-    const C: [f64; 9] = [
-        0.999_999_999_999_809_9,
-        676.520_368_121_885_1,
-        -1_259.139_216_722_402_8,
-        771.323_428_777_653_1,
-        -176.615_029_162_140_6,
-        12.507_343_278_686_905,
-        -0.138_571_095_265_720_12,
-        9.984_369_578_019_572e-6,
-        1.505_632_735_149_311_6e-7,
-    ];
-    if x < 0.5 {
-        // Reflection formula.
-        return (PI / (PI * x).sin()).ln() - ln_gamma(1.0 - x);
-    }
-    let x = x - 1.0;
-    let t = x + 7.5;
-    let mut a = C[0];
-    for (i, c) in C.iter().enumerate().skip(1) {
-        a += c / (x + i as f64);
-    }
-    0.5 * TAU.ln() + (x + 0.5) * t.ln() - t + a.ln()
-}
-
-/// Regularised upper incomplete gamma function Q(a, x) = Gamma(a, x) / Gamma(a).
-fn gamma_q(a: f64, x: f64) -> f64 {
-    if x <= 0.0 {
-        return 1.0;
-    }
-    let log_prefactor = -x + a * x.ln() - ln_gamma(a);
-    if x < a + 1.0 {
-        // P(a, x) = x^a e^-x / Gamma(a) * sum_n x^n / (a (a+1) ... (a+n)).
-        let (mut ap, mut term) = (a, 1.0 / a);
-        let mut sum = term;
-        for _ in 0..100_000 {
-            ap += 1.0;
-            term *= x / ap;
-            sum += term;
-            if term.abs() < sum.abs() * 1e-16 {
-                break;
-            }
-        }
-        1.0 - sum * log_prefactor.exp()
-    } else {
-        // Continued fraction for Q (modified Lentz).
-        let tiny = 1e-300;
-        let mut b = x + 1.0 - a;
-        let mut c = 1.0 / tiny;
-        let mut d = 1.0 / b;
-        let mut h = d;
-        for i in 1..100_000 {
-            let an = -(i as f64) * (i as f64 - a);
-            b += 2.0;
-            d = an * d + b;
-            if d.abs() < tiny {
-                d = tiny;
-            }
-            c = b + an / c;
-            if c.abs() < tiny {
-                c = tiny;
-            }
-            d = 1.0 / d;
-            let delta = d * c;
-            h *= delta;
-            if (delta - 1.0).abs() < 1e-16 {
-                break;
-            }
-        }
-        log_prefactor.exp() * h
-    }
+fn chi_squared(dof: f64) -> ChiSquared {
+    ChiSquared::new(dof).expect("a chi-square distribution has positive degrees of freedom")
 }
 
 /// P(X > x) for X chi-square with `dof` degrees of freedom.
 fn chi2_sf(x: f64, dof: f64) -> f64 {
-    gamma_q(0.5 * dof, 0.5 * x)
+    chi_squared(dof).sf(x)
 }
 
-/// The x with P(X > x) = alpha (bisection on the survival function).
+/// The x with P(X > x) = alpha.
 fn chi2_quantile_upper(alpha: f64, dof: f64) -> f64 {
-    let (mut lo, mut hi) = (0.0, dof + 100.0 * (2.0 * dof).sqrt() + 200.0);
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if chi2_sf(mid, dof) > alpha {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    0.5 * (lo + hi)
+    chi_squared(dof).inverse_cdf(1.0 - alpha)
 }
 
 #[test]
-fn chi_square_distribution_matches_closed_forms() {
+fn chi_square_tails_match_closed_forms_and_tables() {
     // Even dof: Q(k/2, x/2) = e^{-x/2} sum_{j < k/2} (x/2)^j / j!  (Poisson sum).
     for dof in [2u32, 4, 10, 50, 100, 400, 2000] {
         for x_over_dof in [0.3, 0.9, 1.0, 1.2, 1.6, 2.5] {
@@ -192,11 +114,20 @@ fn chi_square_distribution_matches_closed_forms() {
         }
     }
     // One dof: P(X > x) = erfc(sqrt(x/2)); the 5% point is 3.841458820694124,
-    // the 1e-4 point 15.136705226623606 (standard tables).
+    // the 1e-4 point 15.136705226623606 (standard tables). 10 dof, 1%: 23.209251158954356.
     assert!((chi2_quantile_upper(0.05, 1.0) - 3.841_458_820_694_124).abs() < 1e-7);
     assert!((chi2_quantile_upper(1e-4, 1.0) - 15.136_705_226_623_606).abs() < 1e-6);
-    // 10 dof, 1%: 23.209251158954356.
     assert!((chi2_quantile_upper(0.01, 10.0) - 23.209_251_158_954_356).abs() < 1e-6);
+    // As far out as the tests look (each at 1e-4 / TESTS_IN_FILE), over the degrees of
+    // freedom they have: the quantile's tail probability is right to 0.1 %.
+    let alpha = FAMILY_ALPHA / TESTS_IN_FILE;
+    for dof in [1.0, 10.0, 100.0, 1000.0, 5000.0] {
+        let tail = chi2_sf(chi2_quantile_upper(alpha, dof), dof);
+        assert!(
+            (tail / alpha - 1.0).abs() < 1e-3,
+            "dof {dof}: {tail} vs {alpha}"
+        );
+    }
 }
 
 // ---------------------------------------------------------------- the test
@@ -695,16 +626,7 @@ fn triangle_test_rejects_the_naive_warp() {
 /// Gauss-Legendre in x over 64 panels; the integrand is continuous with kinks, so the
 /// error is far below a count's standard error).
 fn disk_cell_area(x0: f64, x1: f64, y0: f64, y1: f64) -> f64 {
-    const GL8: [(f64, f64); 8] = [
-        (-0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
-        (-0.796_666_477_413_626_7, 0.222_381_034_453_374_47),
-        (-0.525_532_409_916_329, 0.313_706_645_877_887_3),
-        (-0.183_434_642_495_649_8, 0.362_683_783_378_362),
-        (0.183_434_642_495_649_8, 0.362_683_783_378_362),
-        (0.525_532_409_916_329, 0.313_706_645_877_887_3),
-        (0.796_666_477_413_626_7, 0.222_381_034_453_374_47),
-        (0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
-    ];
+    const GL8: [(f64, f64); 8] = common::GAUSS_LEGENDRE_8;
     let panels = 64;
     let h = (x1 - x0) / panels as f64;
     let mut area = 0.0;
@@ -747,14 +669,20 @@ fn uniform_disk_is_uniform_on_the_disk() {
     );
     assert_fits("uniform_disk (cartesian)", &observed, &expected);
 
-    // Polar cells with exact areas: (r1^2 - r0^2) (phi1 - phi0) / (2 pi).
+    disk_polar_test("uniform_disk (polar)", 51, |r| uniform_disk(r.vec2()));
+}
+
+/// Points of the unit disk from `sample` against the uniform distribution, in polar cells
+/// with exact areas: (r1^2 - r0^2) (phi1 - phi0) / (2 pi).
+fn disk_polar_test(name: &str, seed: u64, mut sample: impl FnMut(&mut Rng) -> Vec2) {
     let (nr, nphi) = (16, 32);
-    let mut rng = Rng::new(51);
+    let mut rng = Rng::new(seed);
     let mut observed = vec![0u64; nr * nphi];
     for _ in 0..N {
-        let p = uniform_disk(rng.vec2());
+        let p = sample(&mut rng);
         let (x, y) = (p.x as f64, p.y as f64);
         let r = (x * x + y * y).sqrt();
+        assert!(r <= 1.0 + 1e-5, "{name}: {p} is off the disk");
         let phi = y.atan2(x).rem_euclid(TAU);
         let ir = ((r * nr as f64) as usize).min(nr - 1);
         let ip = ((phi / TAU * nphi as f64) as usize).min(nphi - 1);
@@ -767,7 +695,7 @@ fn uniform_disk_is_uniform_on_the_disk() {
             (r1 * r1 - r0 * r0) / nphi as f64 * N as f64
         })
         .collect();
-    assert_fits("uniform_disk (polar)", &observed, &expected);
+    assert_fits(name, &observed, &expected);
 }
 
 /// The pixel jitter is uniform over the pixel for every sample count: positions of all
@@ -880,19 +808,16 @@ fn diffuse_sample_follows_pdf() {
     }
 }
 
-fn plastic_case(kd: Color, ks: Color, e: f32, seed: u64) {
+/// The chi-square test of `bsdf` (a lobe of exponent `e` about the mirror direction) at
+/// each incidence angle of `angles` (degrees) on the tilted normal.
+fn lobe_case(label: &str, bsdf: &Bsdf, e: f32, angles: &[f64], seed: u64) {
     let n = tilted_normal();
-    let bsdf = Bsdf::Plastic {
-        kd,
-        ks,
-        exponent: e,
-    };
-    for (i, theta) in [0.0, 45.0, 80.0].into_iter().enumerate() {
+    for (i, &theta) in angles.iter().enumerate() {
         let wo = outgoing(n, theta);
         let bins = SphereBins::new(reflect(wo, n), lobe_edges(e as f64), 36);
         bsdf_test(
-            &format!("plastic kd {kd} ks {ks} n {e} theta_o {theta}"),
-            &bsdf,
+            &format!("{label} theta_o {theta}"),
+            bsdf,
             n,
             wo,
             true,
@@ -900,6 +825,16 @@ fn plastic_case(kd: Color, ks: Color, e: f32, seed: u64) {
             seed + i as u64,
         );
     }
+}
+
+fn plastic_case(kd: Color, ks: Color, e: f32, seed: u64) {
+    let bsdf = Bsdf::Plastic {
+        kd,
+        ks,
+        exponent: e,
+    };
+    let label = format!("plastic kd {kd} ks {ks} n {e}");
+    lobe_case(&label, &bsdf, e, &[0.0, 45.0, 80.0], seed);
 }
 
 #[test]
@@ -921,24 +856,11 @@ fn plastic_sample_follows_pdf_narrow_lobes() {
 }
 
 fn glossy_reflector_case(e: f32, angles: [f64; 4], seed: u64) {
-    let n = tilted_normal();
     let bsdf = Bsdf::Reflective {
         tint: Color::ONE,
         exponent: Some(e),
     };
-    for (i, theta) in angles.into_iter().enumerate() {
-        let wo = outgoing(n, theta);
-        let bins = SphereBins::new(reflect(wo, n), lobe_edges(e as f64), 36);
-        bsdf_test(
-            &format!("glossy reflector n {e} theta_o {theta}"),
-            &bsdf,
-            n,
-            wo,
-            true,
-            &bins,
-            seed + i as u64,
-        );
-    }
+    lobe_case(&format!("glossy reflector n {e}"), &bsdf, e, &angles, seed);
 }
 
 #[test]
@@ -1314,4 +1236,128 @@ fn small_distant_sphere_light_is_not_darkened() {
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+// ---------------------------------------------------------------- emission (sample_le)
+
+/// The directions of `light.sample_le` (through `local`, a map of the emission sample to
+/// a unit direction: the ray itself, or the ray in the frame of its normal) against `pdf`.
+fn emission_test(
+    name: &str,
+    light: &Light,
+    bins: &SphereBins,
+    seed: u64,
+    local: impl Fn(&caustic_core::light::EmissionSample) -> Vec3A,
+    pdf: &dyn Fn(Vec3A) -> f64,
+) {
+    let sample = |r: &mut Rng| {
+        let (u_area, u_dir) = (r.vec2(), r.vec2());
+        Some(local(&light.sample_le(u_area, u_dir)))
+    };
+    direction_test(name, bins, N, seed, sample, pdf, true);
+}
+
+#[test]
+fn point_light_emits_uniformly_over_the_sphere() {
+    let light = Light::Point {
+        position: Vec3A::new(0.3, 1.0, -0.2),
+        intensity: Color::ONE,
+    };
+    let bins = SphereBins::new(tilted_normal(), uniform_edges(18), 36);
+    let uniform = |_: Vec3A| 1.0 / (4.0 * PI);
+    emission_test("point light", &light, &bins, 400, |e| e.dir, &uniform);
+}
+
+#[test]
+fn spot_light_emits_in_proportion_to_its_falloff() {
+    let axis = tilted_normal();
+    for (i, (inner, outer)) in [(20.0f64, 30.0f64), (0.0, 45.0), (44.0, 45.0), (60.0, 90.0)]
+        .into_iter()
+        .enumerate()
+    {
+        let (ci, co) = (
+            inner.to_radians().cos() as f32,
+            outer.to_radians().cos() as f32,
+        );
+        let light = Light::Spot {
+            position: Vec3A::new(0.0, 2.0, 0.0),
+            direction: axis,
+            intensity: Color::ONE,
+            cos_inner: ci,
+            cos_outer: co,
+        };
+        // The falloff integrated over the sphere: the smooth ramp t^2 from cos_outer to
+        // cos_inner holds (ci - co) / 3 of cos theta, the core 1 - ci.
+        let (ci64, co64) = (f64::from(ci), f64::from(co));
+        let total = TAU * ((ci64 - co64) / 3.0 + 1.0 - ci64);
+        let pdf = |w: Vec3A| f64::from(Light::spot_falloff(w.dot(axis), ci, co)) / total;
+        let bins = SphereBins::new(axis, concentrated_edges(outer.to_radians(), 24, 4), 36);
+        let name = format!("spot light {inner} to {outer} degrees");
+        emission_test(&name, &light, &bins, 410 + i as u64, |e| e.dir, &pdf);
+    }
+}
+
+#[test]
+fn sphere_light_emits_from_uniform_points_in_cosine_directions() {
+    let sphere = Sphere {
+        center: Vec3A::new(0.5, 1.0, -0.3),
+        radius: 0.7,
+    };
+    for (i, two_sided) in [false, true].into_iter().enumerate() {
+        let light = Light::Sphere {
+            sphere,
+            emission: Color::ONE,
+            two_sided,
+            prim: 0,
+        };
+        let seed = 420 + 10 * i as u64;
+        // Points: their directions from the centre are uniform over the sphere.
+        let bins = SphereBins::new(tilted_normal(), uniform_edges(18), 36);
+        let from_center = |e: &caustic_core::light::EmissionSample| {
+            assert!(((e.point - sphere.center).length() - sphere.radius).abs() < 1e-5);
+            (e.point - sphere.center).normalize()
+        };
+        let uniform = |_: Vec3A| 1.0 / (4.0 * PI);
+        let name = format!("sphere light points (two-sided {two_sided})");
+        emission_test(&name, &light, &bins, seed, from_center, &uniform);
+        // Directions in the frame of the outward normal: cosine-weighted outwards, and
+        // half of them inwards too when two-sided.
+        let outward = |e: &caustic_core::light::EmissionSample| {
+            let n = (e.point - sphere.center).normalize();
+            Frame::from_normal(n).to_local(e.dir)
+        };
+        let cosine = |w: Vec3A| {
+            let c = f64::from(w.z);
+            let share = if two_sided { 0.5 } else { 1.0 };
+            if c > 0.0 || two_sided {
+                share * c.abs() / PI
+            } else {
+                0.0
+            }
+        };
+        let bins = SphereBins::new(Vec3A::Z, uniform_edges(18), 36);
+        let name = format!("sphere light directions (two-sided {two_sided})");
+        emission_test(&name, &light, &bins, seed + 1, outward, &cosine);
+    }
+}
+
+#[test]
+fn directional_light_emits_parallel_rays_from_a_uniform_disk() {
+    let direction = tilted_normal();
+    let (scene_center, scene_radius) = (Vec3A::new(1.0, -2.0, 0.5), 3.0f32);
+    let light = Light::Directional {
+        direction,
+        irradiance: Color::ONE,
+        scene_radius,
+        scene_center,
+    };
+    let frame = Frame::from_normal(direction);
+    let disk_center = scene_center - direction * scene_radius;
+    disk_polar_test("directional light", 440, |r| {
+        let e = light.sample_le(r.vec2(), r.vec2());
+        assert!(e.dir.dot(direction) > 1.0 - 1e-6, "the rays are parallel");
+        let local = frame.to_local(e.point - disk_center) / scene_radius;
+        assert!(local.z.abs() < 1e-5, "{local}: off the disk's plane");
+        Vec2::new(local.x, local.y)
+    });
 }

@@ -38,13 +38,14 @@
 mod common;
 
 use caustic_core::Color;
-use caustic_core::desc::{CameraDesc, IntegratorKind, MeshDesc, SceneDesc, ShapeDesc};
+use caustic_core::desc::{CameraDesc, IntegratorKind, SceneDesc, ShapeDesc};
 use caustic_core::film::Film;
 use caustic_core::integrator::Integrator;
 use caustic_core::material::{Bsdf, Material};
 use caustic_core::render::{RenderRequest, render};
 use caustic_core::world::Scene;
 use glam::{Vec2, Vec3};
+use statrs::distribution::{ContinuousCDF, StudentsT};
 use std::f64::consts::PI;
 
 /// Family-wise level of the pixel checks of one test.
@@ -52,110 +53,28 @@ const FAMILY_ALPHA: f64 = 1e-4;
 
 // ---------------------------------------------------------------- Student's t
 
-/// ln Gamma(x), x > 0 (Lanczos, g = 7, 9 coefficients).
-fn ln_gamma(x: f64) -> f64 {
-    const C: [f64; 9] = [
-        0.999_999_999_999_809_9,
-        676.520_368_121_885_1,
-        -1_259.139_216_722_402_8,
-        771.323_428_777_653_1,
-        -176.615_029_162_140_6,
-        12.507_343_278_686_905,
-        -0.138_571_095_265_720_12,
-        9.984_369_578_019_572e-6,
-        1.505_632_735_149_311_6e-7,
-    ];
-    if x < 0.5 {
-        return (PI / (PI * x).sin()).ln() - ln_gamma(1.0 - x);
-    }
-    let x = x - 1.0;
-    let t = x + 7.5;
-    let mut a = C[0];
-    for (i, c) in C.iter().enumerate().skip(1) {
-        a += c / (x + i as f64);
-    }
-    0.5 * (2.0 * PI).ln() + (x + 0.5) * t.ln() - t + a.ln()
-}
-
-/// Continued fraction of the incomplete beta function (modified Lentz).
-fn beta_cf(a: f64, b: f64, x: f64) -> f64 {
-    let tiny = 1e-300;
-    let (qab, qap, qam) = (a + b, a + 1.0, a - 1.0);
-    let mut c = 1.0;
-    let mut d = 1.0 - qab * x / qap;
-    if d.abs() < tiny {
-        d = tiny;
-    }
-    d = 1.0 / d;
-    let mut h = d;
-    for m in 1..10_000 {
-        let m = m as f64;
-        let m2 = 2.0 * m;
-        let aa = m * (b - m) * x / ((qam + m2) * (a + m2));
-        d = 1.0 + aa * d;
-        d = if d.abs() < tiny { tiny } else { d };
-        c = 1.0 + aa / c;
-        c = if c.abs() < tiny { tiny } else { c };
-        d = 1.0 / d;
-        h *= d * c;
-        let aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2));
-        d = 1.0 + aa * d;
-        d = if d.abs() < tiny { tiny } else { d };
-        c = 1.0 + aa / c;
-        c = if c.abs() < tiny { tiny } else { c };
-        d = 1.0 / d;
-        let delta = d * c;
-        h *= delta;
-        if (delta - 1.0).abs() < 1e-15 {
-            break;
-        }
-    }
-    h
-}
-
-/// Regularised incomplete beta function I_x(a, b).
-fn beta_inc(a: f64, b: f64, x: f64) -> f64 {
-    if x <= 0.0 {
-        return 0.0;
-    }
-    if x >= 1.0 {
-        return 1.0;
-    }
-    let ln_front = ln_gamma(a + b) - ln_gamma(a) - ln_gamma(b) + a * x.ln() + b * (1.0 - x).ln();
-    if x < (a + 1.0) / (a + b + 2.0) {
-        ln_front.exp() * beta_cf(a, b, x) / a
-    } else {
-        1.0 - ln_front.exp() * beta_cf(b, a, 1.0 - x) / b
-    }
-}
-
-/// P(|T| > t) for Student's t with `dof` degrees of freedom.
-fn t_two_sided_tail(t: f64, dof: f64) -> f64 {
-    beta_inc(0.5 * dof, 0.5, dof / (dof + t * t))
-}
-
-/// The t with P(|T| > t) = alpha.
+/// The t with P(|T| > t) = alpha for Student's t with `dof` degrees of freedom.
 fn t_quantile(alpha: f64, dof: f64) -> f64 {
-    let (mut lo, mut hi) = (0.0, 1e6);
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if t_two_sided_tail(mid, dof) > alpha {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    0.5 * (lo + hi)
+    StudentsT::new(0.0, 1.0, dof)
+        .expect("Student's t has positive degrees of freedom")
+        .inverse_cdf(1.0 - 0.5 * alpha)
 }
 
 #[test]
 fn student_t_quantiles_match_tables() {
-    // Standard table values.
+    // Standard table values, two-sided.
     assert!((t_quantile(0.05, 10.0) - 2.228_138_851_986_5).abs() < 1e-6);
     assert!((t_quantile(0.01, 5.0) - 4.032_142_983_557_536).abs() < 1e-6);
     assert!((t_quantile(0.5, 1.0) - 1.0).abs() < 1e-9, "Cauchy quartile");
-    // Many dof: the normal quantile 1.959964.
-    assert!((t_quantile(0.05, 1e6) - 1.959_963_984_540_054).abs() < 1e-5);
+    // As far out as the tests look (a block at 1e-4 / 768 with R = 256): the quantile's
+    // tail probability is right to 0.1 %.
+    let t = StudentsT::new(0.0, 1.0, 255.0).unwrap();
+    let alpha = 1e-4 / 768.0;
+    let tail = 2.0 * t.sf(t_quantile(alpha, 255.0));
+    assert!((tail / alpha - 1.0).abs() < 1e-3, "{tail} vs {alpha}");
+    // Many dof: 1.960201 at 10^4 (near the normal quantile 1.959964). statrs 0.18 drifts
+    // beyond: 1.959848 at 10^6, 1.2e-4 low; the tests here use at most 255 dof.
+    assert!((t_quantile(0.05, 1e4) - 1.960_201).abs() < 1e-5);
 }
 
 // ---------------------------------------------------------------- rendering replicas
@@ -412,30 +331,22 @@ fn sphere_pixels(
     let grid = |x: u32, y: u32, m: u32| -> Option<[f64; 3]> {
         let mut sum = [0.0f64; 3];
         let (mut hit, mut miss) = (false, false);
-        for j in 0..m {
-            for i in 0..m {
-                let film = Vec2::new(
-                    x as f32 + (i as f32 + 0.5) / m as f32,
-                    y as f32 + (j as f32 + 0.5) / m as f32,
-                );
-                let ray = camera.generate_ray(film, Vec2::ZERO);
-                let (o, d) = (ray.origin.as_dvec3(), ray.dir.as_dvec3().normalize());
-                let b = o.dot(d);
-                let dist2 = o.length_squared() - b * b;
-                let v = if dist2 < 0.98f64.powi(2) {
-                    hit = true;
-                    let t = -b - (1.0 - dist2).sqrt();
-                    let normal = (o + d * t).normalize();
-                    on_sphere(-d.dot(normal))
-                } else if dist2 > 1.02f64.powi(2) {
-                    miss = true;
-                    off
-                } else {
-                    return None;
-                };
-                for c in 0..3 {
-                    sum[c] += v[c] / (m * m) as f64;
-                }
+        for (o, d) in common::sub_pixel_rays(&camera, x, y, m) {
+            let b = o.dot(d);
+            let dist2 = o.length_squared() - b * b;
+            let v = if dist2 < 0.98f64.powi(2) {
+                hit = true;
+                let t = -b - (1.0 - dist2).sqrt();
+                let normal = (o + d * t).normalize();
+                on_sphere(-d.dot(normal))
+            } else if dist2 > 1.02f64.powi(2) {
+                miss = true;
+                off
+            } else {
+                return None;
+            };
+            for c in 0..3 {
+                sum[c] += v[c] / (m * m) as f64;
             }
         }
         (!(hit && miss)).then_some(sum)
@@ -486,19 +397,11 @@ fn silhouettes_are_unbiased_at_any_sample_count() {
     let camera = caustic_core::camera::Camera::new(&desc.camera);
     let coverage = |x: u32, y: u32| -> f64 {
         let m = 64;
-        let mut hits = 0;
-        for j in 0..m {
-            for i in 0..m {
-                let film = Vec2::new(
-                    x as f32 + (i as f32 + 0.5) / m as f32,
-                    y as f32 + (j as f32 + 0.5) / m as f32,
-                );
-                let ray = camera.generate_ray(film, Vec2::ZERO);
-                let (o, d) = (ray.origin.as_dvec3(), ray.dir.as_dvec3().normalize());
-                let b = o.dot(d);
-                hits += (o.length_squared() - b * b < 1.0) as u32;
-            }
-        }
+        let rays = common::sub_pixel_rays(&camera, x, y, m);
+        let hits = rays
+            .iter()
+            .filter(|(o, d)| o.length_squared() - o.dot(*d).powi(2) < 1.0)
+            .count();
         hits as f64 / (m * m) as f64
     };
     let expected: Vec<Option<([f64; 3], f64)>> = (0..H)
@@ -526,16 +429,7 @@ fn silhouettes_are_unbiased_at_any_sample_count() {
 /// of any width is resolved), each split in 4, with an extra edge where the lobe meets
 /// the horizon (u = sin theta_o, where Phi loses smoothness).
 fn glossy_albedo(exponent: f64, theta_o: f64) -> f64 {
-    const GL8: [(f64, f64); 8] = [
-        (-0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
-        (-0.796_666_477_413_626_7, 0.222_381_034_453_374_47),
-        (-0.525_532_409_916_329, 0.313_706_645_877_887_3),
-        (-0.183_434_642_495_649_8, 0.362_683_783_378_362),
-        (0.183_434_642_495_649_8, 0.362_683_783_378_362),
-        (0.525_532_409_916_329, 0.313_706_645_877_887_3),
-        (0.796_666_477_413_626_7, 0.222_381_034_453_374_47),
-        (0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
-    ];
+    const GL8: [(f64, f64); 8] = common::GAUSS_LEGENDRE_8;
     let (so, co) = theta_o.sin_cos();
     let phi_integral = |u: f64| -> f64 {
         let sin_a = (1.0 - u * u).max(0.0).sqrt();
@@ -846,34 +740,11 @@ fn error_halves_when_samples_quadruple() {
 /// tests with the larger of the two skewnesses), and the image means likewise.
 #[test]
 fn path_tracing_matches_whitted_on_direct_light() {
-    let big = 50.0;
-    let mut desc = SceneDesc {
-        camera: CameraDesc {
-            eye: Vec3::new(0.3, 4.0, 0.2),
-            look_at: Vec3::ZERO,
-            up: Vec3::NEG_Z,
-            fov_x_degrees: 70.0,
-            width: 48,
-            height: 32,
-            ..Default::default()
-        },
-        materials: vec![common::diffuse("white", [0.6, 0.5, 0.4])],
-        objects: vec![common::object(
-            "plane",
-            ShapeDesc::Mesh(MeshDesc::quad([
-                Vec3::new(-big, 0.0, -big),
-                Vec3::new(-big, 0.0, big),
-                Vec3::new(big, 0.0, big),
-                Vec3::new(big, 0.0, -big),
-            ])),
-            0,
-        )],
-        point_lights: vec![
-            common::point_light([0.4, 1.5, -0.3], [3.0, 3.0, 3.0]),
-            common::point_light([-1.0, 0.8, 0.9], [0.5, 1.0, 2.0]),
-        ],
-        ..Default::default()
-    };
+    let lights = vec![
+        common::point_light([0.4, 1.5, -0.3], [3.0, 3.0, 3.0]),
+        common::point_light([-1.0, 0.8, 0.9], [0.5, 1.0, 2.0]),
+    ];
+    let mut desc = common::lit_plane([0.6, 0.5, 0.4], lights);
     desc.render.integrator = IntegratorKind::Path;
     let path = render_replicas(&desc, IntegratorKind::Path, 1, R, 400);
     let whitted = render_replicas(&desc, IntegratorKind::Whitted, 1, R, 500);

@@ -372,6 +372,96 @@ fn gltf_bad_files_name_what_is_wrong() {
 }
 
 #[test]
+fn gltf_positions_without_bounds_load() {
+    // The schema requires min and max on POSITION accessors; nothing here needs them, and
+    // exporters leave them out.
+    let dir = temp_dir("nobounds");
+    let mut g = Gltf::default();
+    let (pos, _, idx) = quad(&mut g);
+    let accessor = &mut g.accessors[pos];
+    let bounds = accessor.find(r#", "min""#).unwrap();
+    accessor.replace_range(bounds..accessor.len() - 1, "");
+    assert!(!accessor.contains("max"), "{accessor}");
+    let rest = format!(
+        r#""meshes": [{{"primitives": [{{"attributes": {{"POSITION": {pos}}}, "indices": {idx}}}]}}],
+         "nodes": [{{"mesh": 0}}]"#
+    );
+    let p = write(&dir, "nobounds.gltf", g.json(Some(&g.data_uri()), &rest));
+    let model = load_model(&p).unwrap();
+    assert_eq!(model.objects.len(), 1);
+    assert!(model.warnings.is_empty(), "{:?}", model.warnings);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn gltf_sparse_accessor_without_a_view_cannot_ask_for_gigabytes() {
+    // 715M zero vertices with one sparse value: 17 GB as f64 from a file of a few hundred
+    // bytes. Refused before anything is allocated.
+    let dir = temp_dir("sparse-huge");
+    let mut g = Gltf::default();
+    let (_, _, idx) = quad(&mut g);
+    let indices = g.view(&0u32.to_le_bytes());
+    let values = g.view(&[1.0f32, 2.0, 3.0].map(f32::to_le_bytes).concat());
+    g.accessors.push(format!(
+        r#"{{"componentType": 5126, "count": 715000000, "type": "VEC3",
+            "min": [0, 0, 0], "max": [1, 2, 3],
+            "sparse": {{"count": 1,
+                "indices": {{"bufferView": {indices}, "componentType": 5125}},
+                "values": {{"bufferView": {values}}}}}}}"#
+    ));
+    let pos = g.accessors.len() - 1;
+    let rest = format!(
+        r#""meshes": [{{"primitives": [{{"attributes": {{"POSITION": {pos}}}, "indices": {idx}}}]}}],
+         "nodes": [{{"mesh": 0}}]"#
+    );
+    let p = write(&dir, "huge.gltf", g.json(Some(&g.data_uri()), &rest));
+    let e = input_error(load_model(&p));
+    assert!(
+        e.contains("without a buffer view") && e.contains("MB"),
+        "{e}"
+    );
+    assert!(e.contains(&format!("accessors[{pos}]")), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn gltf_morph_targets_apply_the_default_weights() {
+    // One triangle, two POSITION targets; the mesh's weights (0.5, 0.25) for the first
+    // node, the second node's own (1, 0) overriding them. Vertex colours are warned about.
+    let dir = temp_dir("morph");
+    let mut g = Gltf::default();
+    let pos = g.floats(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0], "VEC3");
+    let d1 = g.floats(&[0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], "VEC3");
+    let d2 = g.floats(&[0.0, 0.0, 0.0, 4.0, 0.0, 0.0, 0.0, 0.0, 0.0], "VEC3");
+    let colors = g.floats(&[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0], "VEC3");
+    let idx = g.indices(&[0, 1, 2]);
+    let rest = format!(
+        r#""meshes": [{{"primitives": [{{"attributes": {{"POSITION": {pos}, "COLOR_0": {colors}}},
+            "indices": {idx}, "targets": [{{"POSITION": {d1}}}, {{"POSITION": {d2}}}]}}],
+            "weights": [0.5, 0.25]}}],
+         "nodes": [{{"mesh": 0}}, {{"mesh": 0, "weights": [1.0, 0.0]}}]"#
+    );
+    let p = write(&dir, "morph.gltf", g.json(Some(&g.data_uri()), &rest));
+    let model = load_model(&p).unwrap();
+    assert_eq!(model.objects.len(), 2);
+    let mesh_weights = [
+        Vec3::new(0.0, 0.0, 1.0),
+        Vec3::new(2.0, 0.0, 0.0),
+        Vec3::new(0.0, 1.0, 0.0),
+    ];
+    let node_weights = [
+        Vec3::new(0.0, 0.0, 2.0),
+        Vec3::new(1.0, 0.0, 0.0),
+        Vec3::new(0.0, 1.0, 0.0),
+    ];
+    assert_eq!(mesh(&model, 0).positions, mesh_weights);
+    assert_eq!(mesh(&model, 1).positions, node_weights);
+    let w = model.warnings.join("\n");
+    assert!(w.contains("COLOR_0"), "{w}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn gltf_unsupported_extensions_are_warnings() {
     let dir = temp_dir("ext");
     let mut g = Gltf::default();

@@ -58,6 +58,16 @@ fn brute(points: &[[f32; 3]], q: [f32; 3], k: usize, max_d2: f32) -> Vec<f32> {
     d
 }
 
+/// The points as kd-tree items, each knowing its index.
+fn numbered(points: &[[f32; 3]]) -> Vec<Pt> {
+    let number = |(i, &p): (usize, &[f32; 3])| Pt {
+        p,
+        id: i as u32,
+        axis: 0,
+    };
+    points.iter().enumerate().map(number).collect()
+}
+
 fn point() -> impl Strategy<Value = [f32; 3]> {
     // A coarse grid as well as continuous values, so that ties and duplicates occur.
     prop_oneof![
@@ -76,12 +86,7 @@ proptest! {
         k in 1usize..40,
         radius in prop_oneof![Just(f32::INFINITY), 0.1f32..8.0],
     ) {
-        let items: Vec<Pt> = points
-            .iter()
-            .enumerate()
-            .map(|(i, &p)| Pt { p, id: i as u32, axis: 0 })
-            .collect();
-        let tree = KdTree::build(items);
+        let tree = KdTree::build(numbered(&points));
         prop_assert_eq!(tree.len(), points.len());
         let max_d2 = radius * radius;
         let mut heap = KnnHeap::new(k);
@@ -110,12 +115,7 @@ proptest! {
     ) {
         // Only points with an even id count, ranked by a stretched distance (as the disc
         // search ranks photons off the tangent plane).
-        let items: Vec<Pt> = points
-            .iter()
-            .enumerate()
-            .map(|(i, &p)| Pt { p, id: i as u32, axis: 0 })
-            .collect();
-        let tree = KdTree::build(items);
+        let tree = KdTree::build(numbered(&points));
         let key = |p: [f32; 3]| d2(p, q) + 3.0 * (p[1] - q[1]) * (p[1] - q[1]);
         let mut heap = KnnHeap::new(k);
         tree.knn(q, 25.0, &mut heap, |pt, _| (pt.id % 2 == 0).then(|| key(pt.p)));
@@ -158,6 +158,14 @@ proptest! {
 // Emission
 
 /// cornell-diffuse with a front wall: every photon that leaves the light lands somewhere.
+/// The Cornell box with its two spheres, `global` and `caustic` photons asked for.
+fn spheres_box(width: u32, height: u32, global: u32, caustic: u32) -> SceneDesc {
+    let mut desc = common::cornell(true, width, height);
+    desc.render.photon.global_photons = global;
+    desc.render.photon.caustic_photons = caustic;
+    desc
+}
+
 fn closed_cornell(width: u32, height: u32) -> SceneDesc {
     let mut desc = common::cornell(false, width, height);
     desc.objects.push(common::object(
@@ -256,9 +264,7 @@ fn in_a_closed_box_the_direct_photons_carry_all_the_power() {
 
 #[test]
 fn caustic_photons_are_aimed_at_the_spheres_and_stored_behind_them() {
-    let mut desc = common::cornell(true, 8, 8);
-    desc.render.photon.global_photons = 1000;
-    desc.render.photon.caustic_photons = 50_000;
+    let desc = spheres_box(8, 8, 1000, 50_000);
     let scene = Scene::build(&desc);
     let maps = PhotonMaps::build(&scene, &desc.render.photon, 1);
     let f = maps.stats.caustic_fraction;
@@ -490,10 +496,8 @@ fn with_k_fixed_the_error_falls_as_photons_are_added() {
 
 #[test]
 fn same_seed_same_image_on_one_and_two_threads() {
-    let mut desc = common::cornell(true, 24, 16);
+    let mut desc = spheres_box(24, 16, 20_000, 20_000);
     desc.render.integrator = IntegratorKind::Photon;
-    desc.render.photon.global_photons = 20_000;
-    desc.render.photon.caustic_photons = 20_000;
     desc.render.photon.gather_rays = 4;
     desc.render.seed = 5;
     let scene = Scene::build(&desc);
@@ -535,9 +539,7 @@ fn same_seed_same_image_on_one_and_two_threads() {
 
 #[test]
 fn the_photon_picture_shows_each_kind_in_its_colour() {
-    let mut desc = common::cornell(true, 64, 64);
-    desc.render.photon.global_photons = 20_000;
-    desc.render.photon.caustic_photons = 20_000;
+    let mut desc = spheres_box(64, 64, 20_000, 20_000);
     let scene = Scene::build(&desc);
     // Shadow photons are traced only when asked for (`caustic photons --shadow-photons`).
     let maps = PhotonMaps::build(&scene, &desc.render.photon, 1);
@@ -779,17 +781,8 @@ fn without_final_gathering_the_caustic_is_counted_once() {
 // ---------------------------------------------------------------------------------------
 // The [photon] table of scene files
 
-const CAMERA: &str = "
-[camera]
-eye = [0, 1, 3]
-look_at = [0, 1, 0]
-fov = 40
-width = 16
-height = 16
-";
-
 fn parse(photon: &str) -> caustic_core::Result<SceneDesc> {
-    let text = format!("{CAMERA}\n[photon]\n{photon}\n");
+    let text = format!("{}\n[photon]\n{photon}\n", common::CAMERA_TOML);
     caustic_core::formats::parse_scene_str(&text, std::path::Path::new("test.toml"))
 }
 
@@ -858,7 +851,8 @@ fn the_photon_table_is_read_and_checked() {
         let (line, message) = error_of(bad);
         assert!(message.contains(needle), "{bad}: {message}");
         assert!(
-            line == 10 || (line == 9 && needle.starts_with("unknown")),
+            // The [photon] table's one line follows the camera's 7 and a blank one.
+            line == 9 || (line == 8 && needle.starts_with("unknown")),
             "{bad}: line {line}"
         );
     }

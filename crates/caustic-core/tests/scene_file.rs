@@ -1,6 +1,10 @@
 //! The TOML scene format and OBJ loading: the canonical Cornell scenes, every kind of bad
 //! input (with the line and column it must be reported at), and no panic on junk.
 
+mod common;
+
+use common::corpus;
+
 use std::path::{Path, PathBuf};
 
 use caustic_core::desc::{IntegratorKind, SceneDesc, ShapeDesc};
@@ -10,14 +14,7 @@ use caustic_core::{Color, Diagnostic, Error, Vec3};
 use caustic_core::{Result, formats};
 use proptest::prelude::*;
 
-const CAMERA: &str = "\
-[camera]
-eye = [0, 1, 3]
-look_at = [0, 1, 0]
-fov = 40
-width = 16
-height = 16
-";
+const CAMERA: &str = common::CAMERA_TOML;
 
 const WHITE: &str = "
 [materials.white]
@@ -1534,29 +1531,20 @@ fn obj_details() {
 
 #[test]
 fn corpus_of_bad_scenes() {
-    let dir = repo_file("tests/corpus/scenes");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .collect();
-    files.sort();
+    let files = corpus::files_with_extension(&corpus::corpus("scenes"), "toml");
     assert!(files.len() >= 10, "the corpus has {} files", files.len());
     for file in files {
-        let text = std::fs::read_to_string(&file).unwrap();
-        let expect = text
-            .lines()
-            .next()
-            .and_then(|l| l.strip_prefix("# expect: "))
-            .unwrap_or_else(|| panic!("{}: no `# expect:` line", file.display()));
-        let (pos, fragment) = expect.split_once(' ').unwrap_or((expect, ""));
-        let (line, col) = pos.split_once(':').unwrap();
-        let want: (usize, usize) = (line.parse().unwrap(), col.parse().unwrap());
+        let expect = corpus::expectation(&file);
+        let (want, fragment) = ((expect.line, expect.column), &expect.fragment);
         match formats::load_scene_file(&file) {
             Err(Error::Input(d)) => {
                 assert!(d.line > 0, "{d}");
                 assert_eq!((d.line, d.column), want, "{}: {d}", file.display());
-                assert!(d.message.contains(fragment), "{}: {d}", file.display());
+                assert!(
+                    d.message.contains(fragment.as_str()),
+                    "{}: {d}",
+                    file.display()
+                );
                 assert_eq!(d.file, file);
             }
             other => panic!("{}: expected Error::Input, got {other:?}", file.display()),

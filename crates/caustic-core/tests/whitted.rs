@@ -4,13 +4,13 @@
 mod common;
 
 use caustic_core::Color;
-use caustic_core::desc::{CameraDesc, MeshDesc, SceneDesc, ShapeDesc};
+use caustic_core::desc::SceneDesc;
 use caustic_core::film::Film;
 use caustic_core::integrator::{Integrator, TraceStats};
 use caustic_core::render::{RenderRequest, render};
 use caustic_core::sampling::Sampler;
 use caustic_core::world::Scene;
-use glam::{Vec2, Vec3, Vec3A};
+use glam::{Vec2, Vec3A};
 use std::f32::consts::PI;
 
 fn render_desc(desc: &SceneDesc, spp: u32, threads: usize) -> Film {
@@ -29,31 +29,10 @@ fn render_desc(desc: &SceneDesc, spp: u32, threads: usize) -> Film {
 
 /// A white diffuse plane y = 0 under a point light, seen from above.
 fn lit_plane(albedo: f32, light: [f32; 3], intensity: f32) -> SceneDesc {
-    let big = 50.0;
-    SceneDesc {
-        camera: CameraDesc {
-            eye: Vec3::new(0.3, 4.0, 0.2),
-            look_at: Vec3::new(0.0, 0.0, 0.0),
-            up: Vec3::NEG_Z,
-            fov_x_degrees: 70.0,
-            width: 48,
-            height: 32,
-            ..Default::default()
-        },
-        materials: vec![common::diffuse("white", [albedo; 3])],
-        objects: vec![common::object(
-            "plane",
-            ShapeDesc::Mesh(MeshDesc::quad([
-                Vec3::new(-big, 0.0, -big),
-                Vec3::new(-big, 0.0, big),
-                Vec3::new(big, 0.0, big),
-                Vec3::new(big, 0.0, -big),
-            ])),
-            0,
-        )],
-        point_lights: vec![common::point_light(light, [intensity; 3])],
-        ..Default::default()
-    }
+    common::lit_plane(
+        [albedo; 3],
+        vec![common::point_light(light, [intensity; 3])],
+    )
 }
 
 #[test]

@@ -137,6 +137,40 @@ fn hdr_output_is_byte_identical_and_reads_back_the_same() {
 
 const HEAD: &[u8] = b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n";
 
+/// The widest run-length encoded scanline is 32767 pixels (its width is stored in 15 bits:
+/// the marker's third byte must stay below 128). A 32768-pixel row is written flat; before,
+/// it was written run-length encoded behind a marker that readers (this one included) take
+/// for a flat pixel.
+#[test]
+fn hdr_rows_of_32767_and_32768_pixels_read_back() {
+    for width in [32_767u32, 32_768] {
+        let rgb = values(width as usize * 3, u64::from(width), 0.01, 50.0);
+        let path = scratch(&format!("wide-{width}.hdr"));
+        write_image(&path, width, 1, &rgb, &PngOptions::default()).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let header_end = bytes.windows(2).position(|w| w == b"X ").unwrap();
+        let pixels = &bytes[bytes[header_end..]
+            .iter()
+            .position(|&b| b == b'\n')
+            .unwrap()
+            + header_end
+            + 1..];
+        let run_length = pixels[..2] == [2, 2];
+        assert_eq!(run_length, width < 32_768, "width {width}");
+        let (w, h, back) = caustic_core::image_io::read_image(&path).unwrap();
+        assert_eq!((w, h), (width, 1));
+        // RGBE keeps 8 bits of mantissa under the pixel's largest channel, truncated.
+        for (a, b) in rgb.chunks_exact(3).zip(back.chunks_exact(3)) {
+            let step = a.iter().copied().fold(0.0f32, f32::max) / 128.0;
+            assert!(
+                a.iter().zip(b).all(|(x, y)| (x - y).abs() <= step),
+                "{a:?} read as {b:?}"
+            );
+        }
+        let _ = std::fs::remove_file(&path);
+    }
+}
+
 fn cat(parts: &[&[u8]]) -> Vec<u8> {
     parts.concat()
 }
@@ -280,7 +314,7 @@ const HDR_OUTPUT: &[&str] = &[
     "range.hdr 1077 bytes 2be7c27494cfc0ad",
     "specials.hdr 72 bytes 4d5ac30eb7f09f29",
     "gradient.hdr 198268 bytes 277fa892a96c5ef3",
-    "w32768.hdr 7540 bytes b1ca0fcb305058bf",
+    "w32768.hdr 131140 bytes 194908f69effbe14",
     "w32769.hdr 131144 bytes f365651ed9798d0d",
 ];
 const HDR_READ_BACK: &[&str] = &[
@@ -293,7 +327,7 @@ const HDR_READ_BACK: &[&str] = &[
     "range 16x16 5343dfb8fe8eddaf",
     "specials 2x1 81d23fd7003c2305",
     "gradient 320x200 c30fc8acf8904865",
-    "w32768 error: not a valid Radiance HDR image: failed to fill whole buffer",
+    "w32768 32768x1 07a039423b238826",
     "w32769 32769x1 f1a7fe05b2521edc",
 ];
 const HDR_READING: &[&str] = &[

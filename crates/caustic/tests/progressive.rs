@@ -26,6 +26,24 @@ fn args<'a>(extra: &[&'a str]) -> Vec<&'a str> {
     v
 }
 
+/// A 37-spp render with a time limit so short that it stops after its first pass, writing
+/// `output` and the render state `checkpoint`.
+fn cut_short(dir: &Path, output: &str, checkpoint: &str) -> std::process::Output {
+    caustic(
+        dir,
+        &args(&[
+            "--spp",
+            "37",
+            "--time-limit",
+            "1ms",
+            "-o",
+            output,
+            "--checkpoint",
+            checkpoint,
+        ]),
+    )
+}
+
 /// A render far too long to finish during a test (100000 spp), for interrupting.
 fn endless<'a>(extra: &[&'a str]) -> Vec<&'a str> {
     let mut v = vec![
@@ -45,19 +63,7 @@ fn a_time_limited_render_resumed_equals_the_uninterrupted_one() {
     );
     assert!(full.status.success(), "{}", stderr(&full));
     // A limit this short stops after the first pass.
-    let part = caustic(
-        &dir,
-        &args(&[
-            "--spp",
-            "37",
-            "--time-limit",
-            "1ms",
-            "-o",
-            "cut.exr",
-            "--checkpoint",
-            "cut.cstate",
-        ]),
-    );
+    let part = cut_short(&dir, "cut.exr", "cut.cstate");
     assert!(part.status.success(), "{}", stderr(&part));
     assert!(stderr(&part).contains("resume with"), "{}", stderr(&part));
     let state = read_state(&dir.join("cut.cstate")).unwrap();
@@ -79,6 +85,22 @@ fn a_time_limited_render_resumed_equals_the_uninterrupted_one() {
     let a = caustic_core::image_io::read_image(&dir.join("cut.exr")).unwrap();
     let b = caustic_core::image_io::read_image(&dir.join("full.exr")).unwrap();
     assert_eq!(a, b, "the resumed image equals the uninterrupted one");
+}
+
+#[test]
+fn a_checkpoint_is_a_render_state_whatever_its_name() {
+    // `--checkpoint run` used to fail: "cannot tell the image format".
+    let dir = temp_dir("prog-checkpoint-name");
+    let part = cut_short(&dir, "cut.png", "run");
+    assert!(part.status.success(), "{}", stderr(&part));
+    assert!(stderr(&part).contains("--resume run"), "{}", stderr(&part));
+    assert!(read_state(&dir.join("run")).unwrap().header.samples_done < 37);
+    let resumed = caustic(&dir, &["render", "--resume", "run", "--quiet"]);
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    assert_eq!(
+        read_state(&dir.join("run")).unwrap().header.samples_done,
+        37
+    );
 }
 
 #[test]

@@ -1,12 +1,15 @@
 //! Scenes built in code, shared by the integration tests (no files from ../shared).
 #![allow(dead_code)]
 
+pub mod corpus;
+
 use caustic_core::Color;
+use caustic_core::camera::Camera;
 use caustic_core::desc::{
     CameraDesc, IntegratorKind, MeshDesc, ObjectDesc, PointLightDesc, SceneDesc, ShapeDesc,
 };
 use caustic_core::material::{Bsdf, Material};
-use glam::Vec3;
+use glam::{DVec3, Vec2, Vec3};
 
 /// A Lambertian material.
 pub fn diffuse(name: &str, albedo: [f32; 3]) -> Material {
@@ -139,12 +142,10 @@ pub fn cornell(spheres: bool, width: u32, height: u32) -> SceneDesc {
         camera: CameraDesc {
             eye: Vec3::new(0.0, 1.0, 3.4),
             look_at: Vec3::new(0.0, 1.0, 0.0),
-            up: Vec3::Y,
             fov_x_degrees: 40.0,
             width,
             height,
-            aperture_radius: 0.0,
-            focus_distance: None,
+            ..Default::default() // up +y, a pinhole
         },
         materials,
         objects,
@@ -185,3 +186,72 @@ pub fn scaled(desc: &SceneDesc, s: f32) -> SceneDesc {
     }
     d
 }
+
+/// The 8-point Gauss-Legendre rule on [-1, 1] as `(node, weight)` pairs.
+pub const GAUSS_LEGENDRE_8: [(f64, f64); 8] = [
+    (-0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
+    (-0.796_666_477_413_626_7, 0.222_381_034_453_374_47),
+    (-0.525_532_409_916_329, 0.313_706_645_877_887_3),
+    (-0.183_434_642_495_649_8, 0.362_683_783_378_362),
+    (0.183_434_642_495_649_8, 0.362_683_783_378_362),
+    (0.525_532_409_916_329, 0.313_706_645_877_887_3),
+    (0.796_666_477_413_626_7, 0.222_381_034_453_374_47),
+    (0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
+];
+
+/// The camera rays through the centres of an `m` x `m` grid of sub-pixels of pixel
+/// `(x, y)` (pinhole), as double-precision origin and unit direction, row by row.
+pub fn sub_pixel_rays(camera: &Camera, x: u32, y: u32, m: u32) -> Vec<(DVec3, DVec3)> {
+    let mut rays = Vec::with_capacity((m * m) as usize);
+    for j in 0..m {
+        for i in 0..m {
+            let film = Vec2::new(
+                x as f32 + (i as f32 + 0.5) / m as f32,
+                y as f32 + (j as f32 + 0.5) / m as f32,
+            );
+            let ray = camera.generate_ray(film, Vec2::ZERO);
+            rays.push((ray.origin.as_dvec3(), ray.dir.as_dvec3().normalize()));
+        }
+    }
+    rays
+}
+
+/// A diffuse plane y = 0 of `albedo`, 100 units across, under `lights`, seen from above
+/// at 48 x 32 pixels.
+pub fn lit_plane(albedo: [f32; 3], lights: Vec<PointLightDesc>) -> SceneDesc {
+    let big = 50.0;
+    SceneDesc {
+        camera: CameraDesc {
+            eye: Vec3::new(0.3, 4.0, 0.2),
+            look_at: Vec3::ZERO,
+            up: Vec3::NEG_Z,
+            fov_x_degrees: 70.0,
+            width: 48,
+            height: 32,
+            ..Default::default()
+        },
+        materials: vec![diffuse("white", albedo)],
+        objects: vec![object(
+            "plane",
+            ShapeDesc::Mesh(MeshDesc::quad([
+                Vec3::new(-big, 0.0, -big),
+                Vec3::new(-big, 0.0, big),
+                Vec3::new(big, 0.0, big),
+                Vec3::new(big, 0.0, -big),
+            ])),
+            0,
+        )],
+        point_lights: lights,
+        ..Default::default()
+    }
+}
+
+/// A `[camera]` table of a scene file: 16 x 16 pixels looking down -z at y = 1.
+pub const CAMERA_TOML: &str = "\
+[camera]
+eye = [0, 1, 3]
+look_at = [0, 1, 0]
+fov = 40
+width = 16
+height = 16
+";
