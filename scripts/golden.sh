@@ -8,9 +8,8 @@
 #
 # Outputs per render: linear EXR, PNG, PFM and the render state (.cstate, which holds the
 # scene hash and raw accumulators). Small images and few samples: this checks identity,
-# not looks. One thread: with several, the photon integrator's results can differ in the
-# last bits from run to run under load (the order of a floating-point sum follows rayon's
-# work stealing). Exit status: non-zero if a render fails.
+# not looks. One thread, so that a run's time says something about a single core (the
+# bytes are the same on any number). Exit status: non-zero if a render fails.
 set -euo pipefail
 bin=$(realpath "$1")
 out=$2

@@ -123,12 +123,22 @@ pub fn scene_hash(desc: &SceneDesc) -> String {
 
 /// Writes a render state atomically.
 pub fn write_state(path: &Path, state: &RenderState) -> Result<()> {
-    let header = toml::to_string(&state.header).expect("the header serialises");
+    write_state_of(path, &state.header, &state.film)
+}
+
+/// [`write_state`] from its parts, for a caller that holds the film elsewhere (a
+/// checkpoint after every pass need not copy the film into a [`RenderState`]).
+///
+/// # Errors
+///
+/// [`crate::Error::Output`] when the file cannot be written; no partial file is left.
+pub fn write_state_of(path: &Path, header: &StateHeader, film: &Film) -> Result<()> {
+    let header_text = toml::to_string(header).expect("the header serialises");
     atomic_write(path, |w| {
         writeln!(w, "{MAGIC}")?;
-        writeln!(w, "{}", header.len())?;
-        w.write_all(header.as_bytes())?;
-        state.film.write_raw(w)
+        writeln!(w, "{}", header_text.len())?;
+        w.write_all(header_text.as_bytes())?;
+        film.write_raw(w)
     })
 }
 

@@ -315,6 +315,24 @@ pub fn write_image_as(
     })
 }
 
+/// Writes 8-bit sRGB pixels (`width * height` triples, row-major, top row first) as a PNG,
+/// atomically: for pictures drawn rather than rendered (plots, contact sheets).
+///
+/// # Errors
+///
+/// [`Error::Internal`] when `rgb` does not hold `width * height * 3` bytes or the image is
+/// empty; [`Error::Output`] when the file cannot be written (no partial file is left).
+pub fn write_srgb8_png(path: &Path, width: u32, height: u32, rgb: &[u8]) -> crate::Result<()> {
+    if width == 0 || height == 0 || rgb.len() != width as usize * height as usize * 3 {
+        return Err(Error::Internal(format!(
+            "cannot write {}: a {width}x{height} picture with {} bytes",
+            path.display(),
+            rgb.len()
+        )));
+    }
+    atomic_write(path, |w| encode_srgb8_png(w, width, height, rgb))
+}
+
 fn encode_png(
     w: &mut BufWriter<File>,
     width: u32,
@@ -322,7 +340,15 @@ fn encode_png(
     rgb: &[f32],
     png: &PngOptions,
 ) -> io::Result<()> {
-    let bytes = to_srgb8(rgb, png);
+    encode_srgb8_png(w, width, height, &to_srgb8(rgb, png))
+}
+
+fn encode_srgb8_png(
+    w: &mut BufWriter<File>,
+    width: u32,
+    height: u32,
+    bytes: &[u8],
+) -> io::Result<()> {
     let mut encoder = png::Encoder::new(w, width, height);
     encoder.set_color(png::ColorType::Rgb);
     encoder.set_depth(png::BitDepth::Eight);
@@ -332,7 +358,7 @@ fn encode_png(
     encoder.set_compression(png::Compression::Fast);
     encoder.set_filter(png::Filter::Adaptive);
     let mut writer = encoder.write_header()?;
-    writer.write_image_data(&bytes)?;
+    writer.write_image_data(bytes)?;
     Ok(writer.finish()?)
 }
 

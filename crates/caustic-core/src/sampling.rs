@@ -206,6 +206,17 @@ pub fn phong_lobe_pdf(cos_theta: f32, exponent: f32) -> f32 {
     }
 }
 
+/// Point `i` of `n` on the spherical Fibonacci lattice: nearly evenly spread unit
+/// vectors, deterministic, for tests that sweep all directions (Keinert et al. 2015,
+/// "Spherical Fibonacci Mapping").
+pub fn spherical_fibonacci(i: u32, n: u32) -> Vec3A {
+    let z = 1.0 - 2.0 * (i as f32 + 0.5) / n as f32;
+    // The golden angle, 2 pi (1 - 1 / phi).
+    let phi = i as f32 * 2.399_963;
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    Vec3A::new(r * phi.cos(), r * phi.sin(), z).normalize()
+}
+
 /// Uniform direction on the unit sphere; pdf = 1/(4 pi).
 #[inline]
 pub fn uniform_sphere(u: Vec2) -> Vec3A {

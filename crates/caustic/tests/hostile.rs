@@ -13,9 +13,15 @@
 //!   MTL materials when the OBJ names a `mtllib` or `usemtl`, else with a scene material).
 //! - `states/expect.txt`: `NAME LINE:COLUMN message fragment` per render state (`0:0`: the
 //!   whole file); each is run as `caustic render --resume FILE` and `caustic merge FILE`.
+//! - `models/expect.txt`: the same for glTF and GLB files (JSON has no comments); each is
+//!   run as `caustic check FILE`.
 //!
 //! Unreadable files (mode 000) are skipped where permissions do not stop reads (as root).
 
+#[path = "../../caustic-core/tests/common/corpus.rs"]
+mod corpus;
+
+use corpus::{corpus, expectation, files_with_extension, parse_expectation};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -53,24 +59,8 @@ struct Case {
     fragment: String,
 }
 
-fn corpus(sub: &str) -> PathBuf {
-    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
-        .join("tests/corpus")
-        .join(sub)
-}
-
 fn s(p: &Path) -> String {
     p.display().to_string()
-}
-
-fn files_with_extension(dir: &Path, ext: &str) -> Vec<PathBuf> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.is_file() && p.extension().is_some_and(|e| e == ext))
-        .collect();
-    files.sort();
-    files
 }
 
 /// A file name for a case name.
@@ -84,18 +74,29 @@ fn stem(p: &Path) -> String {
     p.file_stem().unwrap().to_string_lossy().into_owned()
 }
 
-/// `LINE:COLUMN` and the rest of an expectation.
-fn position(expect: &str) -> (usize, usize, String) {
-    let (pos, fragment) = expect.split_once(' ').unwrap_or((expect, ""));
-    let (line, col) = pos
-        .rsplit_once(':')
-        .unwrap_or_else(|| panic!("bad expectation {expect:?}"));
-    let line = line.rsplit(':').next().unwrap();
-    (
-        line.parse().unwrap(),
-        col.parse().unwrap(),
-        fragment.to_string(),
-    )
+/// The files of a corpus folder listed in its `expect.txt` (`NAME LINE:COLUMN fragment`,
+/// `#` comments), checking that every file with one of `extensions` is listed.
+fn manifest(dir: &Path, extensions: &[&str]) -> Vec<(String, corpus::Expectation)> {
+    let text = std::fs::read_to_string(dir.join("expect.txt")).unwrap();
+    let listed: Vec<(String, corpus::Expectation)> = text
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .map(|l| {
+            let (name, expect) = l.split_once(' ').unwrap();
+            (name.to_string(), parse_expectation(expect))
+        })
+        .collect();
+    for ext in extensions {
+        for file in files_with_extension(dir, ext) {
+            let name = file.file_name().unwrap().to_string_lossy().into_owned();
+            assert!(
+                listed.iter().any(|(n, _)| *n == name),
+                "{} is not in expect.txt",
+                file.display()
+            );
+        }
+    }
+    listed
 }
 
 fn located(file: PathBuf, line: usize, col: usize) -> Where {
@@ -253,13 +254,8 @@ impl Cases {
 
     fn scene_corpus(&mut self) {
         for file in files_with_extension(&corpus("scenes"), "toml") {
-            let text = std::fs::read_to_string(&file).unwrap();
-            let expect = text
-                .lines()
-                .next()
-                .and_then(|l| l.strip_prefix("# expect: "))
-                .unwrap_or_else(|| panic!("{}: no `# expect:` line", file.display()));
-            let (line, col, fragment) = position(expect);
+            let e = expectation(&file);
+            let (line, col, fragment) = (e.line, e.column, e.fragment);
             let name = format!("scenes/{}", stem(&file));
             let want = located(file.clone(), line, col);
             self.check("scene file (corpus)", &name, &file, want, &fragment);
@@ -271,17 +267,9 @@ impl Cases {
         std::fs::create_dir_all(self.tmp.join("objs")).unwrap();
         for obj in files_with_extension(&dir, "obj") {
             let text = String::from_utf8_lossy(&std::fs::read(&obj).unwrap()).into_owned();
-            let expect = text
-                .lines()
-                .next()
-                .and_then(|l| l.strip_prefix("# expect: "))
-                .unwrap_or_else(|| panic!("{}: no `# expect:` line", obj.display()));
-            let (pos, _) = expect.split_once(' ').unwrap_or((expect, ""));
-            let file = match pos.matches(':').count() {
-                1 => obj.clone(),
-                _ => dir.join(pos.split(':').next().unwrap()),
-            };
-            let (line, col, fragment) = position(expect);
+            let e = expectation(&obj);
+            let file = e.file.map_or_else(|| obj.clone(), |f| dir.join(f));
+            let (line, col, fragment) = (e.line, e.column, e.fragment);
             let uses_mtl = text.contains("mtllib") || text.contains("usemtl");
             let scene = self.tmp.join("objs").join(format!("{}.toml", stem(&obj)));
             write(&scene, mesh_scene(&obj, !uses_mtl));
@@ -312,30 +300,23 @@ impl Cases {
         let dir = corpus("states");
         let copies = self.tmp.join("states");
         std::fs::create_dir_all(&copies).unwrap();
-        let manifest = std::fs::read_to_string(dir.join("expect.txt")).unwrap();
-        let mut listed = Vec::new();
-        for line in manifest.lines().filter(|l| !l.starts_with('#')) {
-            let (name, expect) = line.split_once(' ').unwrap();
+        for (name, e) in manifest(&dir, &["cstate"]) {
             // A copy: a resumed render writes its checkpoint back to the state it read.
-            let copy = copies.join(name);
-            std::fs::copy(dir.join(name), &copy).unwrap();
-            let (line, col, fragment) = position(expect);
+            let copy = copies.join(&name);
+            std::fs::copy(dir.join(&name), &copy).unwrap();
+            let want = located(copy.clone(), e.line, e.column);
             let case = format!("states/{name}");
-            self.state(
-                "render state (corpus)",
-                &case,
-                &copy,
-                located(copy.clone(), line, col),
-                &fragment,
-            );
-            listed.push(dir.join(name));
+            self.state("render state (corpus)", &case, &copy, want, &e.fragment);
         }
-        for file in files_with_extension(&dir, "cstate") {
-            assert!(
-                listed.contains(&file),
-                "{} is not in expect.txt",
-                file.display()
-            );
+    }
+
+    fn model_corpus(&mut self) {
+        let dir = corpus("models");
+        for (name, e) in manifest(&dir, &["gltf", "glb"]) {
+            let file = dir.join(&name);
+            let want = located(file.clone(), e.line, e.column);
+            let case = format!("models/{name}");
+            self.check("glTF model (corpus)", &case, &file, want, &e.fragment);
         }
     }
 
@@ -1022,6 +1003,7 @@ fn hostile_inputs_exit_2_with_a_located_diagnostic() {
     cases.scene_corpus();
     cases.obj_corpus();
     cases.state_corpus();
+    cases.model_corpus();
     cases.generated_scenes();
     cases.generated_objs();
     cases.generated_states();

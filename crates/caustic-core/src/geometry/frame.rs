@@ -46,11 +46,7 @@ mod tests {
     #[test]
     fn frames_are_orthonormal_for_many_normals() {
         for i in 0..2000 {
-            let u = (i as f32 + 0.5) / 2000.0;
-            let z = 1.0 - 2.0 * u;
-            let phi = i as f32 * 2.399_963;
-            let r = (1.0 - z * z).max(0.0).sqrt();
-            let n = Vec3A::new(r * phi.cos(), r * phi.sin(), z).normalize();
+            let n = crate::sampling::spherical_fibonacci(i, 2000);
             let f = Frame::from_normal(n);
             for (a, b) in [(f.s, f.t), (f.s, f.n), (f.t, f.n)] {
                 assert!(a.dot(b).abs() < 1e-5, "not orthogonal for n = {n}");

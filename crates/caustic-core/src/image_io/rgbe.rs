@@ -5,9 +5,10 @@
 //! (values below about 5e-10 or above 2e9) and writes other bytes, radiant scales mantissas
 //! by 1/255 instead of 1/256 — and renders and reference images must stay bit for bit what
 //! they were. So this is that codec, step for step: the same header, the same RGBE rounding
-//! (truncation), the same run-length encoding of each channel for widths 8 to 32768 and
-//! flat pixels otherwise; and a strict reader of `-Y H +X W` files with either run-length
-//! encoding, refusing what it refused with the same messages.
+//! (truncation), the same run-length encoding of each channel for widths 8 to 32767 (the
+//! earlier codec also encoded 32768, unreadably) and flat pixels otherwise; and a strict
+//! reader of `-Y H +X W` files with either run-length encoding, refusing what it refused
+//! with the same messages.
 
 use std::fmt::Display;
 use std::io::{self, BufRead, Write};
@@ -19,8 +20,11 @@ const RGBE_MAX: f32 = 1.0e38;
 /// Below this (close to 2^-126) the RGBE exponent would underflow; such values become 0.
 const RGBE_MIN: f32 = 1.0e-37;
 
-/// The run-length encoding applies to scanlines of these widths.
-const RLE_WIDTHS: std::ops::RangeInclusive<usize> = 8..=32_768;
+/// The run-length encoding applies to scanlines of these widths: the scanline marker holds
+/// the width in 15 bits (readers take a third byte of 128 or more for a flat pixel), so
+/// 32768 is written flat. (The earlier codec encoded 32768 too, and wrote files that no
+/// reader, itself included, could read.)
+const RLE_WIDTHS: std::ops::RangeInclusive<usize> = 8..=32_767;
 
 /// One linear RGB value as RGBE: 8-bit mantissas (truncated) sharing the exponent of the
 /// largest channel. Negative channels become 0; tiny pixels are black.
@@ -94,7 +98,7 @@ pub(super) fn encode(w: &mut impl Write, width: u32, height: u32, rgb: &[f32]) -
     let mut encoded = Vec::with_capacity(width * 2);
     for row in pixels.chunks_exact(width) {
         encoded.clear();
-        // The scanline marker holds the width; the encoder writes 32768 as (128, 0).
+        // The scanline marker holds the width, in 15 bits.
         encoded.extend_from_slice(&[2, 2, (width / 256) as u8, (width % 256) as u8]);
         for k in 0..4 {
             for (c, p) in channel.iter_mut().zip(row) {

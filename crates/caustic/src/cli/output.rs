@@ -1,6 +1,6 @@
 //! Writing what a render asked for: images (by extension) and render states (`.cstate`).
 
-use caustic_core::checkpoint::{RenderState, StateHeader, write_state};
+use caustic_core::checkpoint::{StateHeader, write_state_of};
 use caustic_core::film::Film;
 use caustic_core::image_io::{ImageFormat, PngOptions, write_image};
 use caustic_core::{Diagnostic, Result};
@@ -40,17 +40,17 @@ pub fn write_all(
     let mut rgb = None;
     for out in outputs {
         if is_state(out) {
-            write_state(
-                out,
-                &RenderState {
-                    header: header.clone(),
-                    film: film.clone(),
-                },
-            )?;
+            write_checkpoint(out, film, header)?;
         } else {
             let rgb = rgb.get_or_insert_with(|| film.to_rgb_f32());
             write_image(out, film.width(), film.height(), rgb, png)?;
         }
     }
     Ok(())
+}
+
+/// Writes the render state to `path`, whatever its extension: a checkpoint (`--checkpoint
+/// run`, `--resume run`) is a render state by what it is for, not by its name.
+pub fn write_checkpoint(path: &Path, film: &Film, header: &StateHeader) -> Result<()> {
+    write_state_of(path, header, film)
 }

@@ -56,7 +56,8 @@ pub struct RenderArgs {
     /// Rewrite the outputs with the image so far this often (e.g. 10s).
     #[arg(long, value_parser = parse_duration)]
     preview_every: Option<Duration>,
-    /// Keep a render state here (after every pass and on interrupt), for --resume.
+    /// Keep a render state here, whatever its name (after every pass and on interrupt), for
+    /// --resume.
     #[arg(long)]
     checkpoint: Option<PathBuf>,
     /// Continue the render stored in this render state (.cstate).
@@ -402,12 +403,7 @@ pub fn run(args: &RenderArgs) -> Result<u8> {
         samples_done = pass.end;
         let seconds = plan.seconds_before + start.elapsed().as_secs_f64();
         if let Some(path) = &plan.checkpoint {
-            output::write_all(
-                std::slice::from_ref(path),
-                &film,
-                &header(&plan, samples_done, seconds),
-                &plan.png,
-            )?;
+            output::write_checkpoint(path, &film, &header(&plan, samples_done, seconds))?;
         }
         if args
             .preview_every
@@ -446,7 +442,7 @@ pub fn run(args: &RenderArgs) -> Result<u8> {
             .clone()
             .or_else(|| plan.outputs.iter().find(|o| is_state(o)).cloned())
             .unwrap_or_else(|| plan.outputs[0].with_extension(output::STATE_EXTENSION));
-        output::write_all(std::slice::from_ref(&path), &film, &final_header, &plan.png)?;
+        output::write_checkpoint(&path, &film, &final_header)?;
         checkpoint_note = format!("; resume with: caustic render --resume {}", path.display());
     }
     if !args.quiet {

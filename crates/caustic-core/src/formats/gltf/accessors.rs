@@ -8,14 +8,20 @@
 //! computes `count - 1` and the end offsets unchecked (a zero count underflows) and returns
 //! `None` without saying what is wrong. So every range is checked here, with a message
 //! naming the accessor, and the crate's iterators are built over the checked slices. No
-//! memory is reserved from a count before the bytes behind it are known to be there (but
-//! for an accessor without a buffer view, whose elements are zeros).
+//! memory is reserved from a count before the bytes behind it are known to be there; an
+//! accessor without a buffer view (its elements are zeros but for sparse values) is held
+//! to [`MAX_UNBACKED_BYTES`] decoded, since nothing in the file bounds it.
 
 use gltf::accessor::util::{Item, ItemIter, SparseIndicesIter, SparseIter};
 use gltf::accessor::{DataType, Iter};
 
 use super::Importer;
 use crate::Result;
+
+/// The most an accessor without a buffer view may decode to (its elements as `f64`): a
+/// few hundred bytes of JSON must not be able to ask for gigabytes of zeros. The same
+/// bound as a decoded image's.
+pub(super) const MAX_UNBACKED_BYTES: usize = 512 << 20;
 
 /// An accessor whose byte ranges have been checked.
 pub(super) struct Checked<'a> {
@@ -63,6 +69,15 @@ impl Importer<'_> {
                 ))),
             }
         };
+        let decoded = count * dims * size_of::<f64>();
+        if acc.view().is_none() && decoded > MAX_UNBACKED_BYTES {
+            return Err(self.err(format!(
+                "{name}: {count} elements without a buffer view would decode to {} MB of \
+                 zeros, more than the {} MB allowed",
+                decoded >> 20,
+                MAX_UNBACKED_BYTES >> 20
+            )));
+        }
         let mut base = None;
         if let Some(view) = acc.view() {
             let bytes = self.view_bytes(&view, &name)?;

@@ -1,5 +1,6 @@
 //! Mesh primitives: triangles (lists, strips and fans, indexed or not) with their
-//! positions, normals and texture coordinates transformed into world coordinates.
+//! positions, normals and texture coordinates, morphed by the node's (or mesh's) default
+//! weights and transformed into world coordinates.
 
 use glam::{Mat3, Mat4};
 
@@ -8,9 +9,15 @@ use crate::desc::{MeshDesc, ObjectDesc, ShapeDesc};
 use crate::{Result, Vec2, Vec3};
 
 impl Importer<'_> {
-    /// Reads the triangles of every primitive of `mesh`, placed by `world` (the transform
-    /// of node `node`).
-    pub(super) fn mesh(&mut self, mesh: &gltf::Mesh, world: &Mat4, node: usize) -> Result<()> {
+    /// Reads the triangles of every primitive of `mesh`, morphed by `weights` (one per
+    /// morph target, missing ones 0) and placed by `world` (the transform of node `node`).
+    pub(super) fn mesh(
+        &mut self,
+        mesh: &gltf::Mesh,
+        world: &Mat4,
+        node: usize,
+        weights: &[f32],
+    ) -> Result<()> {
         let mesh_name = mesh
             .name()
             .map_or_else(|| format!("meshes[{}]", mesh.index()), str::to_string);
@@ -37,8 +44,29 @@ impl Importer<'_> {
                 ));
                 continue;
             }
-            let pos = self.attribute(&pos_acc, 3, &format!("POSITION of {what}"))?;
+            // Morph targets: deltas of POSITION and NORMAL, weighted.
+            let (mut position_deltas, mut normal_deltas) = (Vec::new(), Vec::new());
+            for (k, target) in prim.morph_targets().enumerate() {
+                let w = f64::from(weights.get(k).copied().unwrap_or(0.0));
+                if w == 0.0 {
+                    continue;
+                }
+                let of = |attribute: &str| format!("{attribute} of morph target {k} of {what}");
+                if let Some(acc) = target.positions() {
+                    let delta = self.attribute(&acc, 3, &of("POSITION"))?;
+                    position_deltas.push((w, acc.index(), delta));
+                }
+                if let Some(acc) = target.normals() {
+                    let delta = self.attribute(&acc, 3, &of("NORMAL"))?;
+                    normal_deltas.push((w, acc.index(), delta));
+                }
+            }
+            let what_pos = format!("POSITION of {what}");
+            let pos = self.morphed(&pos_acc, &what_pos, &position_deltas)?;
             let n = pos.len() / 3;
+            if prim.get(&gltf::Semantic::Colors(0)).is_some() {
+                self.warn(format!("{what}: vertex colours (COLOR_0) are not read"));
+            }
             if n > u32::MAX as usize {
                 return Err(self.err(format!("{what} has too many vertices")));
             }
@@ -56,7 +84,7 @@ impl Importer<'_> {
             }
             let mut normals: Vec<Vec3> = match prim.get(&gltf::Semantic::Normals) {
                 Some(acc) if acc.count() == n => self
-                    .attribute(&acc, 3, &format!("NORMAL of {what}"))?
+                    .morphed(&acc, &format!("NORMAL of {what}"), &normal_deltas)?
                     .chunks_exact(3)
                     .map(|v| {
                         (normal_matrix * Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32))
@@ -154,5 +182,30 @@ impl Importer<'_> {
             });
         }
         Ok(())
+    }
+
+    /// A 3-component attribute plus its morph-target deltas, each `(weight, accessor index,
+    /// values)`, which must have as many elements.
+    fn morphed(
+        &self,
+        acc: &gltf::Accessor,
+        what: &str,
+        deltas: &[(f64, usize, Vec<f64>)],
+    ) -> Result<Vec<f64>> {
+        let mut values = self.attribute(acc, 3, what)?;
+        for (w, index, delta) in deltas {
+            if delta.len() != values.len() {
+                return Err(self.err(format!(
+                    "accessors[{index}] (a morph target of {what}) has {} elements, the \
+                     attribute {}",
+                    delta.len() / 3,
+                    values.len() / 3
+                )));
+            }
+            for (v, d) in values.iter_mut().zip(delta) {
+                *v += w * d;
+            }
+        }
+        Ok(values)
     }
 }

@@ -26,8 +26,6 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use gltf::json::validation::Validate;
-
 use super::model::Model;
 use crate::material::Material;
 use crate::texture::ImageData;
@@ -94,64 +92,10 @@ struct Importer<'a> {
 
 impl<'a> Importer<'a> {
     fn new(bytes: &[u8], path: &'a Path) -> Result<Self> {
-        let gltf = gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| {
-            let msg = match &e {
-                gltf::Error::Deserialize(j) if bytes.starts_with(b"glTF") => format!(
-                    "invalid JSON in the GLB's JSON chunk (line {}, column {}): {j}",
-                    j.line(),
-                    j.column()
-                ),
-                gltf::Error::Deserialize(j) => {
-                    let mut d = Diagnostic::whole_file(path, format!("invalid glTF JSON: {j}"));
-                    d.line = j.line();
-                    d.column = j.column();
-                    return Error::Input(Box::new(d));
-                }
-                gltf::Error::Binary(b) => format!("invalid GLB container: {b}"),
-                other => format!("cannot parse the glTF file: {other}"),
-            };
-            whole(path, msg)
-        })?;
+        let gltf = parse(bytes, path)?;
+        check_positions(gltf.document.as_json(), path)?;
+        let gltf = validated(gltf, bytes, path)?;
         let mut model = Model::default();
-        let root = gltf.document.as_json();
-        // The validator indexes POSITION accessors unchecked: check those first.
-        for (i, mesh) in root.meshes.iter().enumerate() {
-            for (j, prim) in mesh.primitives.iter().enumerate() {
-                let key = gltf::json::validation::Checked::Valid(gltf::Semantic::Positions);
-                if let Some(a) = prim.attributes.get(&key)
-                    && a.value() >= root.accessors.len()
-                {
-                    return Err(whole(
-                        path,
-                        format!(
-                            "invalid glTF: meshes[{i}].primitives[{j}].attributes[\"POSITION\"]: \
-                             accessor {} does not exist (the file has {})",
-                            a.value(),
-                            root.accessors.len()
-                        ),
-                    ));
-                }
-            }
-        }
-        let mut problems = Vec::new();
-        root.validate(root, gltf::json::Path::new, &mut |p, e| {
-            problems.push((p().to_string(), e))
-        });
-        // Problems caustic can live with: unsupported extensions (warned about below) and
-        // POSITION accessors without min/max (which nothing here needs).
-        problems.retain(|(p, e)| {
-            !(matches!(e, gltf::json::validation::Error::Unsupported)
-                || p.ends_with("[\"POSITION\"].min")
-                || p.ends_with("[\"POSITION\"].max"))
-        });
-        if let Some((p, e)) = problems.first() {
-            let more = if problems.len() > 1 {
-                format!(" (and {} more problems)", problems.len() - 1)
-            } else {
-                String::new()
-            };
-            return Err(whole(path, format!("invalid glTF: {p}: {e}{more}")));
-        }
         let mut seen = Vec::new();
         let required: Vec<&str> = gltf.document.extensions_required().collect();
         for ext in gltf
@@ -199,6 +143,88 @@ impl<'a> Importer<'a> {
     fn dir(&self) -> PathBuf {
         self.path.parent().unwrap_or(Path::new("")).to_path_buf()
     }
+}
+
+/// The glTF or GLB file's JSON, read without validation.
+fn parse(bytes: &[u8], path: &Path) -> Result<gltf::Gltf> {
+    if bytes.is_empty() {
+        return Err(whole(path, "the glTF file is empty"));
+    }
+    gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| {
+        let msg = match &e {
+            gltf::Error::Deserialize(j) if bytes.starts_with(b"glTF") => format!(
+                "invalid JSON in the GLB's JSON chunk (line {}, column {}): {j}",
+                j.line(),
+                j.column()
+            ),
+            gltf::Error::Deserialize(j) => {
+                let mut d = Diagnostic::whole_file(path, format!("invalid glTF JSON: {j}"));
+                d.line = j.line();
+                d.column = j.column();
+                return Error::Input(Box::new(d));
+            }
+            gltf::Error::Binary(b) => format!("invalid GLB container: {b}"),
+            other => format!("cannot parse the glTF file: {other}"),
+        };
+        whole(path, msg)
+    })
+}
+
+/// The validator indexes POSITION accessors unchecked: those are checked first.
+fn check_positions(root: &gltf::json::Root, path: &Path) -> Result<()> {
+    for (i, mesh) in root.meshes.iter().enumerate() {
+        for (j, prim) in mesh.primitives.iter().enumerate() {
+            let key = gltf::json::validation::Checked::Valid(gltf::Semantic::Positions);
+            if let Some(a) = prim.attributes.get(&key)
+                && a.value() >= root.accessors.len()
+            {
+                return Err(whole(
+                    path,
+                    format!(
+                        "invalid glTF: meshes[{i}].primitives[{j}].attributes[\"POSITION\"]: \
+                         accessor {} does not exist (the file has {})",
+                        a.value(),
+                        root.accessors.len()
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The document, validated by the gltf crate (`Document::from_json`: calling
+/// `Validate::validate` here would compile the validation of the whole schema again, in
+/// this crate and at its optimisation level, 40 % of its release build). Problems caustic
+/// can live with pass: unsupported extensions (warned about by the importer) and POSITION
+/// accessors without min/max (which nothing here needs).
+fn validated(gltf: gltf::Gltf, bytes: &[u8], path: &Path) -> Result<gltf::Gltf> {
+    let gltf::Gltf { document, blob } = gltf;
+    let errors = match gltf::Document::from_json(document.into_json()) {
+        Ok(document) => return Ok(gltf::Gltf { document, blob }),
+        Err(gltf::Error::Validation(errors)) => errors,
+        Err(other) => return Err(whole(path, format!("invalid glTF: {other}"))),
+    };
+    let problems: Vec<(String, _)> = errors
+        .into_iter()
+        .map(|(p, e)| (p.to_string(), e))
+        .filter(|(p, e)| {
+            !(matches!(e, gltf::json::validation::Error::Unsupported)
+                || p.ends_with("[\"POSITION\"].min")
+                || p.ends_with("[\"POSITION\"].max"))
+        })
+        .collect();
+    if let Some((p, e)) = problems.first() {
+        let more = if problems.len() > 1 {
+            format!(" (and {} more problems)", problems.len() - 1)
+        } else {
+            String::new()
+        };
+        return Err(whole(path, format!("invalid glTF: {p}: {e}{more}")));
+    }
+    // Only problems caustic lives with; the validation consumed the document, so read it
+    // again (rare: only such files pay for it).
+    parse(bytes, path)
 }
 
 #[cfg(test)]

@@ -58,7 +58,14 @@ impl Importer<'_> {
                 return Err(self.err(format!("nodes[{index}]: its transform is not finite")));
             }
             if let Some(mesh) = node.mesh() {
-                self.mesh(&mesh, &world, index)?;
+                if node.skin().is_some() {
+                    self.warn(format!(
+                        "nodes[{index}]: skins are not read; the mesh is in its bind pose"
+                    ));
+                }
+                // A node's morph weights override its mesh's defaults.
+                let weights = node.weights().or(mesh.weights()).unwrap_or_default();
+                self.mesh(&mesh, &world, index, weights)?;
             }
             if let Some(camera) = node.camera() {
                 self.camera(&camera, &world);

@@ -180,8 +180,15 @@ impl PhotonMaps {
     }
 }
 
+/// Points per piece of work of [`precompute_irradiance`].
+const IRRADIANCE_CHUNK: usize = 256;
+
 /// Irradiance at every `stride`-th photon of `map`, from its `k` nearest weighted by
 /// `filter`.
+///
+/// The points are computed in fixed pieces of [`IRRADIANCE_CHUNK`], each in order from a
+/// full-radius search: what a point's search starts from never depends on how rayon shares
+/// the pieces out, so the result is the same on any number of threads.
 fn precompute_irradiance(
     scene: &Scene,
     map: &KdTree<Photon>,
@@ -191,33 +198,35 @@ fn precompute_irradiance(
     filter: PhotonFilter,
 ) -> KdTree<IrradiancePoint> {
     let max_r2 = max_radius * max_radius;
-    let points: Vec<IrradiancePoint> = map
-        .items()
-        .par_iter()
-        .step_by(stride)
-        .map_init(
-            || (KnnHeap::new(k.max(1)), max_r2),
-            |(heap, last_r2), ph| {
+    // Pieces of whole strides, so that taking every stride-th photon of each piece takes
+    // every stride-th photon of the map.
+    let pieces = map.items().par_chunks(IRRADIANCE_CHUNK * stride);
+    let points: Vec<IrradiancePoint> = pieces
+        .flat_map_iter(|piece| {
+            let mut heap = KnnHeap::new(k.max(1));
+            let mut last_r2 = max_r2;
+            piece.iter().step_by(stride).map(move |ph| {
                 let n = ph.normal().normalize();
                 // The points come in tree order, each near the last: a search limited to
                 // a little more than the last one's disc finds the same k nearest (when it
                 // finds k) and prunes far more while its heap fills; else it is made again
                 // in full.
-                let guess = (GUESS_GROWTH * *last_r2).min(max_r2);
+                let guess = (GUESS_GROWTH * last_r2).min(max_r2);
                 let mut estimate =
-                    estimate::irradiance(scene, map, heap, ph.pos(), n, guess, filter);
+                    estimate::irradiance(scene, map, &mut heap, ph.pos(), n, guess, filter);
                 if !heap.is_full() && guess < max_r2 {
-                    estimate = estimate::irradiance(scene, map, heap, ph.pos(), n, max_r2, filter);
+                    estimate =
+                        estimate::irradiance(scene, map, &mut heap, ph.pos(), n, max_r2, filter);
                 }
-                *last_r2 = if heap.is_full() {
+                last_r2 = if heap.is_full() {
                     heap.radius2()
                 } else {
                     max_r2
                 };
                 let (e, r) = estimate;
                 IrradiancePoint::new(ph.pos(), e, r, n)
-            },
-        )
+            })
+        })
         .collect();
     KdTree::build(points)
 }

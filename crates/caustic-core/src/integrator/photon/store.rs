@@ -233,11 +233,7 @@ mod tests {
     #[test]
     fn octahedral_codes_round_trip() {
         for i in 0..5000 {
-            let u = (i as f32 + 0.5) / 5000.0;
-            let z = 1.0 - 2.0 * u;
-            let phi = i as f32 * 2.399_963;
-            let r = (1.0 - z * z).max(0.0).sqrt();
-            let v = Vec3A::new(r * phi.cos(), r * phi.sin(), z).normalize();
+            let v = crate::sampling::spherical_fibonacci(i, 5000);
             let p = Photon::new(Vec3A::ZERO, Color::ONE, v, v, PhotonKind::Global);
             assert!(p.wi().dot(v) > 0.99999, "{v} -> {}", p.wi());
             let n = p.normal();
