@@ -1,20 +1,18 @@
 //! One acceleration structure over every primitive of a scene, spheres and triangles
 //! together: closest hit for camera and bounce rays, any hit for shadow rays. The tree is
-//! obvhs's compressed 8-wide BVH (Ylitie et al. 2017), built in parallel; scenes of at most
-//! [`FLAT_MAX_PRIMS`] primitives use a flat array of boxes instead (see [`flat`]).
+//! an 8-wide BVH with triangles in packets of four (see [`wide`]), built in parallel;
+//! scenes of at most [`FLAT_MAX_PRIMS`] primitives use a flat array of boxes instead (see
+//! [`flat`]).
 
 pub mod flat;
+pub mod tri4;
+pub mod wide;
 
 use crate::geometry::triangle::RayShear;
 use crate::geometry::{Bounds, Ray, Sphere, Triangle};
 use flat::FlatBoxes;
 use glam::Vec3A;
-use obvhs::aabb::Aabb;
-use obvhs::cwbvh::CwBvh;
-use obvhs::cwbvh::builder::build_cwbvh;
-use obvhs::ray::RayHit;
-use obvhs::{Boundable, BvhBuildParams};
-use std::time::Duration;
+use wide::Bvh8;
 
 /// A primitive's geometry.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,25 +48,6 @@ impl Shape {
     }
 }
 
-/// A shape with the box the BVH sees: obvhs's ray-box test does not allow for rounding, so
-/// a ray meeting a primitive within rounding of its box's face (at the edge where two walls
-/// of a closed box meet) could miss both boxes and escape. Boxes grow by `pad` on every side.
-struct PaddedShape {
-    bounds: Bounds,
-}
-
-impl Boundable for PaddedShape {
-    fn aabb(&self) -> Aabb {
-        Aabb::new(self.bounds.min, self.bounds.max)
-    }
-}
-
-/// Padding of BVH boxes in a scene with bounds `b`: 2^-20 of its largest coordinate
-/// magnitude, ~16 times the slab test's rounding of 3 ulp of a distance across the scene.
-fn box_padding(b: Bounds) -> f32 {
-    b.min.abs().max(b.max.abs()).max_element() * (1.0 / (1u32 << 20) as f32)
-}
-
 /// The closest hit of a ray.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Hit {
@@ -84,13 +63,15 @@ pub struct Hit {
 /// callgrind: the path tracer on cornell-spheres (14 primitives) runs 13 % fewer
 /// instructions in all; in a closed room with spheres (`cargo bench --bench bvh -- small`
 /// has the scenes), closest and any hits cost 22 % fewer instructions at 14 primitives,
-/// 28 % at 32, 19 % at 48 and 6 % at 64.
+/// 28 % at 32, 19 % at 48 and 6 % at 64 (against the compressed 8-wide BVH of obvhs used
+/// then). Against the packet BVH that replaced it, closest hits in the same rooms were
+/// 1.2-1.5x faster flat at 14, 32 and 64 primitives (one run of the bench, wall time).
 pub const FLAT_MAX_PRIMS: usize = 64;
 
 /// How [`Accel`] organises its primitives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Layout {
-    /// The compressed 8-wide BVH.
+    /// The 8-wide BVH.
     Bvh,
     /// Every box tested at once (at most [`flat::FlatBoxes::MAX`] primitives).
     Flat,
@@ -99,7 +80,7 @@ pub enum Layout {
 /// The structure proper.
 enum Tree {
     Empty,
-    Bvh(CwBvh),
+    Bvh(Bvh8),
     Flat {
         boxes: FlatBoxes,
         /// Per primitive, the triangles that a hit on it makes pointless to test.
@@ -131,14 +112,10 @@ fn coplanar_partners(shapes: &[Shape]) -> Vec<u64> {
         .collect()
 }
 
-/// The acceleration structure; primitives are stored in BVH order for locality.
+/// The acceleration structure, with the shapes in the caller's order.
 pub struct Accel {
     tree: Tree,
     shapes: Vec<Shape>,
-    /// BVH-order index to the caller's primitive index.
-    original_index: Vec<u32>,
-    /// The caller's primitive index to BVH order.
-    bvh_index: Vec<u32>,
     bounds: Bounds,
 }
 
@@ -159,13 +136,10 @@ impl Accel {
         let bounds = shapes
             .iter()
             .fold(Bounds::EMPTY, |b, s| b.union(s.bounds()));
-        let identity = || (0..shapes.len() as u32).collect::<Vec<_>>();
         if shapes.is_empty() {
             return Accel {
                 tree: Tree::Empty,
                 shapes: Vec::new(),
-                original_index: Vec::new(),
-                bvh_index: Vec::new(),
                 bounds,
             };
         }
@@ -177,40 +151,12 @@ impl Accel {
                     partners: coplanar_partners(shapes),
                 },
                 shapes: shapes.to_vec(),
-                original_index: identity(),
-                bvh_index: identity(),
                 bounds,
             };
         }
-        let pad = Vec3A::splat(box_padding(bounds));
-        let padded: Vec<PaddedShape> = shapes
-            .iter()
-            .map(|s| {
-                let b = s.bounds();
-                PaddedShape {
-                    bounds: Bounds {
-                        min: b.min - pad,
-                        max: b.max + pad,
-                    },
-                }
-            })
-            .collect();
-        let bvh = build_cwbvh(
-            &padded,
-            BvhBuildParams::medium_build(),
-            &mut Duration::default(),
-        );
-        let original_index = bvh.primitive_indices.clone();
-        let ordered = original_index.iter().map(|&i| shapes[i as usize]).collect();
-        let mut bvh_index = vec![0; shapes.len()];
-        for (ordered_i, &i) in original_index.iter().enumerate() {
-            bvh_index[i as usize] = ordered_i as u32;
-        }
         Accel {
-            tree: Tree::Bvh(bvh),
-            shapes: ordered,
-            original_index,
-            bvh_index,
+            tree: Tree::Bvh(Bvh8::build(shapes)),
+            shapes: shapes.to_vec(),
             bounds,
         }
     }
@@ -237,18 +183,12 @@ impl Accel {
     /// The shape of primitive `prim` (the caller's index).
     #[inline]
     pub fn shape(&self, prim: u32) -> Shape {
-        self.shapes[self.bvh_index[prim as usize] as usize]
+        self.shapes[prim as usize]
     }
 
     /// Bounds of everything.
     pub fn bounds(&self) -> Bounds {
         self.bounds
-    }
-
-    fn obvhs_ray(ray: &Ray) -> obvhs::ray::Ray {
-        // A direction component of -0.0 makes obvhs's traversal miss everything (its inverse
-        // is -inf); adding +0.0 turns it into +0.0 and changes nothing else.
-        obvhs::ray::Ray::new(ray.origin, ray.dir + Vec3A::ZERO, 0.0, ray.t_max)
     }
 
     /// The nearest hit in `(0, ray.t_max)`.
@@ -272,10 +212,10 @@ impl Accel {
         ray: &Ray,
         accept: impl Fn(u32, f32, [f32; 3]) -> bool,
     ) -> Option<Hit> {
-        let shear = RayShear::new(ray.dir);
         match &self.tree {
             Tree::Empty => None,
             Tree::Flat { boxes, partners } => {
+                let shear = RayShear::new(ray.dir);
                 let mut candidates = boxes.candidates(ray);
                 let mut bounded = *ray;
                 let mut best = None;
@@ -292,28 +232,9 @@ impl Accel {
                 }
                 best
             }
-            Tree::Bvh(bvh) => {
-                let mut best_b = [0.0; 3];
-                let mut rh = RayHit::none();
-                let found = bvh.ray_traverse(Self::obvhs_ray(ray), &mut rh, |r, i| {
-                    let bounded = Ray {
-                        t_max: r.tmax,
-                        ..*ray
-                    };
-                    match self.shapes[i].intersect(&bounded, &shear) {
-                        Some((t, b)) if accept(self.original_index[i], t, b) => {
-                            best_b = b;
-                            t
-                        }
-                        _ => f32::INFINITY,
-                    }
-                });
-                found.then(|| Hit {
-                    t: rh.t,
-                    prim: self.original_index[rh.primitive_id as usize],
-                    b: best_b,
-                })
-            }
+            Tree::Bvh(bvh) => bvh
+                .closest_hit(ray, accept)
+                .map(|(prim, t, b)| Hit { t, prim, b }),
         }
     }
 
@@ -325,10 +246,10 @@ impl Accel {
         ray: &Ray,
         accept: impl Fn(u32, f32, [f32; 3]) -> bool,
     ) -> bool {
-        let shear = RayShear::new(ray.dir);
         match &self.tree {
             Tree::Empty => false,
             Tree::Flat { boxes, .. } => {
+                let shear = RayShear::new(ray.dir);
                 let mut candidates = boxes.candidates(ray);
                 while candidates != 0 {
                     let i = candidates.trailing_zeros();
@@ -341,12 +262,7 @@ impl Accel {
                 }
                 false
             }
-            Tree::Bvh(bvh) => !bvh.ray_traverse_miss(Self::obvhs_ray(ray), |_, i| {
-                match self.shapes[i].intersect(ray, &shear) {
-                    Some((t, b)) if accept(self.original_index[i], t, b) => t,
-                    _ => f32::INFINITY,
-                }
-            }),
+            Tree::Bvh(bvh) => bvh.occluded(ray, accept),
         }
     }
 
@@ -355,16 +271,9 @@ impl Accel {
         let tree = match &self.tree {
             Tree::Empty => 0,
             Tree::Flat { boxes, partners } => boxes.memory_bytes() + partners.capacity() * 8,
-            Tree::Bvh(b) => {
-                b.nodes.capacity() * std::mem::size_of::<obvhs::cwbvh::node::CwBvhNode>()
-                    + b.primitive_indices.capacity() * 4
-                    + b.exact_node_aabbs
-                        .as_ref()
-                        .map_or(0, |a| a.capacity() * std::mem::size_of::<Aabb>())
-            }
+            Tree::Bvh(b) => b.memory_bytes(),
         };
         tree + self.shapes.capacity() * std::mem::size_of::<Shape>()
-            + (self.original_index.capacity() + self.bvh_index.capacity()) * 4
     }
 
     /// Brute-force closest hit over every primitive (for tests and as a reference).
@@ -377,7 +286,7 @@ impl Accel {
                 bounded.t_max = t;
                 best = Some(Hit {
                     t,
-                    prim: self.original_index[i],
+                    prim: i as u32,
                     b,
                 });
             }

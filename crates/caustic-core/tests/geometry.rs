@@ -424,3 +424,89 @@ fn a_ray_along_a_box_face_hits_the_edge_it_runs_along() {
         }
     }
 }
+
+/// Random triangles with degenerate ones among them: zero-area slivers (collinear corners),
+/// repeated corners, and exact copies of a neighbour (a tie at equal distance).
+fn random_meshy_shapes(seeds: &[(f32, f32, f32, f32)]) -> Vec<Shape> {
+    let mut shapes = random_shapes(seeds);
+    for (i, shape) in shapes.iter_mut().enumerate() {
+        let Shape::Triangle(t) = shape else { continue };
+        match i % 7 {
+            1 => t.p[2] = t.p[0] + (t.p[1] - t.p[0]) * 0.5,
+            3 => t.p[1] = t.p[0],
+            _ => {}
+        }
+    }
+    let copies: Vec<Shape> = shapes.iter().step_by(5).copied().collect();
+    shapes.extend(copies);
+    shapes
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    /// The 4-wide BVH with its triangle packets finds exactly what the scalar tests find
+    /// over every primitive: the same distance bit for bit (the packet test does the scalar
+    /// test's arithmetic lane by lane), the same primitive unless two tie, and the same
+    /// answer to shadow queries, on rays of unbounded and of bounded length.
+    #[test]
+    fn bvh_packets_equal_brute_force_on_degenerate_meshes(
+        seeds in prop::collection::vec((-5.0f32..5.0, -5.0f32..5.0, -5.0f32..5.0, -1.0f32..1.0), 60..400),
+        rays in prop::collection::vec((-8.0f32..8.0, -8.0f32..8.0, -8.0f32..8.0, -1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0, 0.5f32..12.0), 48),
+    ) {
+        let shapes = random_meshy_shapes(&seeds);
+        let accel = Accel::build_with(&shapes, Layout::Bvh);
+        prop_assert_eq!(accel.layout(), Some(Layout::Bvh));
+        for (i, (ox, oy, oz, dx, dy, dz, length)) in rays.into_iter().enumerate() {
+            let dir = Vec3A::new(dx, dy, dz);
+            prop_assume!(dir.length() > 1e-3);
+            let mut ray = Ray::new(Vec3A::new(ox, oy, oz), dir.normalize());
+            if i % 2 == 1 {
+                ray.t_max = length;
+            }
+            let bvh = accel.closest_hit(&ray);
+            let brute = accel.closest_hit_brute_force(&ray);
+            match (bvh, brute) {
+                (None, None) => {}
+                (Some(a), Some(b)) => {
+                    prop_assert_eq!(a.t, b.t, "{:?}: {:?} vs {:?}", ray, a, b);
+                    if a.prim == b.prim {
+                        prop_assert_eq!(a.b, b.b);
+                    }
+                }
+                (a, b) => prop_assert!(false, "{:?}: bvh {:?} vs brute force {:?}", ray, a, b),
+            }
+            prop_assert_eq!(accel.occluded(&ray), brute.is_some());
+        }
+    }
+}
+
+/// Rays from inside a closed, finely tessellated sphere aimed exactly at its vertices and
+/// edge midpoints (where two or more triangles meet) always hit it in the BVH, and rays
+/// from outside through those points do too: no crack between packets or leaves.
+#[test]
+fn rays_through_shared_edges_of_a_closed_mesh_never_escape() {
+    let mesh = caustic_core::desc::generate::icosphere(3);
+    let shapes: Vec<Shape> = mesh.triangles().map(Shape::Triangle).collect();
+    let accel = Accel::build_with(&shapes, Layout::Bvh);
+    let mut targets = Vec::new();
+    for t in mesh.triangles() {
+        targets.extend(t.p);
+        targets.extend([0, 1, 2].map(|k| (t.p[k] + t.p[(k + 1) % 3]) * 0.5));
+    }
+    let origins = [
+        Vec3A::ZERO,
+        Vec3A::new(0.3, -0.2, 0.1),
+        Vec3A::new(-0.05, 0.41, -0.33),
+    ];
+    for target in &targets {
+        for o in origins {
+            let ray = Ray::new(o, *target - o);
+            assert!(accel.closest_hit(&ray).is_some(), "{ray:?} escaped");
+            assert!(accel.occluded(&ray), "{ray:?} unoccluded");
+        }
+        let outside = *target * 3.0 + Vec3A::new(0.1, 0.2, -0.3);
+        let ray = Ray::new(outside, *target - outside);
+        assert!(accel.closest_hit(&ray).is_some(), "{ray:?} missed");
+    }
+}

@@ -2,9 +2,9 @@
 //! structure-of-arrays chunks of eight, all tested against the ray at once, then only the
 //! primitives whose boxes the ray enters.
 //!
-//! A box test of eight lanes costs about as much as decoding one node of the compressed
-//! 8-wide BVH, and a scene of a few dozen primitives (a Cornell box: 14) needs several
-//! such nodes per ray plus the traversal's set-up; here a ray pays one pass over the boxes.
+//! A box test of four lanes costs about as much as a BVH node's, and a scene of a few dozen
+//! primitives (a Cornell box: 14) needs several nodes per ray plus the traversal's set-up
+//! and stack; here a ray pays one pass over the boxes.
 
 use crate::geometry::{Bounds, Ray, gamma};
 use glam::Vec3A;

@@ -1,0 +1,513 @@
+//! An 8-wide BVH: each node holds the boxes of up to eight children in structure-of-arrays
+//! form, tested against a ray in two passes of 4-lane arithmetic, and leaves hold
+//! triangles four to a packet ([`Tri4`]) or single spheres. This is the shape of Embree's
+//! BVH8 with `Triangle4` leaves (Wald et al. 2014); the tree itself comes from obvhs's
+//! binary PLOC build (Meister and Bittner 2018) with reinsertion, cut into packets where a
+//! subtree holds at most four triangles, and widened by pulling up the children of the
+//! largest children (Wald et al. 2008).
+//!
+//! Traversal visits the nearest child first and keeps the others on a stack with their
+//! entry distance, skipping any whose box begins beyond the closest hit so far; shadow
+//! rays stop at the first accepted hit.
+
+use super::Shape;
+use super::tri4::{LANES, ShearedRay, Tri4};
+use crate::geometry::{Bounds, Ray, Sphere, Triangle, gamma};
+use glam::{Vec3A, Vec4};
+use obvhs::aabb::Aabb;
+use obvhs::bvh2::Bvh2;
+use obvhs::bvh2::builder::build_bvh2;
+use obvhs::{Boundable, BvhBuildParams};
+use std::time::Duration;
+
+/// Children per node: eight, tested as two 4-lane halves. Eight halves the tree's depth
+/// against four, and with it the chain of dependent node loads that a ray waits on in a
+/// mesh larger than the caches (perf: the first load of a node was most of the traversal's
+/// time with four).
+const WIDTH: usize = 8;
+
+/// Lanes of a box test.
+const HALF: usize = 4;
+
+/// Marks a binary subtree that cannot become one packet (a sphere in it, or too many
+/// triangles).
+const NOT_A_PACKET: u32 = u32::MAX;
+
+/// A child reference: a node index, or (top bit set) a leaf: [`LEAF_SPHERES`] for spheres,
+/// packet count - 1 in bits 27..30, first packet (or sphere) in bits 0..27.
+type ChildRef = u32;
+const LEAF: u32 = 1 << 31;
+const LEAF_SPHERES: u32 = 1 << 30;
+const COUNT_SHIFT: u32 = 27;
+const INDEX_MASK: u32 = (1 << COUNT_SHIFT) - 1;
+/// An empty child slot (its box is empty, so it is never entered).
+const NO_CHILD: ChildRef = u32::MAX;
+
+/// Eight child boxes: `planes[2 * axis][h]` the low sides of children `4h..4h + 4`,
+/// `planes[2 * axis + 1][h]` the high ones.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+struct Node8 {
+    planes: [[Vec4; 2]; 6],
+    children: [ChildRef; WIDTH],
+}
+
+impl Node8 {
+    /// No children: low sides at +inf, high at -inf, which every ray misses.
+    const EMPTY: Node8 = Node8 {
+        planes: [
+            [Vec4::INFINITY; 2],
+            [Vec4::NEG_INFINITY; 2],
+            [Vec4::INFINITY; 2],
+            [Vec4::NEG_INFINITY; 2],
+            [Vec4::INFINITY; 2],
+            [Vec4::NEG_INFINITY; 2],
+        ],
+        children: [NO_CHILD; WIDTH],
+    };
+
+    fn set_child(&mut self, slot: usize, aabb: &Aabb, child: ChildRef) {
+        let (half, lane) = (slot / HALF, slot % HALF);
+        for axis in 0..3 {
+            for (side, value) in [(0, aabb.min[axis]), (1, aabb.max[axis])] {
+                let mut lanes = self.planes[2 * axis + side][half].to_array();
+                lanes[lane] = value;
+                self.planes[2 * axis + side][half] = Vec4::from_array(lanes);
+            }
+        }
+        self.children[slot] = child;
+    }
+}
+
+/// A ray prepared for box tests: its inverse direction and, per axis, which side of a box
+/// it enters first (the low side when the direction is positive, +0 included).
+#[derive(Debug, Clone, Copy)]
+struct BoxRay {
+    origin: [Vec4; 3],
+    inv_dir: [Vec4; 3],
+    near_side: [usize; 3],
+}
+
+/// Slab distances are exact to 3 rounding steps; growing the far one by 1 + 2 gamma(3)
+/// makes the test conservative (pbrt-v4, 6.8.2): a ray that meets a triangle never misses
+/// its box, even a flat one.
+fn far_growth() -> f32 {
+    1.0 + 2.0 * gamma(3)
+}
+
+impl BoxRay {
+    fn new(ray: &Ray) -> BoxRay {
+        let inv = Vec3A::ONE / ray.dir;
+        let negative = inv.is_negative_bitmask();
+        let side = |axis: usize| 2 * axis + ((negative >> axis) & 1) as usize;
+        BoxRay {
+            origin: [0, 1, 2].map(|a| Vec4::splat(ray.origin[a])),
+            inv_dir: [0, 1, 2].map(|a| Vec4::splat(inv[a])),
+            near_side: [side(0), side(1), side(2)],
+        }
+    }
+
+    /// The children of `node` the ray enters within `(0, t_max)`: a bit per slot, and the
+    /// entry distances.
+    ///
+    /// A slab distance is NaN only for a ray with a zero direction component whose origin
+    /// lies in that side's plane; the ray then runs inside the slab, and the argument order
+    /// of `max`/`min` (SSE returns the second operand when either is NaN) drops it.
+    #[inline]
+    fn hits(&self, node: &Node8, t_max: f32) -> (u32, [f32; WIDTH]) {
+        let mut mask = 0;
+        let mut entry = [0.0; WIDTH];
+        // Children fill the slots in order; most nodes near the leaves have four or fewer.
+        let halves = if node.children[HALF] == NO_CHILD {
+            1
+        } else {
+            2
+        };
+        for half in 0..halves {
+            let mut near = Vec4::ZERO;
+            let mut far = Vec4::INFINITY;
+            for axis in 0..3 {
+                let n = self.near_side[axis];
+                let f = n ^ 1;
+                let t_near = (node.planes[n][half] - self.origin[axis]) * self.inv_dir[axis];
+                let t_far = (node.planes[f][half] - self.origin[axis]) * self.inv_dir[axis];
+                near = t_near.max(near);
+                far = t_far.min(far);
+            }
+            let far = (far * Vec4::splat(far_growth())).min(Vec4::splat(t_max));
+            mask |= near.cmple(far).bitmask() << (HALF * half);
+            near.write_to_slice(&mut entry[HALF * half..HALF * (half + 1)]);
+        }
+        (mask, entry)
+    }
+}
+
+/// The tree.
+pub struct Bvh8 {
+    nodes: Vec<Node8>,
+    packets: Vec<Tri4>,
+    spheres: Vec<(Sphere, u32)>,
+    /// Stack entries a traversal can need (seven per level, plus one).
+    stack_need: usize,
+    /// Whether some leaf became a node of a triangle leaf and a sphere leaf (one level more).
+    mixed_leaves: bool,
+}
+
+/// A primitive's box for the binary build.
+struct PrimBox(Bounds);
+
+impl Boundable for PrimBox {
+    fn aabb(&self) -> Aabb {
+        Aabb::new(self.0.min, self.0.max)
+    }
+}
+
+/// Entries of the traversal stack kept on the thread's stack; deeper trees use the heap.
+const INLINE_STACK: usize = 256;
+
+impl Bvh8 {
+    /// Builds the tree over `shapes` (at least one), on all rayon threads.
+    pub fn build(shapes: &[Shape]) -> Bvh8 {
+        assert!(!shapes.is_empty(), "a BVH needs a primitive");
+        let boxes: Vec<PrimBox> = shapes.iter().map(|s| PrimBox(s.bounds())).collect();
+        // Leaves of one primitive: `packet_sizes` decides which subtrees become packets.
+        let params = BvhBuildParams {
+            max_prims_per_leaf: 1,
+            ..BvhBuildParams::medium_build()
+        };
+        let bvh2 = build_bvh2(&boxes, params, &mut Duration::default());
+        let mut tree = Bvh8 {
+            nodes: vec![Node8::EMPTY],
+            packets: Vec::with_capacity(shapes.len().div_ceil(LANES)),
+            spheres: Vec::new(),
+            stack_need: 4,
+            mixed_leaves: false,
+        };
+        let packets = packet_sizes(&bvh2, shapes);
+        tree.widen(&bvh2, &packets, shapes);
+        if tree.mixed_leaves {
+            tree.stack_need += WIDTH - 1;
+        }
+        tree
+    }
+
+    /// Turns the binary tree into 8-wide nodes, depth first from the root.
+    fn widen(&mut self, bvh2: &Bvh2, packets: &[u32], shapes: &[Shape]) {
+        let is_leaf = |n: usize| bvh2.nodes[n].is_leaf() || packets[n] != NOT_A_PACKET;
+        let root = &bvh2.nodes[0];
+        if is_leaf(0) {
+            let leaf = self.leaf(bvh2, 0, shapes);
+            self.nodes[0].set_child(0, root.aabb(), leaf);
+            return;
+        }
+        // (binary node, wide node it becomes, depth of the wide node)
+        let mut work = vec![(0usize, 0usize, 0usize)];
+        while let Some((binary, wide, depth)) = work.pop() {
+            // Each level pushes at most seven children (eight, less the one popped).
+            self.stack_need = self.stack_need.max((WIDTH - 1) * (depth + 1) + 1);
+            let first = bvh2.nodes[binary].first_index as usize;
+            let mut children = vec![first, first + 1];
+            // Open the largest inner child until eight children or only leaves remain.
+            while children.len() < WIDTH {
+                let largest = children
+                    .iter()
+                    .enumerate()
+                    .filter(|&(_, &c)| !is_leaf(c))
+                    .max_by(|a, b| {
+                        let area = |c: usize| bvh2.nodes[c].aabb().half_area();
+                        area(*a.1).total_cmp(&area(*b.1))
+                    })
+                    .map(|(slot, _)| slot);
+                let Some(slot) = largest else { break };
+                let opened = children.swap_remove(slot);
+                let first = bvh2.nodes[opened].first_index as usize;
+                children.extend([first, first + 1]);
+            }
+            for (slot, &child) in children.iter().enumerate() {
+                let node = &bvh2.nodes[child];
+                let reference = if is_leaf(child) {
+                    self.leaf(bvh2, child, shapes)
+                } else {
+                    self.nodes.push(Node8::EMPTY);
+                    let index = self.nodes.len() - 1;
+                    work.push((child, index, depth + 1));
+                    index as ChildRef
+                };
+                self.nodes[wide].set_child(slot, node.aabb(), reference);
+            }
+        }
+    }
+
+    /// The leaf for binary subtree `binary`: its triangles in packets, or its spheres; a
+    /// leaf holding both becomes a node with one leaf of each.
+    fn leaf(&mut self, bvh2: &Bvh2, binary: usize, shapes: &[Shape]) -> ChildRef {
+        let node = &bvh2.nodes[binary];
+        let mut tris: Vec<(Triangle, u32)> = Vec::new();
+        let mut spheres: Vec<(Sphere, u32)> = Vec::new();
+        for prim in subtree_prims(bvh2, binary) {
+            match shapes[prim as usize] {
+                Shape::Triangle(t) => tris.push((t, prim)),
+                Shape::Sphere(s) => spheres.push((s, prim)),
+            }
+        }
+        let tri_leaf = |tree: &mut Bvh8| {
+            let first = tree.packets.len();
+            tree.packets.extend(tris.chunks(LANES).map(Tri4::new));
+            leaf_ref(0, first, tree.packets.len() - first)
+        };
+        let sphere_leaf = |tree: &mut Bvh8| {
+            let first = tree.spheres.len();
+            tree.spheres.extend_from_slice(&spheres);
+            leaf_ref(LEAF_SPHERES, first, spheres.len())
+        };
+        match (tris.is_empty(), spheres.is_empty()) {
+            (false, true) => tri_leaf(self),
+            (true, false) => sphere_leaf(self),
+            _ => {
+                let mut both = Node8::EMPTY;
+                let tris_ref = tri_leaf(self);
+                let spheres_ref = sphere_leaf(self);
+                // Both halves under the binary leaf's box: exact enough for a rare case.
+                both.set_child(0, node.aabb(), tris_ref);
+                both.set_child(1, node.aabb(), spheres_ref);
+                self.nodes.push(both);
+                self.mixed_leaves = true;
+                (self.nodes.len() - 1) as ChildRef
+            }
+        }
+    }
+
+    /// Bytes held.
+    pub fn memory_bytes(&self) -> usize {
+        self.nodes.capacity() * size_of::<Node8>()
+            + self.packets.capacity() * size_of::<Tri4>()
+            + self.spheres.capacity() * size_of::<(Sphere, u32)>()
+    }
+
+    /// The nearest hit in `(0, ray.t_max)` that `accept(prim, t, b)` accepts.
+    #[inline]
+    pub fn closest_hit(
+        &self,
+        ray: &Ray,
+        accept: impl Fn(u32, f32, [f32; 3]) -> bool,
+    ) -> Option<(u32, f32, [f32; 3])> {
+        if self.stack_need <= INLINE_STACK {
+            let mut stack = [(0, 0.0); INLINE_STACK];
+            self.closest_with(ray, &accept, &mut stack)
+        } else {
+            let mut stack = vec![(0, 0.0); self.stack_need];
+            self.closest_with(ray, &accept, &mut stack)
+        }
+    }
+
+    /// True if anything that `accept` accepts lies on `(0, ray.t_max)`.
+    #[inline]
+    pub fn occluded(&self, ray: &Ray, accept: impl Fn(u32, f32, [f32; 3]) -> bool) -> bool {
+        if self.stack_need <= INLINE_STACK {
+            let mut stack = [0; INLINE_STACK];
+            self.occluded_with(ray, &accept, &mut stack)
+        } else {
+            let mut stack = vec![0; self.stack_need];
+            self.occluded_with(ray, &accept, &mut stack)
+        }
+    }
+
+    #[inline]
+    fn closest_with(
+        &self,
+        ray: &Ray,
+        accept: &impl Fn(u32, f32, [f32; 3]) -> bool,
+        stack: &mut [(ChildRef, f32)],
+    ) -> Option<(u32, f32, [f32; 3])> {
+        let boxes = BoxRay::new(ray);
+        let sheared = ShearedRay::new(ray);
+        let mut t_max = ray.t_max;
+        let mut best = None;
+        let mut depth = 0;
+        let mut current: ChildRef = 0;
+        loop {
+            if current & LEAF == 0 {
+                let node = &self.nodes[current as usize];
+                let (mut mask, near) = boxes.hits(node, t_max);
+                if mask != 0 {
+                    // Nearest child next; the others onto the stack, farthest deepest.
+                    let mut order = [(0.0f32, 0u32); WIDTH];
+                    let mut count = 0;
+                    while mask != 0 {
+                        let slot = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        let entry = (near[slot], node.children[slot]);
+                        let mut i = count;
+                        while i > 0 && order[i - 1].0 < entry.0 {
+                            order[i] = order[i - 1];
+                            i -= 1;
+                        }
+                        order[i] = entry;
+                        count += 1;
+                    }
+                    for &(t, child) in &order[..count - 1] {
+                        stack[depth] = (child, t);
+                        depth += 1;
+                    }
+                    current = order[count - 1].1;
+                    continue;
+                }
+            } else {
+                let first = (current & INDEX_MASK) as usize;
+                let count = ((current >> COUNT_SHIFT) & 0b111) as usize + 1;
+                if current & LEAF_SPHERES == 0 {
+                    for packet in &self.packets[first..first + count] {
+                        let hits = packet.intersect(&sheared, t_max);
+                        let mut mask = hits.mask;
+                        while mask != 0 {
+                            let lane = mask.trailing_zeros() as usize;
+                            mask &= mask - 1;
+                            let (t, b) = hits.lane(lane);
+                            let prim = packet.prims[lane];
+                            if t < t_max && accept(prim, t, b) {
+                                t_max = t;
+                                best = Some((prim, t, b));
+                            }
+                        }
+                    }
+                } else {
+                    for &(sphere, prim) in &self.spheres[first..first + count] {
+                        let bounded = Ray { t_max, ..*ray };
+                        if let Some(t) = sphere.intersect(&bounded)
+                            && accept(prim, t, [0.0; 3])
+                        {
+                            t_max = t;
+                            best = Some((prim, t, [0.0; 3]));
+                        }
+                    }
+                }
+            }
+            // The next stacked child whose box begins before the closest hit.
+            loop {
+                if depth == 0 {
+                    return best;
+                }
+                depth -= 1;
+                let (child, near) = stack[depth];
+                if near <= t_max {
+                    current = child;
+                    break;
+                }
+            }
+        }
+    }
+
+    #[inline]
+    fn occluded_with(
+        &self,
+        ray: &Ray,
+        accept: &impl Fn(u32, f32, [f32; 3]) -> bool,
+        stack: &mut [ChildRef],
+    ) -> bool {
+        let boxes = BoxRay::new(ray);
+        let sheared = ShearedRay::new(ray);
+        let mut depth = 0;
+        stack[0] = 0;
+        depth += 1;
+        while depth > 0 {
+            depth -= 1;
+            let current = stack[depth];
+            if current & LEAF == 0 {
+                let node = &self.nodes[current as usize];
+                let (mut mask, _) = boxes.hits(node, ray.t_max);
+                while mask != 0 {
+                    let slot = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    stack[depth] = node.children[slot];
+                    depth += 1;
+                }
+                continue;
+            }
+            let first = (current & INDEX_MASK) as usize;
+            let count = ((current >> COUNT_SHIFT) & 0b111) as usize + 1;
+            if current & LEAF_SPHERES == 0 {
+                for packet in &self.packets[first..first + count] {
+                    let hits = packet.intersect(&sheared, ray.t_max);
+                    let mut mask = hits.mask;
+                    while mask != 0 {
+                        let lane = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        let (t, b) = hits.lane(lane);
+                        if accept(packet.prims[lane], t, b) {
+                            return true;
+                        }
+                    }
+                }
+            } else {
+                for &(sphere, prim) in &self.spheres[first..first + count] {
+                    if let Some(t) = sphere.intersect(ray)
+                        && accept(prim, t, [0.0; 3])
+                    {
+                        return true;
+                    }
+                }
+            }
+        }
+        false
+    }
+}
+
+/// Per binary node, the triangles under it if they are few enough for one packet (and no
+/// sphere is among them), else [`NOT_A_PACKET`]. A subtree of at most four triangles is
+/// always a leaf: one packet test costs about what one box test does, and splitting it
+/// would add a box test over the same area to the packet tests below (SAH, MacDonald and
+/// Booth 1990, with a packet's cost independent of how many lanes it fills).
+fn packet_sizes(bvh2: &Bvh2, shapes: &[Shape]) -> Vec<u32> {
+    let mut sizes = vec![NOT_A_PACKET; bvh2.nodes.len()];
+    // Post-order over an explicit stack: (node, children done).
+    let mut stack = vec![(0usize, false)];
+    while let Some((n, done)) = stack.pop() {
+        let node = &bvh2.nodes[n];
+        if node.is_leaf() {
+            let prims = subtree_prims(bvh2, n);
+            let all_triangles = prims
+                .iter()
+                .all(|&p| matches!(shapes[p as usize], Shape::Triangle(_)));
+            if all_triangles && prims.len() <= LANES {
+                sizes[n] = prims.len() as u32;
+            }
+        } else if done {
+            let (a, b) = (
+                sizes[node.first_index as usize],
+                sizes[node.first_index as usize + 1],
+            );
+            if a != NOT_A_PACKET && b != NOT_A_PACKET && a + b <= LANES as u32 {
+                sizes[n] = a + b;
+            }
+        } else {
+            let first = node.first_index as usize;
+            stack.extend([(n, true), (first, false), (first + 1, false)]);
+        }
+    }
+    sizes
+}
+
+/// The primitives (the caller's indices) in the leaves under binary node `n`.
+fn subtree_prims(bvh2: &Bvh2, n: usize) -> Vec<u32> {
+    let mut prims = Vec::new();
+    let mut stack = vec![n];
+    while let Some(n) = stack.pop() {
+        let node = &bvh2.nodes[n];
+        if node.is_leaf() {
+            let range = node.first_index as usize..(node.first_index + node.prim_count) as usize;
+            prims.extend_from_slice(&bvh2.primitive_indices[range]);
+        } else {
+            stack.extend([node.first_index as usize, node.first_index as usize + 1]);
+        }
+    }
+    prims
+}
+
+/// A leaf reference of `kind` (0 or [`LEAF_SPHERES`]) over `count` items from `first`.
+fn leaf_ref(kind: u32, first: usize, count: usize) -> ChildRef {
+    assert!(
+        (1..=8).contains(&count) && first <= INDEX_MASK as usize,
+        "a BVH leaf of {count} items at {first} does not fit its reference"
+    );
+    LEAF | kind | ((count as u32 - 1) << COUNT_SHIFT) | first as u32
+}
