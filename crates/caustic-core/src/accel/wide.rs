@@ -346,6 +346,7 @@ impl Bvh8 {
                         count += 1;
                     }
                     for &(t, child) in &order[..count - 1] {
+                        self.prefetch(child);
                         stack[depth] = (child, t);
                         depth += 1;
                     }
@@ -397,6 +398,33 @@ impl Bvh8 {
         }
     }
 
+    /// Asks for the node or first packet behind `child` to be brought into the cache while
+    /// its siblings are traversed (Embree does the same): in a mesh larger than the caches
+    /// the node load is where traversal waits.
+    #[inline(always)]
+    fn prefetch(&self, child: ChildRef) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            let index = (child & INDEX_MASK) as usize;
+            let address = if child & LEAF == 0 {
+                self.nodes.as_ptr().wrapping_add(index) as *const i8
+            } else if child & LEAF_SPHERES == 0 {
+                self.packets.as_ptr().wrapping_add(index) as *const i8
+            } else {
+                return;
+            };
+            // SAFETY: a prefetch never faults, whatever the address; these are in bounds.
+            unsafe {
+                for line in 0..4 {
+                    _mm_prefetch::<_MM_HINT_T0>(address.wrapping_add(64 * line));
+                }
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = child;
+    }
+
     #[inline]
     fn occluded_with(
         &self,
@@ -418,6 +446,7 @@ impl Bvh8 {
                 while mask != 0 {
                     let slot = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
+                    self.prefetch(node.children[slot]);
                     stack[depth] = node.children[slot];
                     depth += 1;
                 }
