@@ -43,36 +43,38 @@ const INDEX_MASK: u32 = (1 << COUNT_SHIFT) - 1;
 /// An empty child slot (its box is empty, so it is never entered).
 const NO_CHILD: ChildRef = u32::MAX;
 
-/// Eight child boxes: `planes[2 * axis][h]` the low sides of children `4h..4h + 4`,
-/// `planes[2 * axis + 1][h]` the high ones.
+/// Eight child boxes: `halves[h][2 * axis]` the low sides of children `4h..4h + 4`,
+/// `halves[h][2 * axis + 1]` the high ones. The child references and the first half come
+/// first: a node of at most four children (most of those near the leaves) is read from
+/// its first two cache lines.
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(64))]
 struct Node8 {
-    planes: [[Vec4; 2]; 6],
     children: [ChildRef; WIDTH],
+    halves: [[Vec4; 6]; 2],
 }
 
 impl Node8 {
     /// No children: low sides at +inf, high at -inf, which every ray misses.
     const EMPTY: Node8 = Node8 {
-        planes: [
-            [Vec4::INFINITY; 2],
-            [Vec4::NEG_INFINITY; 2],
-            [Vec4::INFINITY; 2],
-            [Vec4::NEG_INFINITY; 2],
-            [Vec4::INFINITY; 2],
-            [Vec4::NEG_INFINITY; 2],
-        ],
         children: [NO_CHILD; WIDTH],
+        halves: [[
+            Vec4::INFINITY,
+            Vec4::NEG_INFINITY,
+            Vec4::INFINITY,
+            Vec4::NEG_INFINITY,
+            Vec4::INFINITY,
+            Vec4::NEG_INFINITY,
+        ]; 2],
     };
 
     fn set_child(&mut self, slot: usize, aabb: &Aabb, child: ChildRef) {
         let (half, lane) = (slot / HALF, slot % HALF);
         for axis in 0..3 {
             for (side, value) in [(0, aabb.min[axis]), (1, aabb.max[axis])] {
-                let mut lanes = self.planes[2 * axis + side][half].to_array();
+                let mut lanes = self.halves[half][2 * axis + side].to_array();
                 lanes[lane] = value;
-                self.planes[2 * axis + side][half] = Vec4::from_array(lanes);
+                self.halves[half][2 * axis + side] = Vec4::from_array(lanes);
             }
         }
         self.children[slot] = child;
@@ -129,8 +131,8 @@ impl BoxRay {
             for axis in 0..3 {
                 let n = self.near_side[axis];
                 let f = n ^ 1;
-                let t_near = (node.planes[n][half] - self.origin[axis]) * self.inv_dir[axis];
-                let t_far = (node.planes[f][half] - self.origin[axis]) * self.inv_dir[axis];
+                let t_near = (node.halves[half][n] - self.origin[axis]) * self.inv_dir[axis];
+                let t_far = (node.halves[half][f] - self.origin[axis]) * self.inv_dir[axis];
                 near = t_near.max(near);
                 far = t_far.min(far);
             }
@@ -416,7 +418,8 @@ impl Bvh8 {
             };
             // SAFETY: a prefetch never faults, whatever the address; these are in bounds.
             unsafe {
-                for line in 0..4 {
+                // A node's first two lines hold up to four children; a packet spans three.
+                for line in 0..3 {
                     _mm_prefetch::<_MM_HINT_T0>(address.wrapping_add(64 * line));
                 }
             }
