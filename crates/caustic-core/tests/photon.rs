@@ -11,7 +11,7 @@ use caustic_core::film::Film;
 use caustic_core::integrator::Integrator;
 use caustic_core::integrator::photon::emit::{allocate, emission};
 use caustic_core::integrator::photon::kdtree::{KdPoint, KdTree, KnnHeap};
-use caustic_core::integrator::photon::store::PhotonKind;
+use caustic_core::integrator::photon::store::{Photon, PhotonKind};
 use caustic_core::integrator::photon::{PhotonMaps, draw_photons};
 use caustic_core::render::{RenderRequest, render};
 use caustic_core::world::Scene;
@@ -877,5 +877,72 @@ fn rays_with_negative_zero_components_hit() {
         };
         assert_eq!(scene.intersect(&ray).map(|h| h.t), Some(1.0), "{d:?}");
         assert!(scene.occluded(&ray), "{d:?}");
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// The k-nearest estimate
+
+/// Photons uniform on a plane, of density `lambda`: the k-nearest irradiance estimate must
+/// average `lambda` (times the photons' power, 1). Dividing k photons by the area of the
+/// k-th one's disc averages lambda k / (k - 1) (pi lambda r_k^2 is Gamma(k) distributed, the
+/// mean of its inverse 1 / (k - 1)), +33 % at k = 4; leaving out the photon on the rim,
+/// whose distance sets the disc, makes it exact for any filter: given r_k the other k - 1
+/// are uniform in the disc. Queries 4 apart, 5 disc radii: nearly independent, so the
+/// standard error is that of their mean.
+#[test]
+fn the_k_nearest_estimate_of_a_uniform_density_is_unbiased() {
+    use caustic_core::desc::PhotonFilter;
+    use caustic_core::integrator::photon::estimate;
+    let scene = Scene::build(&common::lit_plane([0.5; 3], Vec::new()));
+    let (half, n) = (50.0f32, 40_000u32);
+    let lambda = n as f64 / (4.0 * (half * half) as f64);
+    for (k, filter) in [
+        (4usize, PhotonFilter::Box),
+        (8, PhotonFilter::Box),
+        (4, PhotonFilter::Cone),
+    ] {
+        let mut values = Vec::new();
+        for map in 0..8u64 {
+            let mut state = caustic_core::sampling::mix64(map + 17);
+            let mut next = || {
+                state = caustic_core::sampling::mix64(state.wrapping_add(0x9e37_79b9_7f4a_7c15));
+                (state >> 40) as f32 / (1u64 << 24) as f32
+            };
+            let photons: Vec<Photon> = (0..n)
+                .map(|_| {
+                    let p = Vec3A::new(
+                        (2.0 * next() - 1.0) * half,
+                        0.0,
+                        (2.0 * next() - 1.0) * half,
+                    );
+                    Photon::new(p, Color::ONE, Vec3A::Y, Vec3A::Y, PhotonKind::Global)
+                })
+                .collect();
+            let tree = KdTree::build(photons);
+            let mut heap = KnnHeap::new(k);
+            for i in 0..20 {
+                for j in 0..20 {
+                    let p = Vec3A::new(-38.0 + 4.0 * i as f32, 0.0, -38.0 + 4.0 * j as f32);
+                    let (e, _) =
+                        estimate::irradiance(&scene, &tree, &mut heap, p, Vec3A::Y, 100.0, filter);
+                    values.push(e.r() as f64);
+                }
+            }
+        }
+        let m = values.len() as f64;
+        let mean = values.iter().sum::<f64>() / m;
+        let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (m - 1.0);
+        let se = (var / m).sqrt();
+        eprintln!(
+            "k {k} {filter:?}: {mean:.4} +- {se:.4} for density {lambda:.4} ({:+.1} %, {:.1} \
+             standard errors)",
+            100.0 * (mean / lambda - 1.0),
+            (mean - lambda) / se
+        );
+        assert!(
+            (mean - lambda).abs() <= 4.0 * se,
+            "k {k} {filter:?}: mean estimate {mean:.4} +- {se:.4}, density {lambda:.4}"
+        );
     }
 }

@@ -1,7 +1,9 @@
 //! Density estimates from a photon map (Jensen 1996, eq. 8):
 //! `L(x, w) ~= 1/(pi r^2) sum_p f(x, w_p, w) Phi_p`, `r` the radius of the disc holding the
 //! k nearest photons, optionally weighted by a cone or Gaussian filter with its
-//! normalisation (Jensen 2001).
+//! normalisation (Jensen 2001). The sum leaves out the k-th photon, whose distance sets `r`:
+//! the (k - 1) / (pi r_k^2) form, unbiased for a uniform density (Silverman 1986,
+//! sec. 5.2; k / (pi r_k^2) is k / (k - 1) too bright).
 //!
 //! The search is a *disc* on the query's surface, not a sphere (a sphere gathers the
 //! photons of a nearby wall and of the other side of a thin surface): a photon counts only if the normal stored with it agrees with the query's
@@ -208,19 +210,27 @@ fn density(
         let h = d.dot(n);
         (d.length_squared() - h * h).max(0.0)
     };
-    let farthest = heap
+    let (rim, farthest) = heap
         .entries()
         .iter()
-        .map(|&(_, i)| along2(i))
-        .fold(0.0, f32::max);
-    let r2 = if heap.is_full() && farthest > 0.0 {
-        farthest
-    } else {
-        heap.radius2()
+        .enumerate()
+        .map(|(e, &(_, i))| (e, along2(i)))
+        .fold((usize::MAX, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+    // A full heap's disc is set by its farthest photon, which is left out of the sum: k
+    // photons over the k-th one's disc average lambda k / (k - 1) for a uniform density
+    // lambda (pi lambda r_k^2 is Gamma(k) distributed, E[1 / Gamma(k)] = 1 / (k - 1)),
+    // while given r_k the other k - 1 are uniform in the disc, so their sum is unbiased
+    // with any filter (+1.6 % at k = 64 otherwise). A disc of the search limit is a fixed
+    // disc: all its photons count; so does the one photon of k = 1 (no form is unbiased).
+    let (r2, skip) = match heap.entries().len() {
+        n if heap.is_full() && farthest > 0.0 => (farthest, if n > 1 { rim } else { usize::MAX }),
+        _ => (heap.radius2(), usize::MAX),
     };
     let mut sum = Color::ZERO;
-    for &(_, i) in heap.entries() {
-        sum += value(&map.items()[i as usize]) * filter_weight(filter, along2(i), r2);
+    for (e, &(_, i)) in heap.entries().iter().enumerate() {
+        if e != skip {
+            sum += value(&map.items()[i as usize]) * filter_weight(filter, along2(i), r2);
+        }
     }
     let share = match scene {
         Some(s) if heap.is_full() => coverage(s, map, heap, p, n, r2),
