@@ -9,7 +9,9 @@
 //! The glossy dielectric (`Transmissive` with an exponent) is documented as *not*
 //! reciprocal (Fresnel is taken at the outgoing direction, and refraction carries the
 //! 1/eta^2 radiance scaling), so it is left out of the reciprocity test; its energy test
-//! counts flux (transmitted radiance times eta^2).
+//! counts flux (transmitted radiance times eta^2). Importance transport (the adjoint BSDF
+//! that photons scatter by, with the shading-normal correction) is checked against the
+//! radiance `eval` with its arguments swapped.
 
 use caustic_core::Color;
 use caustic_core::material::Bsdf;
@@ -560,5 +562,163 @@ fn mirror_reflects_with_its_tint() {
         assert!((s.wi.dot(n) - wo.dot(n)).abs() < 1e-6);
         assert_eq!(bsdf.eval(wo, s.wi, n, true), Color::ZERO);
         assert_eq!(bsdf.pdf(wo, s.wi, n, true), 0.0);
+    }
+}
+
+// ---------------------------------------------------------------- importance transport
+
+/// A geometric normal about 25 degrees from [`tilted_normal`], as a coarse smooth-shaded
+/// mesh has (the shading normal interpolated, the facet's own elsewhere).
+fn facet_normal() -> Vec3A {
+    at_angle(tilted_normal(), 25.0)
+}
+
+/// The models whose importance mode is tested: the reflectors, the glossy dielectric from
+/// both sides (not reciprocal) and smooth glass.
+fn importance_models() -> Vec<(String, Bsdf, bool)> {
+    let mut models: Vec<(String, Bsdf, bool)> = reflectors()
+        .into_iter()
+        .map(|(name, b)| (name, b, true))
+        .collect();
+    for e in [Some(4.0f32), Some(40.0), None] {
+        for front_face in [true, false] {
+            models.push((
+                format!("dielectric n {e:?} front {front_face}"),
+                Bsdf::Transmissive {
+                    ior: 1.5,
+                    exponent: e,
+                    absorption: Color::ZERO,
+                },
+                front_face,
+            ));
+        }
+    }
+    models
+}
+
+/// Adjointness (Veach 1997, sec. 3.7 and 5.3): in importance transport the BSDF is
+/// f*(wo, wi) = f(wi, wo) |wo.ns| |wi.ng| / (|wo.ng| |wi.ns|), and a sampled direction
+/// carries f* |wi.ns| / pdf. Checked, for every importance sample of each model at several
+/// angles with shading and geometric normals 25 degrees apart, against the radiance
+/// `eval` with its arguments swapped (smooth glass: weight 1, no 1/eta^2, times the
+/// correction).
+///
+/// The rule photon tracing used before (the radiance sample's weight times eta^2, with
+/// no correction) is checked by the same comparison, which must reject it: for the glossy
+/// dielectric and for shading normals it is wrong by more than the tolerance on a large
+/// share of the samples.
+#[test]
+fn importance_transport_is_adjoint_with_the_shading_correction() {
+    use caustic_core::material::{TransportMode, shading_correction};
+    let (ns, ng) = (tilted_normal(), facet_normal());
+    let mut rng = Rng::new(600);
+    let close = |a: f32, b: f32| (a - b).abs() <= 2e-3 * b.abs() + 1e-6;
+    let (mut old_rule_wrong, mut compared) = (0usize, 0usize);
+    for (name, bsdf, front_face) in importance_models() {
+        for theta in [0.0, 30.0, 60.0, 80.0] {
+            let wo = at_angle(ns, theta);
+            let mut taken = 0;
+            for _ in 0..5_000 {
+                let (u_lobe, u) = (rng.f32(), glam::Vec2::new(rng.f32(), rng.f32()));
+                let mode = TransportMode::Importance;
+                let Some(s) = bsdf.sample_mode(wo, ns, ng, front_face, u_lobe, u, mode) else {
+                    continue;
+                };
+                let label = format!("{name} at {theta} deg, wi {}", s.wi);
+                let pdf = bsdf.pdf_mode(wo, s.wi, ns, front_face, mode);
+                assert!(
+                    s.delta || close(s.pdf, pdf),
+                    "{label}: pdf {} vs {pdf}",
+                    s.pdf
+                );
+                let correction = shading_correction(wo, s.wi, ns, ng);
+                // Crossing the surface: eta^2 is what the old rule multiplied by.
+                let eta2 = s.eta * s.eta;
+                let (expected, old_rule) = if s.delta {
+                    // The same numbers give the same branch in radiance transport.
+                    let r = bsdf.sample(wo, ns, front_face, u_lobe, u).expect(&label);
+                    assert_eq!((s.wi, s.pdf), (r.wi, r.pdf), "{label}");
+                    (correction, r.weight[0] * eta2)
+                } else {
+                    let f_swapped = bsdf.eval(s.wi, wo, ns, front_face)[0];
+                    let f_imp = bsdf.eval_mode(wo, s.wi, ns, ng, front_face, mode)[0];
+                    assert!(
+                        close(f_imp, f_swapped * correction),
+                        "{label}: eval_mode {f_imp}"
+                    );
+                    let cos = s.wi.dot(ns).abs();
+                    let f_old = bsdf.eval(wo, s.wi, ns, front_face)[0] * eta2;
+                    (f_swapped * correction * cos / s.pdf, f_old * cos / s.pdf)
+                };
+                assert!(
+                    s.weight[0].is_finite() && close(s.weight[0], expected),
+                    "{label}: importance weight {} vs adjoint f* cos / pdf {expected}",
+                    s.weight[0]
+                );
+                old_rule_wrong += !close(old_rule, expected) as usize;
+                compared += 1;
+                taken += 1;
+            }
+            assert!(taken > 500, "{name} at {theta} deg: only {taken} samples");
+        }
+    }
+    eprintln!("the old rule is off on {old_rule_wrong} of {compared} samples");
+    assert!(
+        old_rule_wrong * 2 > compared,
+        "the old rule passes on {} of {compared} samples: the check has no power",
+        compared - old_rule_wrong
+    );
+}
+
+/// Energy of importance sampling: the mean weight of importance samples equals the
+/// integral of f*(wo, wi) |wi.ns| over the sphere, which the test computes with its own
+/// warp from the radiance `eval` (arguments swapped) and the correction. Both means within
+/// 4 standard errors of their difference. The sampled directions are those of radiance
+/// mode, whose distribution `chi_square.rs` tests.
+#[test]
+fn importance_sample_weights_integrate_the_adjoint() {
+    use caustic_core::material::{TransportMode, shading_correction};
+    let (ns, ng) = (tilted_normal(), facet_normal());
+    let mut rng = Rng::new(700);
+    let mut seed = 800;
+    for (name, bsdf, front_face) in importance_models() {
+        if bsdf.is_delta() {
+            continue;
+        }
+        let e = exponent_of(&bsdf).max(1.0);
+        let eta = if front_face { 1.5f32 } else { 1.0 / 1.5 };
+        for theta in [10.0, 50.0, 75.0] {
+            let wo = at_angle(ns, theta);
+            let mut axes = vec![v64(reflect(wo, ns)).normalize(), v64(ns)];
+            if let Some(wt) = refract(wo, ns, eta) {
+                axes.push(v64(wt).normalize());
+            }
+            seed += 1;
+            let exact = integrate_sphere(100_000, seed, &axes, e, &|wi| {
+                bsdf.eval(wi, wo, ns, front_face)
+                    * (shading_correction(wo, wi, ns, ng) * wi.dot(ns).abs())
+            });
+            let m = 100_000;
+            let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+            for _ in 0..m {
+                let (u_lobe, u) = (rng.f32(), glam::Vec2::new(rng.f32(), rng.f32()));
+                let mode = TransportMode::Importance;
+                if let Some(s) = bsdf.sample_mode(wo, ns, ng, front_face, u_lobe, u, mode) {
+                    let w = s.weight[0] as f64;
+                    sum += w;
+                    sum2 += w * w;
+                }
+            }
+            let mean = sum / m as f64;
+            let se = ((sum2 / m as f64 - mean * mean).max(0.0) / (m - 1) as f64).sqrt();
+            let sigma = se.hypot(exact.se[0]);
+            assert!(
+                (mean - exact.mean[0]).abs() <= 4.0 * sigma + 1e-6,
+                "{name} at {theta} deg: importance weights average {mean:.5} +- {se:.1e}, \
+                 the adjoint integrates to {:.5} +- {:.1e}",
+                exact.mean[0],
+                exact.se[0]
+            );
+        }
     }
 }

@@ -961,6 +961,43 @@ fn glossy_dielectric_sample_follows_pdf_n2001_reflection_lobe() {
     glossy_dielectric_case(2001.0, "reflected", 420);
 }
 
+/// Importance transport samples the glossy dielectric's adjoint with its own mixture
+/// (radiance sampler plus a far-side cosine lobe): its directions must follow `pdf_mode`,
+/// from outside and inside (60 degrees inside is total internal reflection for the
+/// radiance sampler, not for the adjoint). Bins about the normal, the horizon an edge.
+#[test]
+fn glossy_dielectric_importance_sample_follows_pdf_mode() {
+    use caustic_core::material::TransportMode;
+    let n = tilted_normal();
+    let mut seed = 430;
+    for e in [4.0f32, 21.0] {
+        let bsdf = Bsdf::Transmissive {
+            ior: 1.5,
+            exponent: Some(e),
+            absorption: Color::ZERO,
+        };
+        for (front_face, theta) in [(true, 0.0), (true, 75.0), (false, 20.0), (false, 60.0)] {
+            let wo = outgoing(n, theta);
+            let bins = SphereBins::new(n, uniform_edges(46), 36);
+            let mode = TransportMode::Importance;
+            seed += 1;
+            direction_test(
+                &format!("glossy dielectric n {e} front {front_face} theta_o {theta}, importance"),
+                &bins,
+                N,
+                seed,
+                |r| {
+                    let (u_lobe, u) = (r.f32(), r.vec2());
+                    bsdf.sample_mode(wo, n, n, front_face, u_lobe, u, mode)
+                        .map(|s| s.wi)
+                },
+                &|w| bsdf.pdf_mode(wo, w, n, front_face, mode) as f64,
+                true,
+            );
+        }
+    }
+}
+
 // ---------------------------------------------------------------- lights
 
 /// The light's pdf as a function of direction from `p`: the first point of the light's

@@ -881,6 +881,232 @@ fn rays_with_negative_zero_components_hit() {
 }
 
 // ---------------------------------------------------------------------------------------
+// Photon mapping against the path tracer beside a ball: rough glass and shading normals,
+// and a smooth glass ball's caustic
+
+/// The floor rectangle `[x0, x1, z0, z1]` that the pixels `x0..x1`, `y0..y1` of `desc`'s
+/// camera (looking straight down at y = 0) cover, and checks that each of their centres
+/// sees the floor (material 0) first.
+fn floor_rect(desc: &SceneDesc, pixels: [u32; 4]) -> [f32; 4] {
+    let scene = Scene::build(desc);
+    let [px0, py0, px1, py1] = pixels;
+    let on_floor = |x: f32, y: f32| {
+        let ray = scene
+            .camera
+            .generate_ray(glam::Vec2::new(x, y), glam::Vec2::splat(0.5));
+        let hit = scene
+            .intersect(&ray)
+            .expect("the floor is everywhere below");
+        (hit.material, hit.p)
+    };
+    for y in py0..py1 {
+        for x in px0..px1 {
+            let (material, _) = on_floor(x as f32 + 0.5, y as f32 + 0.5);
+            assert_eq!(material, 0, "pixel ({x}, {y}) does not see the floor");
+        }
+    }
+    let (_, a) = on_floor(px0 as f32, py0 as f32);
+    let (_, b) = on_floor(px1 as f32, py1 as f32);
+    [a.x.min(b.x), a.x.max(b.x), a.z.min(b.z), a.z.max(b.z)]
+}
+
+/// The bias of a disc-kernel density estimate of radius `r`, averaged over the floor
+/// rectangle `rect`, as outgoing radiance of the floor (`f` = albedo / pi), from the floor's
+/// photons (y = 0) themselves, and the standard error of that figure.
+///
+/// The kernel estimate spreads each photon's flux over its disc (Silverman 1986, sec. 2.2),
+/// so the region receives the share `a` of the disc that lies inside it instead of all or
+/// nothing: the bias is the sum over photons of flux times `a - [inside]`, nonzero only
+/// within `r` of the edge. For a density that varies linearly across the edge what goes out
+/// and what comes in cancel; what is left is this sum, which the photons estimate. A
+/// k-nearest disc is no larger than the search limit `r`, so it moves less.
+fn edge_bias(photons: &[Photon], rect: [f32; 4], r: f32, f: f64) -> (f64, f64) {
+    let [x0, x1, z0, z1] = rect;
+    let r = r as f64;
+    // Share of the disc beyond a line at signed distance h from its centre (h > 0: the
+    // centre on the near side).
+    let beyond = |h: f64| {
+        let t = h.abs().min(r) / r;
+        let segment = (t.acos() - t * (1.0 - t * t).sqrt()) / std::f64::consts::PI;
+        if h >= 0.0 { segment } else { 1.0 - segment }
+    };
+    let (mut bias, mut var) = (0.0f64, 0.0f64);
+    for ph in photons.iter().filter(|ph| ph.position[1].abs() < 1e-4) {
+        let (x, z) = (ph.position[0] as f64, ph.position[2] as f64);
+        let share = |lo: f32, hi: f32, v: f64| {
+            (1.0 - beyond(v - lo as f64) - beyond(hi as f64 - v)).max(0.0)
+        };
+        let a = share(x0, x1, x) * share(z0, z1, z);
+        let inside = (x0 as f64..=x1 as f64).contains(&x) && (z0 as f64..=z1 as f64).contains(&z);
+        let d = ph.power().element_sum() as f64 / 3.0 * (a - inside as u8 as f64);
+        bias += d;
+        var += d * d;
+    }
+    let area = ((x1 - x0) * (z1 - z0)) as f64;
+    (f * bias / area, f * var.sqrt() / area)
+}
+
+/// Mean radiance (channels averaged) of every pixel, over `seeds` renders of `kind`, with
+/// its standard error over the renders (each photon render traces its own maps).
+fn image_mean(desc: &SceneDesc, kind: IntegratorKind, spp: u32, seeds: u64) -> (f64, f64) {
+    replica_mean(desc, kind, spp, seeds)
+}
+
+/// A ball of rough (glossy) glass, a smooth-shaded mesh (10 x 16 facets), beside the
+/// camera's view of a smooth-shaded floor (its shading normal 20 degrees from its facets'),
+/// lit by a spot light aimed at the ball: the floor in view is lit by light through the
+/// glass only (and a rim of the cone). Photon tracing must use the adjoint BSDF (Veach
+/// 1997, ch. 3 and 5): the glossy dielectric is not reciprocal (Fresnel at the outgoing
+/// direction, the lobe about the ideal refraction of the outgoing direction), and shading
+/// normals make any BSDF non-symmetric (sec. 5.3), and photons must be stored with their
+/// flux per shading-normal cosine. The global map is seen directly (no final gathering: a
+/// gather point on the glass sees only the photons on its own side). Before the fix the
+/// photon image was 18 % too bright (with the floor flat-shaded, 3.5 % too dark).
+///
+/// Coarser glass (5 x 8 facets, shading normals up to 20 degrees off) still leaves some
+/// 2 %: directions below the shading hemisphere of the side they arrive on, which both
+/// samplers refuse (the path tracer's unchanged, so that its images stay the same).
+///
+/// Tolerance: 4 standard errors of the difference (over seeds: the maps' noise counts)
+/// plus the photon estimate's bias budget, [`edge_bias`] for the global map's largest
+/// search radius (inside the region the k-nearest estimate, (k - 1) / (pi r^2), is
+/// unbiased for a locally uniform density).
+#[test]
+fn photon_mapping_agrees_with_the_path_tracer_through_rough_smooth_shaded_glass() {
+    let glass = caustic_core::material::Material::new(
+        "rough glass",
+        caustic_core::material::Bsdf::Transmissive {
+            ior: 1.5,
+            exponent: Some(6.0),
+            absorption: Color::ZERO,
+        },
+    );
+    let ball = caustic_core::desc::ShapeDesc::Mesh(common::uv_sphere(
+        glam::Vec3::new(0.0, 1.0, 0.0),
+        0.5,
+        10,
+        16,
+    ));
+    let size = 16;
+    let mut desc = common::ball_over_floor(glass, ball, size);
+    // The floor smooth-shaded too, its shading normal 20 degrees from its facets'.
+    if let caustic_core::desc::ShapeDesc::Mesh(m) = &mut desc.objects[0].shape {
+        m.normals = vec![glam::Vec3::new(0.3, 1.0, 0.2).normalize(); 4];
+    }
+    // The ball subtends 5.1 degrees from the light: a cone of 6 covers it.
+    desc.spot_lights.push(caustic_core::desc::SpotLightDesc {
+        position: glam::Vec3::new(-4.0, 5.0, 0.0),
+        direction: glam::Vec3::new(1.0, -1.0, 0.0),
+        intensity: Color::splat(100.0),
+        inner_angle: 5.5f32.to_radians(),
+        outer_angle: 6.0f32.to_radians(),
+    });
+    let radius = 0.1;
+    let photon = &mut desc.render.photon;
+    photon.global_photons = 200_000;
+    photon.caustic_photons = 0;
+    photon.gather_rays = 0;
+    photon.global_radius = Some(radius);
+    let rect = floor_rect(&desc, [0, 0, size, size]);
+
+    let (pt, pt_se) = image_mean(&desc, IntegratorKind::Path, 1024, 4);
+    let (pm, pm_se) = image_mean(&desc, IntegratorKind::Photon, 4, 8);
+    let scene = Scene::build(&desc);
+    let maps = PhotonMaps::build(&scene, &desc.render.photon, 500);
+    let (bias, bias_se) = edge_bias(maps.global.items(), rect, radius, 0.5 / PI as f64);
+    let budget = bias.abs() + 4.0 * bias_se;
+    let sigma = pt_se.hypot(pm_se);
+    eprintln!(
+        "through rough glass: path {pt:.5} +- {pt_se:.1e}, photon {pm:.5} +- {pm_se:.1e}: \
+         {:+.2} %, {:.1} sigma; edge bias {bias:.1e} +- {bias_se:.1e}; {} global photons",
+        100.0 * (pm / pt - 1.0),
+        (pm - pt) / sigma,
+        maps.global.len()
+    );
+    assert!(
+        (pm - pt).abs() <= 4.0 * sigma + budget,
+        "photon {pm:.5} +- {pm_se:.1e} vs path {pt:.5} +- {pt_se:.1e}: {:.1} sigma, budget \
+         {budget:.2e}",
+        (pm - pt) / sigma
+    );
+}
+
+/// A smooth glass ball focuses a small spherical light onto the floor beside the camera's
+/// view; the photon mapper's caustic (the caustic map, read through precomputed caustic
+/// irradiance) must agree with the path tracer, which finds it by BSDF sampling through
+/// the ball.
+///
+/// Bias budget: the caustic estimate at a floor point is the caustic irradiance of a
+/// precomputed point up to [`CAUSTIC_REACH`] of its disc's radius away, and that disc's
+/// radius is at most the caustic map's search radius r: no photon's flux reaches farther
+/// than (1 + reach) r. So over the region, the estimate's mean differs from the truth's only
+/// by what a kernel of that radius carries across the region's edge, which the caustic
+/// photons there give ([`edge_bias`], with its own standard error); inside, the
+/// (k - 1) / (pi r_k^2) estimate is unbiased where the density is locally uniform. The global map is seen only through final gathering here
+/// (light that went floor, ball, floor), whose blur is left to the standard errors.
+#[test]
+fn the_caustic_of_a_glass_ball_agrees_with_the_path_tracer() {
+    let glass = caustic_core::material::Material::new(
+        "glass",
+        caustic_core::material::Bsdf::Transmissive {
+            ior: 1.5,
+            exponent: None,
+            absorption: Color::ZERO,
+        },
+    );
+    let ball = caustic_core::desc::ShapeDesc::Sphere {
+        center: glam::Vec3::new(0.0, 1.0, 0.0),
+        radius: 0.5,
+    };
+    let size = 16;
+    let mut desc = common::ball_over_floor(glass, ball, size);
+    let mut light =
+        caustic_core::material::Material::new("light", caustic_core::material::Bsdf::BLACK);
+    light.emission = Color::splat(10.0);
+    desc.materials.push(light);
+    // A square 0.8 across at (-4, 5, 0), facing the ball.
+    let (c, u, v) = (
+        glam::Vec3::new(-4.0, 5.0, 0.0),
+        glam::Vec3::new(0.4, 0.4, 0.0) / 2f32.sqrt(),
+        glam::Vec3::new(0.0, 0.0, 0.4),
+    );
+    let corners = [c - u - v, c + u - v, c + u + v, c - u + v].map(|p| p.to_array());
+    desc.objects.push(common::object(
+        "light",
+        common::quad(corners, [1.0, -1.0, 0.0]),
+        2,
+    ));
+    let radius = 0.05;
+    let photon = &mut desc.render.photon;
+    photon.global_photons = 20_000;
+    photon.caustic_photons = 100_000;
+    photon.caustic_radius = Some(radius);
+    let rect = floor_rect(&desc, [0, 0, size, size]);
+
+    let (pt, pt_se) = image_mean(&desc, IntegratorKind::Path, 4096, 4);
+    let (pm, pm_se) = image_mean(&desc, IntegratorKind::Photon, 4, 4);
+    let scene = Scene::build(&desc);
+    let maps = PhotonMaps::build(&scene, &desc.render.photon, 500);
+    let reach = 1.0 + caustic_core::integrator::photon::gather::CAUSTIC_REACH;
+    let (bias, bias_se) = edge_bias(maps.caustic.items(), rect, reach * radius, 0.5 / PI as f64);
+    let budget = bias.abs() + 4.0 * bias_se;
+    let sigma = pt_se.hypot(pm_se);
+    eprintln!(
+        "caustic: path {pt:.5} +- {pt_se:.1e}, photon {pm:.5} +- {pm_se:.1e}: {:+.2} %, \
+         {:.1} sigma; edge bias {bias:.1e} +- {bias_se:.1e}; {} caustic photons",
+        100.0 * (pm / pt - 1.0),
+        (pm - pt) / sigma,
+        maps.caustic.len()
+    );
+    assert!(
+        (pm - pt).abs() <= 4.0 * sigma + budget,
+        "photon {pm:.5} +- {pm_se:.1e} vs path {pt:.5} +- {pt_se:.1e}: {:.1} sigma, budget \
+         {budget:.2e}",
+        (pm - pt) / sigma
+    );
+}
+
+// ---------------------------------------------------------------------------------------
 // The k-nearest estimate
 
 /// Photons uniform on a plane, of density `lambda`: the k-nearest irradiance estimate must

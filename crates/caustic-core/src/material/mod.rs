@@ -13,6 +13,39 @@ pub mod glossy;
 pub mod plastic;
 pub mod transmissive;
 
+/// What a path carries, which decides the form of the BSDF it scatters by (Veach 1997,
+/// sec. 3.7 and 5.3; pbrt-v4's `TransportMode`, Mitsuba 3's `TransportMode`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TransportMode {
+    /// Paths from the camera: `wo` points towards the camera, `wi` towards the light, and
+    /// the BSDF is f(wo, wi) ([`Bsdf::eval`], [`Bsdf::sample`]).
+    Radiance,
+    /// Paths from the lights (photons): `wo` points back to where the photon came from,
+    /// `wi` to where it goes on, and the BSDF is the adjoint f*(wo, wi) = f(wi, wo) times
+    /// the [`shading_correction`]. For refraction this leaves out the 1/eta^2 that radiance
+    /// takes (flux is not scaled).
+    Importance,
+}
+
+/// Veach's correction of the adjoint BSDF for shading normals (1997, sec. 5.3; pbrt-v3
+/// sec. 16.1, "Non-symmetry due to shading normals"): |wo.ns| |wi.ng| / (|wo.ng| |wi.ns|),
+/// `wo` towards where a photon came from, `wi` where it goes on, `ns` the shading and `ng`
+/// the geometric normal. With it, f*(wo, wi) |wi.ns| is the particle weight that makes light
+/// tracing converge to what path tracing (with cosines about `ns`) computes. Exactly 1
+/// where `ns == ng`; 0 where the denominator vanishes.
+#[inline]
+pub fn shading_correction(wo: Vec3A, wi: Vec3A, ns: Vec3A, ng: Vec3A) -> f32 {
+    if ns == ng {
+        return 1.0;
+    }
+    let den = wo.dot(ng).abs() * wi.dot(ns).abs();
+    if den == 0.0 {
+        0.0
+    } else {
+        wo.dot(ns).abs() * wi.dot(ng).abs() / den
+    }
+}
+
 /// A direction drawn from a BSDF.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BsdfSample {
@@ -77,7 +110,8 @@ impl Bsdf {
         )
     }
 
-    /// The non-delta part of f(wo, wi). `n` is the shading normal on the side of `wo` and
+    /// The non-delta part of f(wo, wi) in radiance transport (camera paths; for light
+    /// paths see [`Bsdf::eval_mode`]). `n` is the shading normal on the side of `wo` and
     /// `front_face` says whether that is the outside of the surface; all directions are
     /// unit and point away from the surface. Delta lobes evaluate to zero.
     pub fn eval(&self, wo: Vec3A, wi: Vec3A, n: Vec3A, front_face: bool) -> Color {
@@ -93,6 +127,55 @@ impl Bsdf {
                 let outward = if front_face { n } else { -n };
                 Color::splat(transmissive::eval(*ior, *exponent, wo, wi, outward))
             }
+        }
+    }
+
+    /// f in transport `mode`: [`Bsdf::eval`] for radiance; for importance the adjoint
+    /// `eval(wi, wo)` times [`shading_correction`] (`ng`, the geometric normal, only
+    /// matters there). Conventions of [`Bsdf::eval`].
+    #[inline]
+    pub fn eval_mode(
+        &self,
+        wo: Vec3A,
+        wi: Vec3A,
+        ns: Vec3A,
+        ng: Vec3A,
+        front_face: bool,
+        mode: TransportMode,
+    ) -> Color {
+        match mode {
+            TransportMode::Radiance => self.eval(wo, wi, ns, front_face),
+            TransportMode::Importance => {
+                self.eval(wi, wo, ns, front_face) * shading_correction(wo, wi, ns, ng)
+            }
+        }
+    }
+
+    /// Solid-angle pdf with which [`Bsdf::sample_mode`] produces `wi` in `mode`: that of
+    /// [`Bsdf::pdf`] but for the glossy dielectric in importance transport, whose sampler
+    /// mixes in a far-side cosine lobe ([`transmissive::sample_importance`]).
+    #[inline]
+    pub fn pdf_mode(
+        &self,
+        wo: Vec3A,
+        wi: Vec3A,
+        n: Vec3A,
+        front_face: bool,
+        mode: TransportMode,
+    ) -> f32 {
+        match (mode, self) {
+            (
+                TransportMode::Importance,
+                Bsdf::Transmissive {
+                    ior,
+                    exponent: Some(e),
+                    ..
+                },
+            ) => {
+                let outward = if front_face { n } else { -n };
+                transmissive::pdf_importance(*ior, *e, wo, wi, outward)
+            }
+            _ => self.pdf(wo, wi, n, front_face),
         }
     }
 
@@ -125,8 +208,40 @@ impl Bsdf {
         }
     }
 
+    /// Draws a direction in transport `mode` (`ng` the geometric normal on the side of
+    /// `wo`): for radiance, [`Bsdf::sample`]; for importance a direction weighted by
+    /// f* |wi.ns| / pdf of the adjoint BSDF ([`Bsdf::eval_mode`], pdf [`Bsdf::pdf_mode`]).
+    /// The reflectors are reciprocal, so they sample as for radiance and only the shading
+    /// correction changes their weight; smooth refraction loses its 1/eta^2; the glossy
+    /// dielectric samples its adjoint ([`transmissive::sample_importance`]).
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub fn sample_mode(
+        &self,
+        wo: Vec3A,
+        ns: Vec3A,
+        ng: Vec3A,
+        front_face: bool,
+        u_lobe: f32,
+        u: Vec2,
+        mode: TransportMode,
+    ) -> Option<BsdfSample> {
+        if mode == TransportMode::Radiance {
+            return self.sample(wo, ns, front_face, u_lobe, u);
+        }
+        let mut s = match self {
+            Bsdf::Transmissive { ior, exponent, .. } => {
+                transmissive::sample(*ior, *exponent, wo, ns, front_face, u_lobe, u, mode)?
+            }
+            _ => self.sample(wo, ns, front_face, u_lobe, u)?,
+        };
+        s.weight *= shading_correction(wo, s.wi, ns, ng);
+        Some(s)
+    }
+
     /// Draws an incident direction for outgoing `wo` (conventions of [`Bsdf::eval`]) from
-    /// `u_lobe` (choice of lobe) and `u`. `None` when the sample carries no weight.
+    /// `u_lobe` (choice of lobe) and `u`, in radiance transport. `None` when the sample
+    /// carries no weight.
     pub fn sample(
         &self,
         wo: Vec3A,
@@ -188,7 +303,8 @@ impl Bsdf {
                 eta: 1.0,
             }),
             Bsdf::Transmissive { ior, exponent, .. } => {
-                transmissive::sample(*ior, *exponent, wo, n, front_face, u_lobe, u)
+                let mode = TransportMode::Radiance;
+                transmissive::sample(*ior, *exponent, wo, n, front_face, u_lobe, u, mode)
             }
         }
     }

@@ -255,3 +255,89 @@ fov = 40
 width = 16
 height = 16
 ";
+
+/// A UV sphere of `rings` x `segments` facets about `center`, with per-vertex normals (the
+/// sphere's own), so that it is smooth-shaded: the shading normal differs from the facet's
+/// by up to about half a facet's angle.
+pub fn uv_sphere(center: Vec3, radius: f32, rings: u32, segments: u32) -> MeshDesc {
+    use std::f32::consts::{PI, TAU};
+    let mut positions = vec![center + Vec3::Y * radius];
+    let mut normals = vec![Vec3::Y];
+    for i in 1..rings {
+        let theta = PI * i as f32 / rings as f32;
+        for j in 0..segments {
+            let phi = TAU * j as f32 / segments as f32;
+            let n = Vec3::new(
+                theta.sin() * phi.cos(),
+                theta.cos(),
+                theta.sin() * phi.sin(),
+            );
+            positions.push(center + n * radius);
+            normals.push(n);
+        }
+    }
+    positions.push(center - Vec3::Y * radius);
+    normals.push(Vec3::NEG_Y);
+    let bottom = positions.len() as u32 - 1;
+    let ring = |i: u32, j: u32| 1 + (i - 1) * segments + j % segments;
+    let mut indices = Vec::new();
+    for j in 0..segments {
+        indices.push([0, ring(1, j + 1), ring(1, j)]);
+        indices.push([bottom, ring(rings - 1, j), ring(rings - 1, j + 1)]);
+        for i in 1..rings - 1 {
+            let (a, b) = (ring(i, j), ring(i, j + 1));
+            let (c, d) = (ring(i + 1, j), ring(i + 1, j + 1));
+            indices.push([a, b, d]);
+            indices.push([a, d, c]);
+        }
+    }
+    // Wound outwards, so that the outside is the front face (glass is entered there).
+    for t in &mut indices {
+        let [a, b, c] = t.map(|i| positions[i as usize]);
+        if (b - a).cross(c - a).dot(a + b + c - 3.0 * center) < 0.0 {
+            t.swap(1, 2);
+        }
+    }
+    MeshDesc {
+        positions,
+        normals,
+        indices,
+        ..Default::default()
+    }
+}
+
+/// A ball of `ball` material (`shape`, about (0, 1, 0), radius 0.5) over a diffuse floor
+/// y = 0 of albedo 1/2, lit from the upper left (from (-4, 5, 0): the ball's shadow and
+/// anything focused through it fall on the floor about (1, 0, 0)), with no other surface and
+/// a black background. The camera looks straight down from (1.1, 3, 0) at the floor
+/// x 0.3 .. 1.9, z -0.8 .. 0.8 beside the ball, `size` x `size` pixels: the film is
+/// parallel to the floor, so pixels are equal rectangles of it and the ball is not in view.
+pub fn ball_over_floor(ball: Material, shape: ShapeDesc, size: u32) -> SceneDesc {
+    let big = 20.0;
+    SceneDesc {
+        camera: CameraDesc {
+            eye: Vec3::new(1.1, 3.0, 0.0),
+            look_at: Vec3::new(1.1, 0.0, 0.0),
+            up: Vec3::NEG_Z,
+            fov_x_degrees: 2.0 * (0.8f32 / 3.0).atan().to_degrees(),
+            width: size,
+            height: size,
+            ..Default::default()
+        },
+        materials: vec![diffuse("floor", [0.5; 3]), ball],
+        objects: vec![
+            object(
+                "floor",
+                ShapeDesc::Mesh(MeshDesc::quad([
+                    Vec3::new(-big, 0.0, -big),
+                    Vec3::new(-big, 0.0, big),
+                    Vec3::new(big, 0.0, big),
+                    Vec3::new(big, 0.0, -big),
+                ])),
+                0,
+            ),
+            object("ball", shape, 1),
+        ],
+        ..Default::default()
+    }
+}

@@ -9,11 +9,18 @@
 //!   `j`): the point on the light and the direction are one 4-D Owen-scrambled Sobol point,
 //!   stratified over the light's photons, and each bounce takes the next 4-D set. Nothing
 //!   depends on threads; chunks of photons are traced in parallel and concatenated in order.
-//! - At a hit the BSDF is sampled; the photon goes on with probability
-//!   `q = min(1, max channel of f cos / pdf)` and its power is multiplied by
-//!   `(f cos / pdf) / q`, so the expected power is unchanged (for a grey surface the power
-//!   itself is unchanged). Refraction scales radiance by `1/eta^2` but not power, so the
-//!   photon's weight is the BSDF sample's times `eta^2`.
+//! - At a hit the BSDF is sampled in importance transport ([`TransportMode::Importance`]):
+//!   the adjoint BSDF f*(wo, wi) = f(wi, wo), with Veach's shading-normal correction and
+//!   without the `1/eta^2` that refraction takes in radiance (Veach 1997, ch. 3 and
+//!   sec. 5.3). Sampling the radiance BSDF with the photon's arrival as its outgoing
+//!   direction and undoing only `eta^2` converged to another image than the path tracer's
+//!   with rough glass (not reciprocal) and smooth-shaded meshes. The photon goes on with
+//!   probability `q = min(1, max channel of f* cos / pdf)` and its power is multiplied by
+//!   `(f* cos / pdf) / q`, so the expected power is unchanged (for a grey surface the power
+//!   itself is unchanged).
+//! - A photon is stored with its flux times `|wi.ns| / |wi.ng|` ([`stored_power`]): the
+//!   estimates divide by geometric area, the path tracer's cosines are about the shading
+//!   normal (1 where the two normals agree).
 //! - Global photons of the lights are stored at every non-delta hit but the first (direct
 //!   light is computed with shadow rays); the first non-delta hit gets a *direct* photon,
 //!   and, when asked for, the surfaces behind the first hit along the same light ray get
@@ -36,7 +43,7 @@ use crate::accel::Shape;
 use crate::geometry::Frame;
 use crate::geometry::{Ray, spawn_ray};
 use crate::light::{Light, power_weight, power_weights};
-use crate::material::Bsdf;
+use crate::material::{Bsdf, TransportMode};
 use crate::sampling::{Sampler, mix64, uniform_disk, uniform_sphere};
 use crate::world::Scene;
 use glam::{Vec2, Vec3A};
@@ -426,14 +433,34 @@ fn scatter(
 ) -> Option<(Vec3A, Color, bool)> {
     let [u_lobe, ux, uy, u_rr] = sampler.next_4d();
     let wo = -dir;
-    let bs = bsdf.sample(wo, hit.ns, hit.front_face, u_lobe, Vec2::new(ux, uy))?;
-    // Radiance is scaled by 1/eta^2 across an interface; flux is not.
-    let weight = bs.weight * (bs.eta * bs.eta);
+    let u = Vec2::new(ux, uy);
+    let mode = TransportMode::Importance;
+    let bs = bsdf.sample_mode(wo, hit.ns, hit.n, hit.front_face, u_lobe, u, mode)?;
+    let weight = bs.weight;
     let q = weight.max_element().min(1.0);
     if q.is_nan() || q <= 0.0 || u_rr >= q {
         return None;
     }
     Some((bs.wi, weight / q, bs.delta))
+}
+
+/// The power a photon that arrived from `wi` (unit, towards where it came from) is stored
+/// with at `hit`: its flux times `|wi.ns| / |wi.ng|`. A density estimate divides flux by
+/// geometric area, which gives irradiance about the geometric normal, while the path
+/// tracer integrates cosines about the shading normal: with shading normals the BSDF in
+/// the geometric measure is f |wi.ns| / |wi.ng| (Veach 1997, sec. 5.3). Exactly `power`
+/// where the normals agree.
+#[inline]
+pub fn stored_power(power: Color, wi: Vec3A, hit: &crate::world::SurfaceHit) -> Color {
+    if hit.ns == hit.n {
+        return power;
+    }
+    let cos_g = wi.dot(hit.n).abs();
+    if cos_g == 0.0 {
+        Color::ZERO
+    } else {
+        power * (wi.dot(hit.ns).abs() / cos_g)
+    }
 }
 
 /// Where a global photon's first hit goes.
@@ -472,7 +499,8 @@ fn trace_global(
                 shadow_photons(scene, &hit, dir, visibility);
             }
         } else if stores {
-            let photon = Photon::new(hit.p, power, -dir, hit.n, PhotonKind::Global);
+            let stored = stored_power(power, -dir, &hit);
+            let photon = Photon::new(hit.p, stored, -dir, hit.n, PhotonKind::Global);
             global.push(if specular_so_far && bounce > 0 {
                 photon.on_caustic_path()
             } else {
@@ -528,7 +556,8 @@ fn trace_caustic(
         let dir = ray.dir.normalize();
         if !bsdf.is_delta() {
             if bounce > 0 && !bsdf.is_black() {
-                caustic.push(Photon::new(hit.p, power, -dir, hit.n, PhotonKind::Caustic));
+                let stored = stored_power(power, -dir, &hit);
+                caustic.push(Photon::new(hit.p, stored, -dir, hit.n, PhotonKind::Caustic));
             }
             return;
         }
