@@ -38,10 +38,10 @@ fn relative_eta(ior: f32, wo: Vec3A, n_outward: Vec3A) -> f32 {
 }
 
 /// Samples the interface. `n` is the shading normal facing `wo`; `entering` is true when
-/// `wo` is outside the object. `u_lobe` chooses reflection or refraction. The directions
-/// and pdf are the same in both modes; the weight is f cos / pdf of the mode's BSDF:
-/// in [`TransportMode::Importance`] smooth refraction carries no 1/eta^2 (flux is not
-/// scaled; pbrt-v4's `DielectricBxDF`), and the glossy lobes the adjoint f(wi, wo).
+/// `wo` is outside the object. `u_lobe` chooses reflection or refraction. Smooth glass
+/// draws the same directions in both modes, and in [`TransportMode::Importance`] its
+/// refraction carries no 1/eta^2 (flux is not scaled; pbrt-v4's `DielectricBxDF`); the
+/// glossy variant's importance samples come from [`sample_importance`].
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn sample(
