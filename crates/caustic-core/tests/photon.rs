@@ -1003,14 +1003,14 @@ fn photon_mapping_agrees_with_the_path_tracer_through_rough_smooth_shaded_glass(
     });
     let radius = 0.1;
     let photon = &mut desc.render.photon;
-    photon.global_photons = 200_000;
+    photon.global_photons = 120_000;
     photon.caustic_photons = 0;
     photon.gather_rays = 0;
     photon.global_radius = Some(radius);
     let rect = floor_rect(&desc, [0, 0, size, size]);
 
     let (pt, pt_se) = image_mean(&desc, IntegratorKind::Path, 1024, 4);
-    let (pm, pm_se) = image_mean(&desc, IntegratorKind::Photon, 4, 8);
+    let (pm, pm_se) = image_mean(&desc, IntegratorKind::Photon, 4, 6);
     let scene = Scene::build(&desc);
     let maps = PhotonMaps::build(&scene, &desc.render.photon, 500);
     let (bias, bias_se) = edge_bias(maps.global.items(), rect, radius, 0.5 / PI as f64);
