@@ -32,7 +32,8 @@ pub enum PhotonKind {
 pub struct Photon {
     /// Where it landed.
     pub position: [f32; 3],
-    /// Its power (W per channel).
+    /// Its power (W per channel); on a smooth-shaded surface its flux times
+    /// |wi.ns| / |wi.ng| ([`super::emit::stored_power`]).
     pub power: [f32; 3],
     dir: [u16; 2],
     normal: [i8; 3],
