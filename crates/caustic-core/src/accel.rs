@@ -112,10 +112,12 @@ fn coplanar_partners(shapes: &[Shape]) -> Vec<u64> {
         .collect()
 }
 
-/// The acceleration structure, with the shapes in the caller's order.
+/// The acceleration structure. The flat layout keeps the shapes in the caller's order;
+/// the BVH keeps them only in its packets (and finds a primitive's from its index).
 pub struct Accel {
     tree: Tree,
     shapes: Vec<Shape>,
+    len: usize,
     bounds: Bounds,
 }
 
@@ -140,6 +142,7 @@ impl Accel {
             return Accel {
                 tree: Tree::Empty,
                 shapes: Vec::new(),
+                len: 0,
                 bounds,
             };
         }
@@ -151,12 +154,14 @@ impl Accel {
                     partners: coplanar_partners(shapes),
                 },
                 shapes: shapes.to_vec(),
+                len: shapes.len(),
                 bounds,
             };
         }
         Accel {
             tree: Tree::Bvh(Bvh8::build(shapes)),
-            shapes: shapes.to_vec(),
+            shapes: Vec::new(),
+            len: shapes.len(),
             bounds,
         }
     }
@@ -172,18 +177,21 @@ impl Accel {
 
     /// Number of primitives.
     pub fn len(&self) -> usize {
-        self.shapes.len()
+        self.len
     }
 
     /// True if there are no primitives.
     pub fn is_empty(&self) -> bool {
-        self.shapes.is_empty()
+        self.len == 0
     }
 
     /// The shape of primitive `prim` (the caller's index).
     #[inline]
     pub fn shape(&self, prim: u32) -> Shape {
-        self.shapes[prim as usize]
+        match &self.tree {
+            Tree::Bvh(bvh) => bvh.shape(prim),
+            _ => self.shapes[prim as usize],
+        }
     }
 
     /// Bounds of everything.
@@ -281,7 +289,7 @@ impl Accel {
         let shear = RayShear::new(ray.dir);
         let mut best: Option<Hit> = None;
         let mut bounded = *ray;
-        for (i, shape) in self.shapes.iter().enumerate() {
+        for (i, shape) in (0..self.len as u32).map(|i| self.shape(i)).enumerate() {
             if let Some((t, b)) = shape.intersect(&bounded, &shear) {
                 bounded.t_max = t;
                 best = Some(Hit {

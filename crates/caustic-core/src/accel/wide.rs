@@ -149,6 +149,9 @@ pub struct Bvh8 {
     nodes: Vec<Node8>,
     packets: Vec<Tri4>,
     spheres: Vec<(Sphere, u32)>,
+    /// Per primitive (the caller's index), where it is stored: packet * 4 + lane for a
+    /// triangle, [`LEAF_SPHERES`] | index for a sphere.
+    locations: Vec<u32>,
     /// Stack entries a traversal can need (seven per level, plus one).
     stack_need: usize,
     /// Whether some leaf became a node of a triangle leaf and a sphere leaf (one level more).
@@ -182,6 +185,7 @@ impl Bvh8 {
             nodes: vec![Node8::EMPTY],
             packets: Vec::with_capacity(shapes.len().div_ceil(LANES)),
             spheres: Vec::new(),
+            locations: Vec::new(),
             stack_need: 4,
             mixed_leaves: false,
         };
@@ -189,6 +193,17 @@ impl Bvh8 {
         tree.widen(&bvh2, &packets, shapes);
         if tree.mixed_leaves {
             tree.stack_need += WIDTH - 1;
+        }
+        tree.locations = vec![0; shapes.len()];
+        for (p, packet) in tree.packets.iter().enumerate() {
+            for (lane, &prim) in packet.prims.iter().enumerate() {
+                if prim != u32::MAX {
+                    tree.locations[prim as usize] = (p * LANES + lane) as u32;
+                }
+            }
+        }
+        for (i, &(_, prim)) in tree.spheres.iter().enumerate() {
+            tree.locations[prim as usize] = LEAF_SPHERES | i as u32;
         }
         tree
     }
@@ -279,9 +294,22 @@ impl Bvh8 {
         }
     }
 
+    /// The shape of primitive `prim` (the caller's index), from where the tree stores it.
+    #[inline]
+    pub fn shape(&self, prim: u32) -> Shape {
+        let at = self.locations[prim as usize];
+        if at & LEAF_SPHERES != 0 {
+            Shape::Sphere(self.spheres[(at & !LEAF_SPHERES) as usize].0)
+        } else {
+            let packet = &self.packets[at as usize / LANES];
+            Shape::Triangle(packet.triangle(at as usize % LANES))
+        }
+    }
+
     /// Bytes held.
     pub fn memory_bytes(&self) -> usize {
-        self.nodes.capacity() * size_of::<Node8>()
+        self.locations.capacity() * 4
+            + self.nodes.capacity() * size_of::<Node8>()
             + self.packets.capacity() * size_of::<Tri4>()
             + self.spheres.capacity() * size_of::<(Sphere, u32)>()
     }
