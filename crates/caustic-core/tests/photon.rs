@@ -879,3 +879,45 @@ fn rays_with_negative_zero_components_hit() {
         assert!(scene.occluded(&ray), "{d:?}");
     }
 }
+
+// ---------------------------------------------------------------------------------------
+// Interrupts
+
+/// A photon pass whose stop flag is raised (before it starts, or while it traces) returns
+/// `None` within a fraction of the time the whole pass takes.
+#[test]
+fn a_raised_stop_flag_ends_the_photon_pass_promptly() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::time::{Duration, Instant};
+    let mut desc = common::cornell(true, 8, 8);
+    // Millions of photons: many seconds of tracing in a debug build.
+    desc.render.photon.global_photons = 5_000_000;
+    desc.render.photon.caustic_photons = 5_000_000;
+    let scene = Scene::build(&desc);
+    let settings = &desc.render.photon;
+
+    let raised = AtomicBool::new(true);
+    let start = Instant::now();
+    assert!(PhotonMaps::build_until(&scene, settings, 1, &raised).is_none());
+    assert!(
+        start.elapsed() < Duration::from_millis(500),
+        "{:?}",
+        start.elapsed()
+    );
+
+    let stop = AtomicBool::new(false);
+    let (maps, after_signal) = std::thread::scope(|s| {
+        s.spawn(|| {
+            std::thread::sleep(Duration::from_millis(200));
+            stop.store(true, Ordering::Relaxed);
+        });
+        let maps = PhotonMaps::build_until(&scene, settings, 1, &stop);
+        (maps, start.elapsed())
+    });
+    assert!(maps.is_none());
+    // The flag went up ~0.7 s after `start`; a chunk of 2048 photons takes milliseconds.
+    assert!(
+        after_signal < Duration::from_millis(500 + 200 + 1000),
+        "{after_signal:?}"
+    );
+}

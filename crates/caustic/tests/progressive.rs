@@ -394,3 +394,103 @@ fn a_state_from_another_caustic_version_is_refused() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("caustic version"), "{}", stderr(&o));
 }
+
+/// The shipped cornell-spheres scene with `photon` appended (a `[photon]` table), written
+/// into `dir` as `scene.toml`.
+fn photon_scene(dir: &Path, photon: &str) -> String {
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/cornell-spheres.toml");
+    let text = std::fs::read_to_string(shipped).unwrap();
+    std::fs::write(
+        dir.join("scene.toml"),
+        format!("{text}\n[photon]\n{photon}\n"),
+    )
+    .unwrap();
+    "scene.toml".to_string()
+}
+
+/// Waits up to `limit` for `child` to end; kills it (and fails) if it does not.
+fn exit_within(mut child: Child, limit: Duration, what: &str) -> std::process::Output {
+    let start = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > limit {
+            child.kill().unwrap();
+            let o = child.wait_with_output().unwrap();
+            panic!("{what}: still running after {limit:?}\n{}", stderr(&o));
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn a_signal_stops_the_photon_pass_within_two_seconds() {
+    let dir = temp_dir("prog-photon-signal");
+    // Twenty million photons: a minute or more of tracing in a debug build.
+    let scene = photon_scene(&dir, "global_photons = 20000000\ncaustic_photons = 1000");
+    let child = spawn(
+        &dir,
+        &[
+            "render",
+            &scene,
+            "--integrator",
+            "photon",
+            "--width",
+            "8",
+            "--height",
+            "8",
+            "--spp",
+            "1",
+            "-o",
+            "p.pfm",
+        ],
+    );
+    // The handlers are installed before the scene is read; by now the photon pass runs.
+    std::thread::sleep(Duration::from_millis(1500));
+    signal(&child, "TERM");
+    let o = exit_within(
+        child,
+        Duration::from_secs(2),
+        "after SIGTERM in the photon pass",
+    );
+    assert_eq!(o.status.code(), Some(143), "{}", stderr(&o));
+    // What it has (no samples) is written, with a state to resume from.
+    assert_eq!(
+        read_state(&dir.join("p.cstate"))
+            .unwrap()
+            .header
+            .samples_done,
+        0
+    );
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn photon_maps_that_cannot_fit_are_refused_before_tracing() {
+    let dir = temp_dir("prog-photon-huge");
+    let scene = photon_scene(
+        &dir,
+        "global_photons = 100000000\ncaustic_photons = 100000000\nshadow_photons = true",
+    );
+    // A 4 GiB address space (`ulimit -v`): the maps of 10^8 photons need several times that.
+    let child = Command::new("sh")
+        .args(["-c", "ulimit -v 4194304 && exec \"$0\" \"$@\""])
+        .arg(env!("CARGO_BIN_EXE_caustic"))
+        .args(["render", &scene, "--integrator", "photon", "--spp", "1"])
+        .current_dir(&dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let o = exit_within(
+        child,
+        Duration::from_secs(10),
+        "a photon count that cannot fit",
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let text = stderr(&o);
+    assert!(
+        text.contains("global_photons") && text.contains("GiB"),
+        "{text}"
+    );
+    assert!(!dir.join("caustic.png").exists());
+}

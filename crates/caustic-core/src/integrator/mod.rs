@@ -12,6 +12,7 @@ use crate::desc::IntegratorKind;
 use crate::geometry::Ray;
 use crate::sampling::Sampler;
 use crate::world::Scene;
+use std::sync::atomic::AtomicBool;
 
 /// Counters each worker keeps while tracing (summed for the summary at the end).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -34,15 +35,31 @@ pub enum Integrator {
 impl Integrator {
     /// The integrator of `kind` for `scene`, with the scene's settings.
     pub fn new(scene: &Scene, kind: IntegratorKind) -> Result<Integrator> {
+        let never = AtomicBool::new(false);
+        Ok(Integrator::new_until(scene, kind, &never)?
+            .expect("an integrator that is never stopped is made"))
+    }
+
+    /// [`Integrator::new`], abandoned (`Ok(None)`) when `stop` becomes true while its
+    /// preparation (the photon pass) runs, as a render pass is ([`crate::render::render_pass`]).
+    pub fn new_until(
+        scene: &Scene,
+        kind: IntegratorKind,
+        stop: &AtomicBool,
+    ) -> Result<Option<Integrator>> {
         match kind {
-            IntegratorKind::Whitted => Ok(Integrator::Whitted(whitted::Whitted {
+            IntegratorKind::Whitted => Ok(Some(Integrator::Whitted(whitted::Whitted {
                 max_depth: scene.render.whitted.max_depth,
-            })),
-            IntegratorKind::Path => Ok(Integrator::Path(path::PathTracer::new(&scene.render.path))),
-            IntegratorKind::Photon => Ok(Integrator::Photon(photon::PhotonMapper::new(
-                scene,
-                &scene.render.photon,
-            ))),
+            }))),
+            IntegratorKind::Path => Ok(Some(Integrator::Path(path::PathTracer::new(
+                &scene.render.path,
+            )))),
+            IntegratorKind::Photon => {
+                Ok(
+                    photon::PhotonMapper::new_until(scene, &scene.render.photon, stop)
+                        .map(Integrator::Photon),
+                )
+            }
         }
     }
 

@@ -42,9 +42,12 @@ pub fn run(args: &PhotonsArgs) -> Result<()> {
         settings.caustic_photons = n;
     }
     settings.shadow_photons |= args.shadow_photons;
+    // The maps and the picture (linear RGB and 8 bits) must fit before a photon is traced.
+    let (w, h) = (desc.camera.width, desc.camera.height);
+    super::render::check_memory(w, h, 12 + 3)?;
+    super::render::check_photon_memory(&desc.render.photon, w as u64 * h as u64 * 15)?;
     let scene = Scene::build(&desc);
     let mapper = PhotonMapper::new(&scene, &desc.render.photon);
-    let (w, h) = (desc.camera.width, desc.camera.height);
     let max_per_map = match args.max_drawn {
         Some(0) => usize::MAX,
         Some(n) => n,

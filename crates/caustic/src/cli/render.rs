@@ -5,7 +5,7 @@ use super::common::{FilmArgs, PngArgs};
 use super::output::{self, is_state};
 use super::time::parse_duration;
 use caustic_core::checkpoint::{StateHeader, read_state, scene_hash};
-use caustic_core::desc::{IntegratorKind, SceneDesc};
+use caustic_core::desc::{IntegratorKind, PhotonSettings, SceneDesc};
 use caustic_core::film::Film;
 use caustic_core::formats::builtin;
 use caustic_core::image_io::PngOptions;
@@ -244,11 +244,41 @@ fn refuse_overwriting_inputs(args: &RenderArgs, outputs: &[PathBuf]) -> Result<(
     Ok(())
 }
 
-/// Refuses a film that cannot fit in memory, before allocating it.
+/// Refuses a film, or photon maps, that cannot fit in memory, before allocating them.
 fn check_resources(desc: &SceneDesc) -> Result<()> {
     // Film accumulators, an RGB copy for output, an 8-bit PNG buffer and a tile's worth of
     // slack per pixel.
-    check_memory(desc.camera.width, desc.camera.height, 32 + 12 + 3 + 32)
+    let film_per_pixel = 32 + 12 + 3 + 32;
+    check_memory(desc.camera.width, desc.camera.height, film_per_pixel)?;
+    if desc.render.integrator == IntegratorKind::Photon {
+        let film = desc.camera.width as u64 * desc.camera.height as u64 * film_per_pixel;
+        check_photon_memory(&desc.render.photon, film)?;
+    }
+    Ok(())
+}
+
+/// Refuses photon maps that cannot fit in memory beside `other_bytes` (the film), before a
+/// photon is traced: the estimate of [`PhotonMaps::estimated_bytes`], against the same
+/// available memory as the film.
+pub(super) fn check_photon_memory(settings: &PhotonSettings, other_bytes: u64) -> Result<()> {
+    let needed = PhotonMaps::estimated_bytes(settings).saturating_add(other_bytes);
+    let limit = available_memory();
+    if needed > limit {
+        return Err(Diagnostic::command_line(format!(
+            "[photon] global_photons = {}, caustic_photons = {}{} need about {:.1} GiB for the              photon maps and the image, more than the {:.1} GiB of memory available; ask for              fewer photons",
+            settings.global_photons,
+            settings.caustic_photons,
+            if settings.shadow_photons {
+                " and shadow_photons"
+            } else {
+                ""
+            },
+            needed as f64 / (1u64 << 30) as f64,
+            limit as f64 / (1u64 << 30) as f64
+        ))
+        .into());
+    }
+    Ok(())
 }
 
 /// Refuses an image of `width` x `height` when `bytes_per_pixel` for each of its pixels
@@ -268,16 +298,29 @@ pub(super) fn check_memory(width: u32, height: u32, bytes_per_pixel: u64) -> Res
     Ok(())
 }
 
-/// MemAvailable from /proc/meminfo, or 8 GiB where that cannot be read.
+/// MemAvailable from /proc/meminfo (8 GiB where that cannot be read), or the process's
+/// address-space limit (`ulimit -v`) where that is lower: past it an allocation fails
+/// whatever the machine has free.
 fn available_memory() -> u64 {
-    std::fs::read_to_string("/proc/meminfo")
+    let free = std::fs::read_to_string("/proc/meminfo")
         .ok()
         .and_then(|text| {
             let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
             let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
             Some(kib * 1024)
         })
-        .unwrap_or(8 << 30)
+        .unwrap_or(8 << 30);
+    // "Max address space   <soft>   <hard>   bytes", soft "unlimited" or a number.
+    let address_space = std::fs::read_to_string("/proc/self/limits")
+        .ok()
+        .and_then(|text| {
+            let line = text.lines().find(|l| l.starts_with("Max address space"))?;
+            let soft = line["Max address space".len()..]
+                .split_whitespace()
+                .next()?;
+            soft.parse::<u64>().ok()
+        });
+    address_space.map_or(free, |limit| free.min(limit))
 }
 
 fn header(plan: &Plan, samples_done: u32, seconds: f64) -> StateHeader {
@@ -352,7 +395,10 @@ pub fn run(args: &RenderArgs) -> Result<u8> {
 
     let build_start = Instant::now();
     let scene = pool.install(|| Scene::build(desc));
-    let integrator = pool.install(|| Integrator::new(&scene, desc.render.integrator))?;
+    // The photon pass watches the stop flag as the render passes do: an interrupt during
+    // it leaves no integrator, and the render goes straight to writing what it has.
+    let integrator =
+        pool.install(|| Integrator::new_until(&scene, desc.render.integrator, &interrupts.stop))?;
     let build_time = build_start.elapsed();
 
     let mut film = plan
@@ -374,6 +420,7 @@ pub fn run(args: &RenderArgs) -> Result<u8> {
     let mut samples_done = plan.samples_done;
     let mut report = RenderReport::default();
     for pass in passes {
+        let Some(integrator) = &integrator else { break };
         let done_before = report.samples;
         let progress = |n: u64| {
             if let Some(bar) = &bar {
@@ -392,7 +439,7 @@ pub fn run(args: &RenderArgs) -> Result<u8> {
         let outcome = render_pass(
             &pool,
             &scene,
-            &integrator,
+            integrator,
             &job,
             &mut film,
             &interrupts.stop,
@@ -453,7 +500,7 @@ pub fn run(args: &RenderArgs) -> Result<u8> {
             samples_done,
             interrupted.is_some(),
         );
-        if let Integrator::Photon(mapper) = &integrator {
+        if let Some(Integrator::Photon(mapper)) = &integrator {
             eprintln!("{}", photon_pass_line(mapper.maps()));
         }
         if !checkpoint_note.is_empty() {

@@ -42,6 +42,7 @@ use crate::world::Scene;
 use glam::{Vec2, Vec3A};
 use rayon::prelude::*;
 use std::f32::consts::PI;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Bounces after which a photon is dropped (only a closed box of perfect mirrors gets here).
 const MAX_BOUNCES: u32 = 64;
@@ -248,6 +249,25 @@ pub fn emit(
     dir_cells: u32,
     shadow: bool,
 ) -> Emitted {
+    let never = AtomicBool::new(false);
+    let counts = (global_photons, caustic_photons);
+    emit_until(scene, seed, counts, area_cells, dir_cells, shadow, &never)
+        .expect("an emission that is never stopped completes")
+}
+
+/// [`emit`] of `(global, caustic)` photons, abandoned (`None`) when `stop` becomes true:
+/// each chunk of [`CHUNK`] photons looks at the flag before it starts, so a signal stops
+/// the pass within one chunk's time.
+pub fn emit_until(
+    scene: &Scene,
+    seed: u64,
+    (global_photons, caustic_photons): (u64, u64),
+    area_cells: u32,
+    dir_cells: u32,
+    shadow: bool,
+    stop: &AtomicBool,
+) -> Option<Emitted> {
+    let stopped = || stop.load(Ordering::Relaxed);
     let lights = &scene.lights;
     let env = Environment::of(scene);
     let global_emitted = allocate(&emitter_weights(scene, env.as_ref()), global_photons);
@@ -292,6 +312,9 @@ pub fn emit(
         .map(|c| {
             let mut global = Vec::new();
             let mut visibility = Vec::new();
+            if stopped() {
+                return (global, visibility);
+            }
             for i in c * CHUNK..((c + 1) * CHUNK).min(total) {
                 let (l, ray, power, mut sampler) =
                     global_photon(scene, env.as_ref(), seed, &prefix, &global_emitted, i);
@@ -313,6 +336,9 @@ pub fn emit(
             (global, visibility)
         })
         .collect();
+    if stopped() {
+        return None;
+    }
     let mut out = Emitted {
         global_emitted,
         caustic_emitted: caustic_emitted.clone(),
@@ -331,6 +357,9 @@ pub fn emit(
         .into_par_iter()
         .map(|c| {
             let mut caustic = Vec::new();
+            if stopped() {
+                return caustic;
+            }
             for i in c * CHUNK..((c + 1) * CHUNK).min(total) {
                 let (l, j) = locate(&prefix, i);
                 let n = caustic_emitted[l];
@@ -345,10 +374,13 @@ pub fn emit(
             caustic
         })
         .collect();
+    if stopped() {
+        return None;
+    }
     for c in chunks {
         out.caustic.extend_from_slice(&c);
     }
-    out
+    Some(out)
 }
 
 /// The photons that leave the lights and the environment for the global map when `n` are

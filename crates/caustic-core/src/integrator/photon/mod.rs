@@ -27,6 +27,7 @@ use glam::{Vec2, Vec3A};
 use kdtree::{KdTree, KnnHeap};
 use rayon::prelude::*;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use store::{IrradiancePoint, Photon, PhotonKind};
 
@@ -88,16 +89,35 @@ impl PhotonMaps {
     /// Traces the photons of `scene` and builds the maps (on every rayon thread; the result
     /// depends only on the scene, the settings and `seed`).
     pub fn build(scene: &Scene, settings: &PhotonSettings, seed: u64) -> PhotonMaps {
+        let never = AtomicBool::new(false);
+        PhotonMaps::build_until(scene, settings, seed, &never)
+            .expect("a photon pass that is never stopped completes")
+    }
+
+    /// [`PhotonMaps::build`], abandoned (`None`) once `stop` becomes true. The flag is
+    /// watched by every chunk of the emission and every piece of the irradiance
+    /// precomputation, and between the stages, so that an interrupt ends the pass within
+    /// a fraction of a second (one kd-tree build at most), as it ends a render pass.
+    pub fn build_until(
+        scene: &Scene,
+        settings: &PhotonSettings,
+        seed: u64,
+        stop: &AtomicBool,
+    ) -> Option<PhotonMaps> {
+        let stopped = || stop.load(Ordering::Relaxed);
         let start = Instant::now();
-        let emitted = emit::emit(
+        let emitted = emit::emit_until(
             scene,
             seed,
-            settings.global_photons as u64,
-            settings.caustic_photons as u64,
+            (
+                settings.global_photons as u64,
+                settings.caustic_photons as u64,
+            ),
             PROJECTION_AREA_CELLS,
             PROJECTION_DIR_CELLS,
             settings.shadow_photons,
-        );
+            stop,
+        )?;
         let emit_time = start.elapsed();
         let diagonal = scene
             .stats()
@@ -117,6 +137,9 @@ impl PhotonMaps {
             },
         );
         let build_time = start.elapsed();
+        if stopped() {
+            return None;
+        }
         let start = Instant::now();
         let (irradiance, caustic_irradiance) = rayon::join(
             || {
@@ -128,14 +151,17 @@ impl PhotonMaps {
                     global_radius,
                     IRRADIANCE_STRIDE,
                     PhotonFilter::Box,
+                    stop,
                 )
             },
             || {
                 let k = settings.caustic_k as usize;
                 let stride = CAUSTIC_IRRADIANCE_STRIDE;
-                precompute_irradiance(scene, &caustic, k, caustic_radius, stride, settings.filter)
+                let filter = settings.filter;
+                precompute_irradiance(scene, &caustic, k, caustic_radius, stride, filter, stop)
             },
         );
+        let (irradiance, caustic_irradiance) = (irradiance?, caustic_irradiance?);
         let irradiance_time = start.elapsed();
         let total_power: f64 = scene
             .lights
@@ -148,7 +174,7 @@ impl PhotonMaps {
             .zip(&emitted.caustic_fraction)
             .map(|(l, f)| l.power().element_sum() as f64 * f)
             .sum();
-        PhotonMaps {
+        Some(PhotonMaps {
             global,
             caustic,
             visibility,
@@ -168,7 +194,24 @@ impl PhotonMaps {
                 build_time,
                 irradiance_time,
             },
-        }
+        })
+    }
+
+    /// Bytes the photon pass of `settings` needs at least, before anything is traced, to
+    /// refuse a request that cannot fit ([`PhotonMaps::memory_bytes`] is what the maps
+    /// take once built). Every emitted global photon is counted as one direct and one
+    /// global photon (what a closed scene of moderate albedo stores; brighter ones store
+    /// more, one per bounce), plus one shadow photon with `shadow_photons` (up to 8 are
+    /// stored), every caustic photon as one, all twice (the per-chunk lists and the map
+    /// they are gathered into exist together), plus the irradiance points.
+    pub fn estimated_bytes(settings: &PhotonSettings) -> u64 {
+        let global = settings.global_photons as u64;
+        let caustic = settings.caustic_photons as u64;
+        let per_global = 2 + settings.shadow_photons as u64;
+        let photons = 2 * (global * per_global + caustic);
+        let points = global / IRRADIANCE_STRIDE as u64 + caustic / CAUSTIC_IRRADIANCE_STRIDE as u64;
+        photons * std::mem::size_of::<Photon>() as u64
+            + points * std::mem::size_of::<IrradiancePoint>() as u64
     }
 
     /// Bytes the maps take.
@@ -189,6 +232,7 @@ const IRRADIANCE_CHUNK: usize = 256;
 /// The points are computed in fixed pieces of [`IRRADIANCE_CHUNK`], each in order from a
 /// full-radius search: what a point's search starts from never depends on how rayon shares
 /// the pieces out, so the result is the same on any number of threads.
+/// `None` when `stop` became true (each piece looks at it before it starts).
 fn precompute_irradiance(
     scene: &Scene,
     map: &KdTree<Photon>,
@@ -196,13 +240,20 @@ fn precompute_irradiance(
     max_radius: f32,
     stride: usize,
     filter: PhotonFilter,
-) -> KdTree<IrradiancePoint> {
+    stop: &AtomicBool,
+) -> Option<KdTree<IrradiancePoint>> {
     let max_r2 = max_radius * max_radius;
     // Pieces of whole strides, so that taking every stride-th photon of each piece takes
     // every stride-th photon of the map.
     let pieces = map.items().par_chunks(IRRADIANCE_CHUNK * stride);
     let points: Vec<IrradiancePoint> = pieces
         .flat_map_iter(|piece| {
+            // Once stopped, the pieces not yet started are left empty.
+            let piece = if stop.load(Ordering::Relaxed) {
+                &piece[..0]
+            } else {
+                piece
+            };
             let mut heap = KnnHeap::new(k.max(1));
             let mut last_r2 = max_r2;
             piece.iter().step_by(stride).map(move |ph| {
@@ -228,7 +279,10 @@ fn precompute_irradiance(
             })
         })
         .collect();
-    KdTree::build(points)
+    if stop.load(Ordering::Relaxed) {
+        return None;
+    }
+    Some(KdTree::build(points))
 }
 
 /// The photon-mapping integrator: its settings and the maps built for one scene.
@@ -242,11 +296,19 @@ pub struct PhotonMapper {
 impl PhotonMapper {
     /// Traces the photons of `scene` (seeded by the scene's seed) and builds the maps.
     pub fn new(scene: &Scene, settings: &PhotonSettings) -> Self {
-        let maps = PhotonMaps::build(scene, settings, scene.render.seed);
-        PhotonMapper {
+        let never = AtomicBool::new(false);
+        PhotonMapper::new_until(scene, settings, &never)
+            .expect("a photon pass that is never stopped completes")
+    }
+
+    /// [`PhotonMapper::new`], abandoned (`None`) once `stop` becomes true
+    /// ([`PhotonMaps::build_until`]).
+    pub fn new_until(scene: &Scene, settings: &PhotonSettings, stop: &AtomicBool) -> Option<Self> {
+        let maps = PhotonMaps::build_until(scene, settings, scene.render.seed, stop)?;
+        Some(PhotonMapper {
             settings: settings.clone(),
             maps: Arc::new(maps),
-        }
+        })
     }
 
     /// The maps.
