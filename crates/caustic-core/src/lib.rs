@@ -27,6 +27,10 @@ pub mod texture;
 pub mod world;
 
 pub use color::Color;
+
+/// This renderer's version (the caustic-core crate's): part of the keys of anything kept
+/// between runs whose pixels a fixed bug would change (the reference cache of `compare`).
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 pub use error::{Diagnostic, Error, Result};
 
 /// 3-vector of positions and directions in scene descriptions.

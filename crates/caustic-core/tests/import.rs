@@ -1072,3 +1072,47 @@ fn scene_memory_is_reported_per_triangle() {
     assert!(bytes > 2 * 36 && bytes < 100_000, "{bytes}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+// ---------------------------------------------------------------------------------------
+// Textured emitters and the scene hash.
+
+/// A unit quad in z = 0 facing +z, its emission textured by `lamp.png` (written by the
+/// caller), u from x = 0 to 1, v from y = 1 (top of the image) to 0.
+fn textured_lamp(dir: &Path) -> PathBuf {
+    std::fs::write(
+        dir.join("lamp.obj"),
+        "mtllib lamp.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n\
+         vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nusemtl lamp\nf 1/1 2/2 3/3 4/4\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("lamp.mtl"),
+        "newmtl lamp\nKd 0 0 0\nKe 1 1 1\nmap_Ke lamp.png\n",
+    )
+    .unwrap();
+    dir.join("lamp.obj")
+}
+
+/// An 8 x 2 image: its left half black, its right half white.
+fn half_black_half_white() -> Vec<[u8; 4]> {
+    (0..16)
+        .map(|i| if i % 8 < 4 { [0, 0, 0, 255] } else { [255; 4] })
+        .collect()
+}
+
+#[test]
+fn the_scene_hash_follows_the_texels_of_textures() {
+    use caustic_core::checkpoint::scene_hash;
+    let dir = temp_dir("hash-texels");
+    let obj = textured_lamp(&dir);
+    let mut px = half_black_half_white();
+    std::fs::write(dir.join("lamp.png"), png(8, 2, &px)).unwrap();
+    let first = scene_hash(&load_model_scene(&obj).unwrap().0);
+    // Two loads of the same files: the same hash.
+    assert_eq!(scene_hash(&load_model_scene(&obj).unwrap().0), first);
+    // One texel one step brighter: another hash.
+    px[3][1] += 1;
+    std::fs::write(dir.join("lamp.png"), png(8, 2, &px)).unwrap();
+    let edited = scene_hash(&load_model_scene(&obj).unwrap().0);
+    assert_ne!(edited, first, "a texel changed, the hash did not");
+}

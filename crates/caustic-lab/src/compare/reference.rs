@@ -42,16 +42,28 @@ pub fn default_cache_dir() -> Option<PathBuf> {
 }
 
 /// The cache file of the reference described by `reference` (see [`reference_desc`]): the
-/// hash covers the whole description, so geometry, materials, camera, size, sample count
-/// and settings all change the name.
+/// key ([`cache_key`]) covers the whole description, texels included, and the renderer's
+/// version, so geometry, materials, textures, camera, size, sample count, settings and a
+/// new caustic all change the name.
 pub fn cache_path(dir: &Path, reference: &SceneDesc) -> PathBuf {
     dir.join(format!(
         "{}-{}x{}-{}spp.exr",
-        scene_hash(reference),
+        cache_key(reference, caustic_core::VERSION),
         reference.camera.width,
         reference.camera.height,
         reference.render.spp
     ))
+}
+
+/// The hash that names a reference's cache file: the scene's content hash
+/// ([`scene_hash`]) and the version of the renderer that made it, hashed together, so
+/// that a release that fixes a bug does not keep serving the old reference.
+pub fn cache_key(reference: &SceneDesc, version: &str) -> String {
+    let mut h = mix64(u64::from_str_radix(&scene_hash(reference), 16).unwrap_or(0));
+    for b in version.bytes() {
+        h = mix64(h ^ b as u64);
+    }
+    format!("{h:016x}")
 }
 
 /// The cached image at `path` if it is there, readable and `width` x `height`.
@@ -109,5 +121,23 @@ mod tests {
         assert_ne!(cache_path(dir, &reference_desc(&moved, 1024)), base);
         assert!(base.to_str().unwrap().ends_with("-256x256-1024spp.exr"));
         assert_ne!(reference_seed(desc.render.seed), desc.render.seed);
+    }
+
+    #[test]
+    fn the_key_changes_with_the_renderer_version() {
+        let desc = reference_desc(&caustic_core::formats::builtin::cornell_spheres(), 1024);
+        let now = cache_key(&desc, caustic_core::VERSION);
+        assert_eq!(cache_key(&desc, caustic_core::VERSION), now);
+        assert_ne!(cache_key(&desc, "0.0.0-older"), now);
+        assert_ne!(
+            cache_key(&desc, &format!("{}.1", caustic_core::VERSION)),
+            now
+        );
+        assert!(
+            cache_path(Path::new("/c"), &desc)
+                .to_str()
+                .unwrap()
+                .starts_with(&format!("/c/{now}-"))
+        );
     }
 }

@@ -101,6 +101,8 @@ fn parse_part(text: &str) -> std::result::Result<Part, String> {
 struct Plan {
     desc: SceneDesc,
     scene_name: String,
+    /// [`scene_hash`] of `desc`, computed once (it reads every texel and vertex).
+    scene_hash: String,
     outputs: Vec<PathBuf>,
     checkpoint: Option<PathBuf>,
     png: PngOptions,
@@ -186,6 +188,7 @@ fn plan(args: &RenderArgs) -> Result<Plan> {
         .options(stored.map(|h| (h.exposure, h.tonemap.as_str())));
     check_resources(&desc)?;
     let mut plan = Plan {
+        scene_hash: scene_hash(&desc),
         desc,
         scene_name,
         outputs,
@@ -327,7 +330,7 @@ fn header(plan: &Plan, samples_done: u32, seconds: f64) -> StateHeader {
     StateHeader {
         caustic_version: env!("CARGO_PKG_VERSION").to_string(),
         scene: plan.scene_name.clone(),
-        scene_hash: scene_hash(&plan.desc),
+        scene_hash: plan.scene_hash.clone(),
         integrator: plan.desc.render.integrator.name().to_string(),
         spp: plan.desc.render.spp,
         seed: plan.desc.render.seed,
