@@ -332,12 +332,13 @@ impl Scene {
         mask.opaque_at(uv)
     }
 
-    /// Texture coordinates on a mesh triangle from barycentrics.
+    /// Texture coordinates on a mesh triangle from barycentrics; a mesh without texture
+    /// coordinates uses the barycentrics (b1, b2) of [`uv_without_coordinates`].
     #[inline]
     fn mesh_uv(&self, info: PrimInfo, b: [f32; 3]) -> Vec2 {
         let mesh = &self.meshes[info.mesh as usize];
         if mesh.uvs.is_empty() {
-            return Vec2::new(b[1], b[2]);
+            return uv_without_coordinates(b);
         }
         let idx = mesh.indices[info.tri as usize];
         mesh.uvs[idx[0] as usize] * b[0]
@@ -390,27 +391,51 @@ impl Scene {
     /// holds the triangle's mean, which [`Light::sample_li`] returns). For lights without
     /// textures this is `ls.radiance`.
     pub fn light_sample_radiance(&self, light: usize, ls: &LightSample) -> Color {
+        self.textured_emission(light, ls.point)
+            .unwrap_or(ls.radiance)
+    }
+
+    /// How much more (per channel) light `light` emits at its point `point` than its mean
+    /// ([`Light::power`] is the mean's): the emission texture there over the triangle's
+    /// mean; one for a light without an emission texture. A photon that leaves `point`
+    /// carries its share of the light's power times this (a channel whose mean is zero
+    /// stays zero), so that photons leave a textured emitter as the texture has it.
+    pub fn emission_scale(&self, light: usize, point: Vec3A) -> Color {
+        let (Some(textured), Light::Triangle { emission, .. }) =
+            (self.textured_emission(light, point), &self.lights[light])
+        else {
+            return Color::ONE;
+        };
+        let ratio = |t: f32, m: f32| if m > 0.0 { t / m } else { 0.0 };
+        Color::new(
+            ratio(textured.r(), emission.r()),
+            ratio(textured.g(), emission.g()),
+            ratio(textured.b(), emission.b()),
+        )
+    }
+
+    /// The emission of a textured emissive triangle at its point `point`; `None` for every
+    /// other light.
+    fn textured_emission(&self, light: usize, point: Vec3A) -> Option<Color> {
         let Light::Triangle { tri, prim, .. } = &self.lights[light] else {
-            return ls.radiance;
+            return None;
         };
         let info = self.prims[*prim as usize];
         let m = &self.materials[info.material as usize];
-        let Some(tex) = &m.textures.emission else {
-            return ls.radiance;
-        };
-        // Barycentrics of the sampled point.
+        let tex = m.textures.emission.as_ref()?;
+        // Barycentrics of the point.
         let (e1, e2) = (tri.p[1] - tri.p[0], tri.p[2] - tri.p[0]);
-        let d = ls.point - tri.p[0];
+        let d = point - tri.p[0];
         let (d11, d12, d22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
         let det = d11 * d22 - d12 * d12;
         if det <= 0.0 {
-            return ls.radiance;
+            return None;
         }
         let (d1, d2) = (d.dot(e1), d.dot(e2));
         let b1 = (d22 * d1 - d12 * d2) / det;
         let b2 = (d11 * d2 - d12 * d1) / det;
         let uv = self.mesh_uv(info, [1.0 - b1 - b2, b1, b2]);
-        m.emission * tex.color(uv)
+        Some(m.emission * tex.color(uv))
     }
 
     /// The material of a hit.
@@ -550,16 +575,28 @@ fn tinted(bsdf: Bsdf, c: Color) -> Bsdf {
     }
 }
 
+/// The texture coordinates of a triangle of a mesh that has none, at barycentrics `b`: the
+/// barycentrics (b1, b2), so that vertices 0, 1, 2 sit at (0, 0), (1, 0), (0, 1) of the
+/// image. One rule for every lookup (hits, light samples, photons, the mean below), as
+/// docs/import.md says.
+#[inline]
+fn uv_without_coordinates(b: [f32; 3]) -> Vec2 {
+    Vec2::new(b[1], b[2])
+}
+
 /// The mean of an emission texture over a triangle of a mesh (stratified samples, more
-/// for triangles that cover more texels); 1 when the mesh has no texture coordinates.
+/// for triangles that cover more texels), the texture read with the triangle's texture
+/// coordinates, or [`uv_without_coordinates`] when the mesh has none.
 fn mean_over_triangle(t: &Texture, uvs: &[crate::Vec2], idx: &[u32; 3]) -> Color {
-    let Some(uv) = idx
+    let uv = idx
         .iter()
         .map(|&k| uvs.get(k as usize).copied())
         .collect::<Option<Vec<_>>>()
-    else {
-        return t.color(Vec2::ZERO);
-    };
+        .unwrap_or_else(|| {
+            [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+                .map(uv_without_coordinates)
+                .to_vec()
+        });
     let texels = 0.5
         * (uv[1] - uv[0]).perp_dot(uv[2] - uv[0]).abs()
         * (t.image.width as f32 * t.image.height as f32);

@@ -1116,3 +1116,105 @@ fn the_scene_hash_follows_the_texels_of_textures() {
     let edited = scene_hash(&load_model_scene(&obj).unwrap().0);
     assert_ne!(edited, first, "a texel changed, the hash did not");
 }
+
+/// The emission texture of the lamp's material.
+fn lamp_texture(desc: &caustic_core::desc::SceneDesc) -> Texture {
+    let m = desc.materials.iter().find(|m| m.is_emissive()).unwrap();
+    (**m.textures.emission.as_ref().unwrap()).clone()
+}
+
+/// Photons leave a half black, half white emitter as the texture has it: the power of the
+/// photons starting in each eighth of the quad (a texel column) is pi times the texture's
+/// integral over it, within standard errors (the black half gets none but the bilinear
+/// ramp's); each photon carried the quad's mean before.
+#[test]
+fn photons_leave_a_textured_emitter_as_its_texture() {
+    use caustic_core::integrator::photon::emit::emission;
+    let dir = temp_dir("photon-texture");
+    let obj = textured_lamp(&dir);
+    std::fs::write(dir.join("lamp.png"), png(8, 2, &half_black_half_white())).unwrap();
+    let (desc, _) = load_model_scene(&obj).unwrap();
+    let scene = Scene::build(&desc);
+    assert!(
+        scene
+            .lights
+            .iter()
+            .all(|l| matches!(l, Light::Triangle { .. }))
+    );
+    let texture = lamp_texture(&desc);
+    let n = 100_000;
+    let photons = emission(&scene, 1, n);
+    let bands = 8;
+    let (mut sum, mut sum2) = (vec![0.0f64; bands], vec![0.0f64; bands]);
+    for (_, ray, power) in &photons {
+        let b = ((ray.origin.x * bands as f32) as usize).min(bands - 1);
+        let p = power.g() as f64;
+        sum[b] += p;
+        sum2[b] += p * p;
+    }
+    let count = photons.len() as f64;
+    for b in 0..bands {
+        // pi Le times the texture's integral over the band (unit height; u = x, the
+        // texture the same along v), by a fine midpoint rule.
+        let steps = 4000;
+        let integral: f64 = (0..steps)
+            .map(|i| {
+                let x = (b as f64 + (i as f64 + 0.5) / steps as f64) / bands as f64;
+                texture.color(Vec2::new(x as f32, 0.5)).g() as f64
+            })
+            .sum::<f64>()
+            / (steps * bands) as f64;
+        let expected = std::f64::consts::PI * integral;
+        // The standard error of a sum of `count` independent photons' shares (the
+        // stratified photons do better).
+        let var = sum2[b] - sum[b] * sum[b] / count;
+        let se = var.max(0.0).sqrt();
+        assert!(
+            (sum[b] - expected).abs() <= 5.0 * se + 1e-4 * std::f64::consts::PI,
+            "band {b}: photons carry {:.5} W, the texture {expected:.5} W (se {se:.2e})",
+            sum[b]
+        );
+    }
+}
+
+/// A triangle without texture coordinates reads its texture at its barycentrics for its
+/// mean (its power) as for everything else: the emitted power is pi times the texture's
+/// integral at barycentrics. (It read texel (0, 0), black here, and made no light.)
+#[test]
+fn a_triangle_without_texture_coordinates_reads_them_one_way() {
+    let dir = temp_dir("no-uv-texture");
+    let obj = textured_lamp(&dir);
+    std::fs::write(dir.join("lamp.png"), png(8, 2, &half_black_half_white())).unwrap();
+    let (mut desc, _) = load_model_scene(&obj).unwrap();
+    for o in &mut desc.objects {
+        if let ShapeDesc::Mesh(m) = &mut o.shape {
+            m.uvs.clear();
+        }
+    }
+    let texture = lamp_texture(&desc);
+    let scene = Scene::build(&desc);
+    let power: f64 = scene.lights.iter().map(|l| l.power().g() as f64).sum();
+    // Each triangle of the quad has area 1/2 and reads the texture at (b1, b2): a fine
+    // midpoint rule over the triangle u + v <= 1.
+    let steps = 400;
+    let mut integral = 0.0f64;
+    for i in 0..steps {
+        for j in 0..steps {
+            let uv = Vec2::new(
+                (i as f32 + 0.5) / steps as f32,
+                (j as f32 + 0.5) / steps as f32,
+            );
+            if uv.x + uv.y < 1.0 {
+                integral += texture.color(uv).g() as f64 / (steps * steps) as f64;
+            }
+        }
+    }
+    // Two triangles, each of area 1/2 = the parameter triangle's: the same integral.
+    let expected = std::f64::consts::PI * 2.0 * integral;
+    // The mean (which only steers light choice; every sample reads the texture) is a 3 x 3
+    // stratified estimate for a triangle over 8 texels: deterministic, within 20 % here.
+    assert!(
+        (power - expected).abs() <= 0.2 * expected,
+        "lights' power {power:.4} W, the texture at barycentrics {expected:.4} W"
+    );
+}

@@ -4,7 +4,9 @@
 //! - Each light, and the scene's background radiance ([`Environment`]), gets a share of the
 //!   global photons in proportion to its power (at least one if it has any), and each of
 //!   its `n` photons carries exactly `power / n`: the powers of the emitted photons add up
-//!   to the emitted power.
+//!   to the emitted power. A photon of an emission-textured triangle carries that times
+//!   the texture at its starting point over the triangle's mean
+//!   ([`Scene::emission_scale`]): the same in expectation, distributed as the texture.
 //! - Photon `j` of light `l` draws its numbers from a [`Sampler`] keyed by (seed, map, `l`,
 //!   `j`): the point on the light and the direction are one 4-D Owen-scrambled Sobol point,
 //!   stratified over the light's photons, and each bounce takes the next 4-D set. Nothing
@@ -368,7 +370,9 @@ pub fn emit_until(
                 let light = &lights[l];
                 let e = light.sample_le(u_area, u_dir);
                 let ray = emission_ray(light, &e);
-                let power = light.power() * (caustic_fraction[l] / n as f64) as f32;
+                let power = light.power()
+                    * (caustic_fraction[l] / n as f64) as f32
+                    * scene.emission_scale(l, e.point);
                 trace_caustic(scene, ray, power, &mut sampler, &mut caustic);
             }
             caustic
@@ -424,7 +428,9 @@ fn global_photon(
         );
     };
     let e = light.sample_le(Vec2::new(ua, ub), Vec2::new(uc, ud));
-    (l, emission_ray(light, &e), photon_power(light, n), sampler)
+    // A textured emitter's photon carries the texture at its starting point.
+    let power = photon_power(light, n) * scene.emission_scale(l, e.point);
+    (l, emission_ray(light, &e), power, sampler)
 }
 
 /// The numbers of photon `j` of the `n` of light `light`.
