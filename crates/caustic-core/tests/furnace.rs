@@ -780,3 +780,102 @@ fn path_tracing_matches_whitted_on_direct_light() {
         blocks.len()
     );
 }
+
+// ---------------------------------------------------------------- MIS with several shadow rays
+
+/// Mean, variance and the variance's standard error of the direct light (one bounce) seen
+/// along one ray to a glossy floor under a quad light, over `n` independent samples, with
+/// `shadow_rays` light samples.
+fn glossy_direct_light(shadow_rays: u32, n: u64) -> (f64, f64, f64) {
+    use caustic_core::geometry::Ray;
+    use caustic_core::integrator::TraceStats;
+    use caustic_core::integrator::path::PathTracer;
+    use caustic_core::sampling::Sampler;
+    let floor = Material::new(
+        "glossy",
+        Bsdf::Plastic {
+            kd: Color::splat(0.2),
+            ks: Color::splat(0.7),
+            exponent: 40.0,
+        },
+    );
+    let mut lamp = common::diffuse("lamp", [0.0; 3]);
+    lamp.emission = Color::splat(4.0);
+    let desc = SceneDesc {
+        materials: vec![floor, lamp],
+        objects: vec![
+            common::object(
+                "floor",
+                common::quad(
+                    [
+                        [-4.0, 0.0, -4.0],
+                        [4.0, 0.0, -4.0],
+                        [4.0, 0.0, 4.0],
+                        [-4.0, 0.0, 4.0],
+                    ],
+                    [0.0, 1.0, 0.0],
+                ),
+                0,
+            ),
+            // Across the mirror direction of the ray below, which meets y = 1 at z = -2.
+            common::object(
+                "lamp",
+                common::quad(
+                    [
+                        [-0.6, 1.0, -2.8],
+                        [0.6, 1.0, -2.8],
+                        [0.6, 1.0, -1.6],
+                        [-0.6, 1.0, -1.6],
+                    ],
+                    [0.0, -1.0, 0.0],
+                ),
+                1,
+            ),
+        ],
+        ..Default::default()
+    };
+    let scene = Scene::build(&desc);
+    let tracer = PathTracer {
+        max_depth: Some(1),
+        rr_start: 100,
+        shadow_rays,
+    };
+    let eye = glam::Vec3A::new(0.0, 1.0, 2.0);
+    let ray = Ray::new(eye, -eye);
+    let mut stats = TraceStats::default();
+    let values: Vec<f64> = (0..n)
+        .map(|s| {
+            let mut sampler = Sampler::new(1000 + s, 0, 0, 1);
+            tracer.li(&scene, &ray, &mut sampler, &mut stats).g() as f64
+        })
+        .collect();
+    let mean = values.iter().sum::<f64>() / n as f64;
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    // Var(s^2) ~ (m4 - s^4) / n, m4 the fourth central moment.
+    let m4 = values.iter().map(|v| (v - mean).powi(4)).sum::<f64>() / n as f64;
+    (mean, var, ((m4 - var * var).max(0.0) / n as f64).sqrt())
+}
+
+/// Veach (1997, sec. 9.2): with n_l light samples and one BSDF sample, the power heuristic
+/// weighs densities by their sample counts, (n_l p_l)^2 / ((n_l p_l)^2 + p_b^2). The
+/// estimate stays unbiased (4 shadow rays against 1, within 4 standard errors) and 4
+/// shadow rays at least halve the variance here, where the lamp is large against the
+/// glossy lobe and light sampling carries most of the integral (alone, its variance would
+/// fall to a quarter). Measured (20 000 samples): variance 0.0929 with one shadow ray;
+/// with four, 0.0555 when each light sample was weighted as if it were the only one
+/// (ratio 0.60), 0.0327 count-weighted (0.35).
+#[test]
+fn shadow_rays_are_weighted_by_their_count() {
+    let n = 20_000;
+    let (m1, v1, sv1) = glossy_direct_light(1, n);
+    let (m4, v4, sv4) = glossy_direct_light(4, n);
+    let se = (v1 / n as f64 + v4 / n as f64).sqrt();
+    assert!((m1 - m4).abs() <= 4.0 * se, "means {m1} and {m4}, se {se}");
+    // The ratio's standard error by the delta method (the two runs are independent).
+    let ratio = v4 / v1;
+    let se_ratio = ratio * ((sv1 / v1).powi(2) + (sv4 / v4).powi(2)).sqrt();
+    assert!(
+        ratio + 4.0 * se_ratio <= 0.5,
+        "variance {v1:.5} with 1 shadow ray, {v4:.5} with 4: ratio {ratio:.3} (se {se_ratio:.3})"
+    );
+}

@@ -31,13 +31,19 @@ impl LightCandidate {
         self.f_le * (self.cos * weight / self.p_light)
     }
 
-    /// The MIS weight against one BSDF sample of `bsdf` (1 for delta lights).
+    /// The MIS weight of this sample, one of `light_samples` taken at the vertex, against
+    /// one BSDF sample of `bsdf` (1 for delta lights): the power heuristic of the
+    /// count-weighted densities `light_samples * p_light` and `p_bsdf` (Veach 1997, sec.
+    /// 9.2), so that more light samples take a larger share where light sampling is the
+    /// better strategy. The BSDF sample's weight must use the same counts
+    /// ([`power_heuristic`]`(p_bsdf, light_samples * p_light)`).
     #[inline]
-    pub fn mis_weight(&self, bsdf: &Bsdf, wo: Vec3A, hit: &SurfaceHit) -> f32 {
+    pub fn mis_weight(&self, bsdf: &Bsdf, wo: Vec3A, hit: &SurfaceHit, light_samples: u32) -> f32 {
         if self.delta {
             1.0
         } else {
-            power_heuristic(self.p_light, bsdf.pdf(wo, self.wi, hit.ns, hit.front_face))
+            let p_bsdf = bsdf.pdf(wo, self.wi, hit.ns, hit.front_face);
+            power_heuristic(light_samples as f32 * self.p_light, p_bsdf)
         }
     }
 }

@@ -1,7 +1,7 @@
 //! Monte Carlo path tracing (report: "Monte Carlo Ray Tracing", "Russian Roulette"),
 //! unbiased: next-event estimation with `shadow_rays` light samples per vertex, combined
-//! with BSDF sampling by multiple importance sampling (power heuristic, Veach 1995), and
-//! Russian roulette on the path throughput after `rr_start` bounces (no depth cap unless
+//! with BSDF sampling by multiple importance sampling (the power heuristic of the
+//! count-weighted densities, Veach 1997 sec. 9.2), and Russian roulette on the path throughput after `rr_start` bounces (no depth cap unless
 //! one is set).
 
 use super::TraceStats;
@@ -70,8 +70,9 @@ impl PathTracer {
                 let weight = if prev_delta {
                     1.0
                 } else {
+                    // Against the vertex's `shadow_rays` light samples (Veach 1997, 9.2).
                     let p_light = light_pdf(scene, prev_p, &hit);
-                    power_heuristic(prev_pdf, p_light)
+                    power_heuristic(prev_pdf, self.shadow_rays as f32 * p_light)
                 };
                 l += beta * le * weight;
             }
@@ -154,7 +155,7 @@ impl PathTracer {
             if scene.occluded(&c.shadow) {
                 continue;
             }
-            sum += c.weighted(c.mis_weight(bsdf, wo, hit));
+            sum += c.weighted(c.mis_weight(bsdf, wo, hit, self.shadow_rays));
         }
         sum / self.shadow_rays as f32
     }

@@ -6,7 +6,8 @@
 //!
 //! - **direct** light `L -> x`: light sampling with `shadow_rays` shadow rays, combined by
 //!   multiple importance sampling with the gather rays that hit a light (the power
-//!   heuristic of one sample per strategy: weights that grew with the gather count would
+//!   heuristic with the light density weighted by `shadow_rays`, Veach 1997 sec. 9.2, and
+//!   the gather rays counted as one sample: weights that grew with the gather count would
 //!   hand the direct light to the gather rays, which rarely hit a small light);
 //! - **caustics** `L -> specular+ -> x`: the caustic map's radiance estimate at `x` (gather
 //!   rays ignore emission reached through a specular chain);
@@ -217,6 +218,7 @@ impl PhotonMapper {
             return Color::ZERO;
         };
         let no_caustic_map = self.maps().caustic.is_empty();
+        let n_light = self.settings.shadow_rays.max(1);
         let emission = |y: &SurfaceHit, beta: Color, through_delta: bool| {
             let le = scene.emitted(y);
             if le == Color::ZERO {
@@ -224,7 +226,7 @@ impl PhotonMapper {
             } else if !through_delta {
                 // Direct light found by the BSDF sample, weighted against light samples.
                 let p_light = light_pdf(scene, x.p, y);
-                let w = power_heuristic(bs.pdf, p_light);
+                let w = power_heuristic(bs.pdf, n_light as f32 * p_light);
                 Some(beta * le * w)
             } else {
                 // No caustic map: caustics come from the gather rays.
@@ -413,7 +415,7 @@ impl PhotonMapper {
         let weight = if n_gather == 0 {
             1.0
         } else {
-            c.mis_weight(bsdf, wo, x)
+            c.mis_weight(bsdf, wo, x, self.settings.shadow_rays.max(1))
         };
         c.weighted(weight)
     }
