@@ -165,11 +165,12 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     // The film and its tiles (64 bytes a pixel), linear images of the reference, every
     // method and a snapshot (12 each), error maps (4 each) and 8-bit pictures.
     let images = methods.len() as u64 + 2;
-    check_memory(
-        width,
-        height,
-        64 + 12 * images + 4 * images + 3 * (images + 2),
-    )?;
+    let per_pixel = 64 + 12 * images + 4 * images + 3 * (images + 2);
+    check_memory(width, height, per_pixel)?;
+    if methods.contains(&IntegratorKind::Photon) {
+        let images = width as u64 * height as u64 * per_pixel;
+        super::render::check_photon_memory(&desc.render.photon, images)?;
+    }
     let given_reference = match &args.reference {
         Some(path) => {
             let image = Image::read(path)?;
