@@ -879,3 +879,49 @@ fn shadow_rays_are_weighted_by_their_count() {
         "variance {v1:.5} with 1 shadow ray, {v4:.5} with 4: ratio {ratio:.3} (se {se_ratio:.3})"
     );
 }
+
+/// A path caught inside a closed perfect mirror (throughput 1 at every bounce, never
+/// below the roulette's threshold) still ends: past 64 bounces at most 95 % survive.
+#[test]
+fn a_path_inside_a_closed_mirror_ends() {
+    use caustic_core::geometry::Ray;
+    use caustic_core::integrator::TraceStats;
+    use caustic_core::integrator::path::PathTracer;
+    use caustic_core::sampling::Sampler;
+    let mirror = Material::new(
+        "mirror",
+        Bsdf::Reflective {
+            tint: Color::ONE,
+            exponent: None,
+        },
+    );
+    let desc = SceneDesc {
+        materials: vec![mirror],
+        objects: vec![common::object("shell", sphere([0.0, 0.0, 0.0], 1.0), 0)],
+        ..Default::default()
+    };
+    let scene = Scene::build(&desc);
+    let tracer = PathTracer {
+        max_depth: None,
+        rr_start: 0,
+        shadow_rays: 1,
+    };
+    let ray = Ray::new(
+        glam::Vec3A::new(0.1, 0.2, 0.0),
+        glam::Vec3A::new(0.3, 1.0, 0.5),
+    );
+    let mut stats = TraceStats::default();
+    for s in 0..200 {
+        let mut sampler = Sampler::new(s, 0, 0, 1);
+        assert_eq!(
+            tracer.li(&scene, &ray, &mut sampler, &mut stats),
+            Color::ZERO
+        );
+    }
+    // 64 bounces, then 20 more on average.
+    let per_path = stats.rays as f64 / 200.0;
+    assert!(
+        (64.0..200.0).contains(&per_path),
+        "{per_path} rays per path"
+    );
+}

@@ -14,6 +14,25 @@ use crate::sampling::Sampler;
 use crate::world::{Scene, SurfaceHit};
 use glam::Vec3A;
 
+/// Bounces after which Russian roulette kills at least 5 % of the paths at every bounce,
+/// whatever their throughput: a path trapped between lossless surfaces (a box of perfect
+/// mirrors, total internal reflection) ends with probability 1 though no depth is set.
+const RR_CAP_DEPTH: u32 = 64;
+
+/// The probability that a path of throughput `rr` (max channel of beta times the eta^2
+/// scaling it lost, pbrt-v4's `beta * etaScale`) survives its `depth`-th bounce: pbrt-v4's
+/// rule (Pharr, Jakob, Humphreys 2023, sec. 14.1.3), no roulette while `rr >= 1`, `rr`
+/// otherwise; past [`RR_CAP_DEPTH`] bounces at most 0.95. Measured against a 0.95 cap at
+/// every depth on cornell-spheres in bench/russian-roulette.md.
+#[inline]
+fn survival(rr: f32, depth: u32) -> f32 {
+    if depth < RR_CAP_DEPTH {
+        rr.min(1.0)
+    } else {
+        rr.min(0.95)
+    }
+}
+
 /// The path tracer's settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PathTracer {
@@ -115,11 +134,13 @@ impl PathTracer {
 
             // ---- Russian roulette: continue with probability q in (0, 1], weight 1/q
             if depth >= self.rr_start {
-                let q = (beta.max_element() * eta_scale).min(0.95);
-                if q <= 0.0 || u_rr >= q {
-                    break;
+                let q = survival(beta.max_element() * eta_scale, depth);
+                if q < 1.0 {
+                    if q <= 0.0 || u_rr >= q {
+                        break;
+                    }
+                    beta /= q;
                 }
-                beta /= q;
             }
         }
         l
