@@ -258,7 +258,7 @@ pub fn emit(
 }
 
 /// [`emit`] of `(global, caustic)` photons, abandoned (`None`) when `stop` becomes true:
-/// each chunk of [`CHUNK`] photons looks at the flag before it starts, so a signal stops
+/// each chunk of 2048 photons looks at the flag before it starts, so a signal stops
 /// the pass within one chunk's time.
 pub fn emit_until(
     scene: &Scene,
