@@ -268,7 +268,9 @@ pub(super) fn check_photon_memory(settings: &PhotonSettings, other_bytes: u64) -
     let limit = available_memory();
     if needed > limit {
         return Err(Diagnostic::command_line(format!(
-            "[photon] global_photons = {}, caustic_photons = {}{} need about {:.1} GiB for the              photon maps and the image, more than the {:.1} GiB of memory available; ask for              fewer photons",
+            "[photon] global_photons = {}, caustic_photons = {}{} need about {:.1} GiB for the \
+             photon maps and the image, more than the {:.1} GiB of memory available; ask for \
+             fewer photons",
             settings.global_photons,
             settings.caustic_photons,
             if settings.shadow_photons {
