@@ -1,7 +1,7 @@
 //! Monte Carlo path tracing (report: "Monte Carlo Ray Tracing", "Russian Roulette"),
 //! unbiased: next-event estimation with `shadow_rays` light samples per vertex, combined
-//! with BSDF sampling by multiple importance sampling (power heuristic, Veach 1995), and
-//! Russian roulette on the path throughput after `rr_start` bounces (no depth cap unless
+//! with BSDF sampling by multiple importance sampling (the power heuristic of the
+//! count-weighted densities, Veach 1997 sec. 9.2), and Russian roulette on the path throughput after `rr_start` bounces (no depth cap unless
 //! one is set).
 
 use super::TraceStats;
@@ -13,6 +13,25 @@ use crate::material::Bsdf;
 use crate::sampling::Sampler;
 use crate::world::{Scene, SurfaceHit};
 use glam::Vec3A;
+
+/// Bounces after which Russian roulette kills at least 5 % of the paths at every bounce,
+/// whatever their throughput: a path trapped between lossless surfaces (a box of perfect
+/// mirrors, total internal reflection) ends with probability 1 though no depth is set.
+const RR_CAP_DEPTH: u32 = 64;
+
+/// The probability that a path of throughput `rr` (max channel of beta times the eta^2
+/// scaling it lost, pbrt-v4's `beta * etaScale`) survives its `depth`-th bounce: pbrt-v4's
+/// rule (Pharr, Jakob, Humphreys 2023, sec. 14.1.3), no roulette while `rr >= 1`, `rr`
+/// otherwise; past [`RR_CAP_DEPTH`] bounces at most 0.95. Measured against a 0.95 cap at
+/// every depth on cornell-spheres in bench/russian-roulette.md.
+#[inline]
+fn survival(rr: f32, depth: u32) -> f32 {
+    if depth < RR_CAP_DEPTH {
+        rr.min(1.0)
+    } else {
+        rr.min(0.95)
+    }
+}
 
 /// The path tracer's settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -70,8 +89,9 @@ impl PathTracer {
                 let weight = if prev_delta {
                     1.0
                 } else {
+                    // Against the vertex's `shadow_rays` light samples (Veach 1997, 9.2).
                     let p_light = light_pdf(scene, prev_p, &hit);
-                    power_heuristic(prev_pdf, p_light)
+                    power_heuristic(prev_pdf, self.shadow_rays as f32 * p_light)
                 };
                 l += beta * le * weight;
             }
@@ -114,11 +134,13 @@ impl PathTracer {
 
             // ---- Russian roulette: continue with probability q in (0, 1], weight 1/q
             if depth >= self.rr_start {
-                let q = (beta.max_element() * eta_scale).min(0.95);
-                if q <= 0.0 || u_rr >= q {
-                    break;
+                let q = survival(beta.max_element() * eta_scale, depth);
+                if q < 1.0 {
+                    if q <= 0.0 || u_rr >= q {
+                        break;
+                    }
+                    beta /= q;
                 }
-                beta /= q;
             }
         }
         l
@@ -154,7 +176,7 @@ impl PathTracer {
             if scene.occluded(&c.shadow) {
                 continue;
             }
-            sum += c.weighted(c.mis_weight(bsdf, wo, hit));
+            sum += c.weighted(c.mis_weight(bsdf, wo, hit, self.shadow_rays));
         }
         sum / self.shadow_rays as f32
     }

@@ -4,7 +4,9 @@
 //! - Each light, and the scene's background radiance ([`Environment`]), gets a share of the
 //!   global photons in proportion to its power (at least one if it has any), and each of
 //!   its `n` photons carries exactly `power / n`: the powers of the emitted photons add up
-//!   to the emitted power.
+//!   to the emitted power. A photon of an emission-textured triangle carries that times
+//!   the texture at its starting point over the triangle's mean
+//!   ([`Scene::emission_scale`]): the same in expectation, distributed as the texture.
 //! - Photon `j` of light `l` draws its numbers from a [`Sampler`] keyed by (seed, map, `l`,
 //!   `j`): the point on the light and the direction are one 4-D Owen-scrambled Sobol point,
 //!   stratified over the light's photons, and each bounce takes the next 4-D set. Nothing
@@ -49,6 +51,7 @@ use crate::world::Scene;
 use glam::{Vec2, Vec3A};
 use rayon::prelude::*;
 use std::f32::consts::PI;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Bounces after which a photon is dropped (only a closed box of perfect mirrors gets here).
 const MAX_BOUNCES: u32 = 64;
@@ -255,6 +258,25 @@ pub fn emit(
     dir_cells: u32,
     shadow: bool,
 ) -> Emitted {
+    let never = AtomicBool::new(false);
+    let counts = (global_photons, caustic_photons);
+    emit_until(scene, seed, counts, area_cells, dir_cells, shadow, &never)
+        .expect("an emission that is never stopped completes")
+}
+
+/// [`emit`] of `(global, caustic)` photons, abandoned (`None`) when `stop` becomes true:
+/// each chunk of 2048 photons looks at the flag before it starts, so a signal stops
+/// the pass within one chunk's time.
+pub fn emit_until(
+    scene: &Scene,
+    seed: u64,
+    (global_photons, caustic_photons): (u64, u64),
+    area_cells: u32,
+    dir_cells: u32,
+    shadow: bool,
+    stop: &AtomicBool,
+) -> Option<Emitted> {
+    let stopped = || stop.load(Ordering::Relaxed);
     let lights = &scene.lights;
     let env = Environment::of(scene);
     let global_emitted = allocate(&emitter_weights(scene, env.as_ref()), global_photons);
@@ -299,6 +321,9 @@ pub fn emit(
         .map(|c| {
             let mut global = Vec::new();
             let mut visibility = Vec::new();
+            if stopped() {
+                return (global, visibility);
+            }
             for i in c * CHUNK..((c + 1) * CHUNK).min(total) {
                 let (l, ray, power, mut sampler) =
                     global_photon(scene, env.as_ref(), seed, &prefix, &global_emitted, i);
@@ -320,6 +345,9 @@ pub fn emit(
             (global, visibility)
         })
         .collect();
+    if stopped() {
+        return None;
+    }
     let mut out = Emitted {
         global_emitted,
         caustic_emitted: caustic_emitted.clone(),
@@ -338,6 +366,9 @@ pub fn emit(
         .into_par_iter()
         .map(|c| {
             let mut caustic = Vec::new();
+            if stopped() {
+                return caustic;
+            }
             for i in c * CHUNK..((c + 1) * CHUNK).min(total) {
                 let (l, j) = locate(&prefix, i);
                 let n = caustic_emitted[l];
@@ -346,16 +377,21 @@ pub fn emit(
                 let light = &lights[l];
                 let e = light.sample_le(u_area, u_dir);
                 let ray = emission_ray(light, &e);
-                let power = light.power() * (caustic_fraction[l] / n as f64) as f32;
+                let power = light.power()
+                    * (caustic_fraction[l] / n as f64) as f32
+                    * scene.emission_scale(l, e.point);
                 trace_caustic(scene, ray, power, &mut sampler, &mut caustic);
             }
             caustic
         })
         .collect();
+    if stopped() {
+        return None;
+    }
     for c in chunks {
         out.caustic.extend_from_slice(&c);
     }
-    out
+    Some(out)
 }
 
 /// The photons that leave the lights and the environment for the global map when `n` are
@@ -399,7 +435,9 @@ fn global_photon(
         );
     };
     let e = light.sample_le(Vec2::new(ua, ub), Vec2::new(uc, ud));
-    (l, emission_ray(light, &e), photon_power(light, n), sampler)
+    // A textured emitter's photon carries the texture at its starting point.
+    let power = photon_power(light, n) * scene.emission_scale(l, e.point);
+    (l, emission_ray(light, &e), power, sampler)
 }
 
 /// The numbers of photon `j` of the `n` of light `light`.
