@@ -176,8 +176,10 @@ impl Bvh8 {
         assert!(!shapes.is_empty(), "a BVH needs a primitive");
         let boxes: Vec<PrimBox> = shapes.iter().map(|s| PrimBox(s.bounds())).collect();
         // Leaves of one primitive: `packet_sizes` decides which subtrees become packets.
+        // obvhs's second reinsertion pass follows its leaf collapsing, which is not run here.
         let params = BvhBuildParams {
             max_prims_per_leaf: 1,
+            post_collapse_reinsertion_batch_ratio_multiplier: 0.0,
             ..BvhBuildParams::medium_build()
         };
         let bvh2 = build_bvh2(&boxes, params, &mut Duration::default());
