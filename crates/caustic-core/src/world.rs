@@ -27,6 +27,8 @@ struct MeshShading {
     indices: Vec<[u32; 3]>,
     normals: Vec<Vec3A>,
     uvs: Vec<Vec2>,
+    /// Per-vertex base-colour factors (glTF COLOR_0), or empty.
+    colors: Vec<Color>,
 }
 
 /// Where a ray met a surface, with what shading needs.
@@ -46,6 +48,9 @@ pub struct SurfaceHit {
     pub front_face: bool,
     /// Texture coordinates (zero on a sphere whose material has no texture).
     pub uv: Vec2,
+    /// The interpolated vertex colour multiplying the material's base colour; exactly
+    /// [`Color::ONE`] (no multiplication) where the mesh has no vertex colours.
+    pub vertex_color: Color,
     /// Material index.
     pub material: u32,
     /// Primitive index.
@@ -216,6 +221,7 @@ impl Scene {
                         indices: mesh.indices.clone(),
                         normals: mesh.normals.iter().map(|&n| n.into()).collect(),
                         uvs: mesh.uvs.clone(),
+                        colors: mesh.colors.clone(),
                     });
                 }
             }
@@ -357,6 +363,7 @@ impl Scene {
                 m.indices.capacity() * 12
                     + m.normals.capacity() * size_of::<Vec3A>()
                     + m.uvs.capacity() * 8
+                    + m.colors.capacity() * size_of::<Color>()
                     + size_of::<MeshShading>()
             })
             .sum();
@@ -460,9 +467,15 @@ impl Scene {
     #[inline]
     pub fn bsdf_at(&self, hit: &SurfaceHit) -> Bsdf {
         let m = self.material(hit);
-        match &m.textures.base_color {
+        let bsdf = match &m.textures.base_color {
             None => m.bsdf,
             Some(t) => tinted(m.bsdf, t.color(hit.uv)),
+        };
+        // Base colour = factor x texture x COLOR_0 (glTF 2.0 specification, section 3.9.2).
+        if hit.vertex_color == Color::ONE {
+            bsdf
+        } else {
+            tinted(bsdf, hit.vertex_color)
         }
     }
 
@@ -495,13 +508,13 @@ impl Scene {
     /// Completes a BVH hit into a surface description.
     pub fn surface_hit(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
         let info = self.prims[hit.prim as usize];
-        let (p, p_error, ng, ns, uv) = match self.accel_shape(hit.prim) {
+        let (p, p_error, ng, ns, uv, vertex_color) = match self.accel_shape(hit.prim) {
             Shape::Sphere(s) => {
                 let (p, err, n) = s.surface_point(ray, hit.t);
                 // atan2 and acos on every hit are wasted unless a texture reads them.
                 let textured = !self.materials[info.material as usize].textures.is_empty();
                 let uv = if textured { sphere_uv(n) } else { Vec2::ZERO };
-                (p, err, n, n, uv)
+                (p, err, n, n, uv, Color::ONE)
             }
             Shape::Triangle(tri) => {
                 let (p, err) = tri.surface_point(hit.b);
@@ -522,7 +535,13 @@ impl Scene {
                 if ns == Vec3A::ZERO {
                     ns = ng;
                 }
-                (p, err, ng, ns, self.mesh_uv(info, hit.b))
+                let vertex_color = if mesh.colors.is_empty() {
+                    Color::ONE
+                } else {
+                    let c = |k: usize| mesh.colors[idx[k] as usize];
+                    c(0) * hit.b[0] + c(1) * hit.b[1] + c(2) * hit.b[2]
+                };
+                (p, err, ng, ns, self.mesh_uv(info, hit.b), vertex_color)
             }
         };
         let front_face = ray.dir.dot(ng) < 0.0;
@@ -536,6 +555,7 @@ impl Scene {
             ns,
             front_face,
             uv,
+            vertex_color,
             material: info.material,
             prim: hit.prim,
         }

@@ -1218,3 +1218,88 @@ fn a_triangle_without_texture_coordinates_reads_them_one_way() {
         "lights' power {power:.4} W, the texture at barycentrics {expected:.4} W"
     );
 }
+
+/// One triangle with red, green and blue vertices: COLOR_0 as VEC3 floats, or as VEC4
+/// normalised unsigned bytes (glTF 2.0 specification, section 3.7.2.1).
+#[test]
+fn gltf_vertex_colours_are_read_as_floats_and_normalized_bytes() {
+    let dir = temp_dir("colors");
+    let triangle = |g: &mut Gltf| {
+        let pos = g.floats(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0], "VEC3");
+        let idx = g.indices(&[0, 1, 2]);
+        (pos, idx)
+    };
+    let rest = |pos: usize, color: usize, idx: usize| {
+        format!(
+            r#""meshes": [{{"primitives": [{{"attributes": {{"POSITION": {pos}, "COLOR_0": {color}}}, "indices": {idx}}}]}}],
+             "nodes": [{{"mesh": 0}}]"#
+        )
+    };
+    let rgb = [
+        Color::new(1.0, 0.0, 0.0),
+        Color::new(0.0, 1.0, 0.0),
+        Color::new(0.0, 0.0, 1.0),
+    ];
+
+    // VEC3 float.
+    let mut g = Gltf::default();
+    let (pos, idx) = triangle(&mut g);
+    let color = g.floats(&[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0], "VEC3");
+    let p = write(
+        &dir,
+        "float.gltf",
+        g.json(Some(&g.data_uri()), &rest(pos, color, idx)),
+    );
+    let model = load_model(&p).unwrap();
+    assert_eq!(mesh(&model, 0).colors, rgb);
+    assert!(
+        model.warnings.iter().all(|w| !w.contains("COLOR")),
+        "{:?}",
+        model.warnings
+    );
+
+    // VEC4 normalised u8 (opaque), and the same bytes with a vertex alpha below 1.
+    for (alpha, name) in [(255u8, "u8.gltf"), (128, "u8-alpha.gltf")] {
+        let mut g = Gltf::default();
+        let (pos, idx) = triangle(&mut g);
+        let view = g.view(&[255, 0, 0, alpha, 0, 255, 0, 255, 0, 0, 255, 255]);
+        g.accessors.push(format!(
+            r#"{{"bufferView": {view}, "componentType": 5121, "normalized": true, "count": 3, "type": "VEC4"}}"#
+        ));
+        let color = g.accessors.len() - 1;
+        let p = write(
+            &dir,
+            name,
+            g.json(Some(&g.data_uri()), &rest(pos, color, idx)),
+        );
+        let model = load_model(&p).unwrap();
+        assert_eq!(mesh(&model, 0).colors, rgb);
+        let alpha_warned = model
+            .warnings
+            .iter()
+            .any(|w| w.contains("alpha of COLOR_0"));
+        assert_eq!(alpha_warned, alpha < 255, "{:?}", model.warnings);
+    }
+
+    // Unsigned bytes that are not normalised are not a colour: a located error.
+    let mut g = Gltf::default();
+    let (pos, idx) = triangle(&mut g);
+    let view = g.view(&[255, 0, 0, 255, 0, 255, 0, 255, 0, 0, 255, 255]);
+    g.accessors.push(format!(
+        r#"{{"bufferView": {view}, "componentType": 5121, "count": 3, "type": "VEC4"}}"#
+    ));
+    let color = g.accessors.len() - 1;
+    let p = write(
+        &dir,
+        "raw.gltf",
+        g.json(Some(&g.data_uri()), &rest(pos, color, idx)),
+    );
+    let e = input_error(load_model(&p));
+    assert!(
+        e.contains(&format!(
+            "accessors[{color}] (COLOR_0 of meshes[0].primitives[0])"
+        )),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -126,3 +126,47 @@ fn cornell_spheres_has_the_expected_light_and_colours() {
         "{right}"
     );
 }
+
+/// A diffuse plane whose vertices all have colour (0.5, 0.5, 0.5) (glTF COLOR_0, a factor
+/// of the base colour) reflects half the light of the same plane without colours: per
+/// pixel, to rounding, with the Whitted and the path tracer (nothing else in the scene, so
+/// both see the point light directly, with the same samples).
+#[test]
+fn vertex_colour_of_one_half_halves_the_radiance_of_a_diffuse_plane() {
+    use caustic_core::desc::{IntegratorKind, ShapeDesc};
+    for kind in [IntegratorKind::Whitted, IntegratorKind::Path] {
+        let mut plain = lit_plane(0.6, [0.4, 1.5, -0.3], 3.0);
+        plain.render.integrator = kind;
+        let mut colored = plain.clone();
+        let ShapeDesc::Mesh(m) = &mut colored.objects[0].shape else {
+            unreachable!()
+        };
+        m.colors = vec![Color::new(0.5, 0.5, 0.5); m.positions.len()];
+        let (a, b) = (Scene::build(&plain), Scene::build(&colored));
+        let ia = Integrator::new(&a, kind).unwrap();
+        let ib = Integrator::new(&b, kind).unwrap();
+        for y in 0..plain.camera.height {
+            for x in 0..plain.camera.width {
+                let ray = a
+                    .camera
+                    .generate_ray(Vec2::new(x as f32 + 0.5, y as f32 + 0.5), Vec2::ZERO);
+                let li = |s: &Scene, i: &Integrator| {
+                    let pixel = u64::from(y * plain.camera.width + x);
+                    let mut sampler = Sampler::new(7, pixel, 0, 1);
+                    i.li(s, &ray, &mut sampler, &mut TraceStats::default())
+                };
+                let (la, lb) = (li(&a, &ia), li(&b, &ib));
+                for c in 0..3 {
+                    assert!(la[c] > 0.0, "{kind:?} pixel ({x},{y}) is black");
+                    let rel = (lb[c] - 0.5 * la[c]).abs() / (0.5 * la[c]);
+                    assert!(
+                        rel < 1e-5,
+                        "{kind:?} pixel ({x},{y}): {} vs {}",
+                        lb[c],
+                        la[c]
+                    );
+                }
+            }
+        }
+    }
+}

@@ -71,6 +71,7 @@ pub fn icosphere(subdivisions: u32) -> MeshDesc {
         positions,
         normals,
         uvs: Vec::new(),
+        colors: Vec::new(),
         indices,
     }
 }
@@ -124,6 +125,7 @@ pub fn bumpy_uv_sphere(triangles: u32) -> MeshDesc {
         positions,
         normals: Vec::new(),
         uvs: Vec::new(),
+        colors: Vec::new(),
         indices,
     }
 }
@@ -153,6 +155,7 @@ pub fn grid(n: u32) -> MeshDesc {
         positions,
         normals: Vec::new(),
         uvs: Vec::new(),
+        colors: Vec::new(),
         indices,
     }
 }
@@ -179,6 +182,7 @@ pub fn unit_cube() -> MeshDesc {
         positions,
         normals: Vec::new(),
         uvs: Vec::new(),
+        colors: Vec::new(),
         indices,
     }
 }

@@ -243,6 +243,10 @@ pub struct MeshDesc {
     /// the top-left corner of an image texture, v grows downwards (the glTF convention;
     /// the OBJ reader flips OBJ's v).
     pub uvs: Vec<Vec2>,
+    /// Per-vertex colours (same length as `positions`), or empty: linear RGB in [0, 1]
+    /// multiplying the material's base colour (albedo, kd, tint) at each hit, interpolated
+    /// by barycentrics (glTF's COLOR_0, glTF 2.0 specification, section 3.9.2).
+    pub colors: Vec<Color>,
     /// Triangles as indices into the vertex arrays; every index is in range.
     pub indices: Vec<[u32; 3]>,
 }

@@ -28,8 +28,10 @@ pub(super) struct Checked<'a> {
     /// Components per element.
     pub dims: usize,
     count: usize,
-    ty: DataType,
-    normalized: bool,
+    /// The component type.
+    pub ty: DataType,
+    /// Whether integer components are normalised.
+    pub normalized: bool,
     /// The bytes from the first element to the end of the last, and the stride.
     base: Option<(&'a [u8], usize)>,
     /// Sparse indices (exactly their bytes), their size in bytes, and the values (exactly
@@ -169,7 +171,7 @@ impl Importer<'_> {
 
 impl Checked<'_> {
     /// Every component of every element, as f64 (exact for u32 indices), normalised
-    /// integers mapped to [0, 1] or [-1, 1]. Only for 1, 2 or 3 components per element
+    /// integers mapped to [0, 1] or [-1, 1]. Only for 1 to 4 components per element
     /// (callers check `dims` first); anything else reads as no data.
     pub fn decode(&self) -> Vec<f64> {
         match self.ty {
@@ -187,6 +189,7 @@ impl Checked<'_> {
             1 => self.decode_elements::<C>(),
             2 => self.decode_elements::<[C; 2]>(),
             3 => self.decode_elements::<[C; 3]>(),
+            4 => self.decode_elements::<[C; 4]>(),
             _ => Vec::new(),
         }
     }

@@ -1,12 +1,12 @@
 //! Mesh primitives: triangles (lists, strips and fans, indexed or not) with their
-//! positions, normals and texture coordinates, morphed by the node's (or mesh's) default
+//! positions, normals, texture coordinates and vertex colours, morphed by the node's (or mesh's) default
 //! weights and transformed into world coordinates.
 
 use glam::{Mat3, Mat4};
 
 use super::Importer;
 use crate::desc::{MeshDesc, ObjectDesc, ShapeDesc};
-use crate::{Result, Vec2, Vec3};
+use crate::{Color, Result, Vec2, Vec3};
 
 impl Importer<'_> {
     /// Reads the triangles of every primitive of `mesh`, morphed by `weights` (one per
@@ -64,8 +64,10 @@ impl Importer<'_> {
             let what_pos = format!("POSITION of {what}");
             let pos = self.morphed(&pos_acc, &what_pos, &position_deltas)?;
             let n = pos.len() / 3;
-            if prim.get(&gltf::Semantic::Colors(0)).is_some() {
-                self.warn(format!("{what}: vertex colours (COLOR_0) are not read"));
+            for (semantic, _) in prim.attributes() {
+                if let gltf::Semantic::Colors(k @ 1..) = semantic {
+                    self.warn(format!("{what}: vertex colours COLOR_{k} are not read"));
+                }
             }
             if n > u32::MAX as usize {
                 return Err(self.err(format!("{what} has too many vertices")));
@@ -111,6 +113,16 @@ impl Importer<'_> {
                 Some(_) => {
                     self.warn(format!(
                         "{what}: TEXCOORD_0 count differs from POSITION; ignored"
+                    ));
+                    Vec::new()
+                }
+                None => Vec::new(),
+            };
+            let colors = match prim.get(&gltf::Semantic::Colors(0)) {
+                Some(acc) if acc.count() == n => self.colors(&acc, &what)?,
+                Some(_) => {
+                    self.warn(format!(
+                        "{what}: COLOR_0 count differs from POSITION; ignored"
                     ));
                     Vec::new()
                 }
@@ -176,12 +188,65 @@ impl Importer<'_> {
                     positions,
                     normals,
                     uvs,
+                    colors,
                     indices,
                 }),
                 material,
             });
         }
         Ok(())
+    }
+
+    /// The vertex colours COLOR_0 of primitive `what`: VEC3 or VEC4 of float, or of
+    /// normalised unsigned byte or short (glTF 2.0 specification, section 3.7.2.1), linear
+    /// RGB multiplying the base colour (section 3.9.2). Floats outside [0, 1] are clamped
+    /// with a warning; the alpha of VEC4 colours is not read (a warning when some is
+    /// below 1).
+    fn colors(&mut self, acc: &gltf::Accessor, what: &str) -> Result<Vec<Color>> {
+        use gltf::accessor::DataType;
+        let name = format!("accessors[{}] (COLOR_0 of {what})", acc.index());
+        let data = self.accessor(acc, &format!("COLOR_0 of {what}"))?;
+        let dims = data.dims;
+        if dims != 3 && dims != 4 {
+            return Err(self.err(format!(
+                "{name} has {dims} components per element; COLOR_0 must be VEC3 or VEC4"
+            )));
+        }
+        let allowed = match data.ty {
+            DataType::F32 => true,
+            DataType::U8 | DataType::U16 => data.normalized,
+            _ => false,
+        };
+        if !allowed {
+            return Err(self.err(format!(
+                "{name} has components of {:?}{}; COLOR_0 must be float or normalized \
+                 unsigned byte or short",
+                data.ty,
+                if data.normalized { " (normalized)" } else { "" }
+            )));
+        }
+        let values = data.decode();
+        if let Some(bad) = values.iter().position(|v| !v.is_finite()) {
+            return Err(self.err(format!(
+                "{name}: element {} is not a finite number",
+                bad / dims
+            )));
+        }
+        if values.iter().any(|v| !(0.0..=1.0).contains(v)) {
+            self.warn(format!("{name}: colours outside [0, 1] are clamped to it"));
+        }
+        if dims == 4 && values.chunks_exact(4).any(|c| c[3] < 1.0) {
+            self.warn(format!(
+                "{what}: the alpha of COLOR_0 is not read (vertex colours multiply the base \
+                 colour only)"
+            ));
+        }
+        Ok(values
+            .chunks_exact(dims)
+            .map(|c| {
+                Color::new(c[0] as f32, c[1] as f32, c[2] as f32).clamp(Color::ZERO, Color::ONE)
+            })
+            .collect())
     }
 
     /// A 3-component attribute plus its morph-target deltas, each `(weight, accessor index,
