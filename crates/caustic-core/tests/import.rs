@@ -427,7 +427,7 @@ fn gltf_sparse_accessor_without_a_view_cannot_ask_for_gigabytes() {
 #[test]
 fn gltf_morph_targets_apply_the_default_weights() {
     // One triangle, two POSITION targets; the mesh's weights (0.5, 0.25) for the first
-    // node, the second node's own (1, 0) overriding them. Vertex colours are warned about.
+    // node, the second node's own (1, 0) overriding them. Vertex colours are read.
     let dir = temp_dir("morph");
     let mut g = Gltf::default();
     let pos = g.floats(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0], "VEC3");
@@ -456,8 +456,12 @@ fn gltf_morph_targets_apply_the_default_weights() {
     ];
     assert_eq!(mesh(&model, 0).positions, mesh_weights);
     assert_eq!(mesh(&model, 1).positions, node_weights);
+    // Vertex colours are read (no longer a warning), unaffected by the morph.
+    for i in 0..2 {
+        assert_eq!(mesh(&model, i).colors[1], Color::new(0.0, 1.0, 0.0));
+    }
     let w = model.warnings.join("\n");
-    assert!(w.contains("COLOR_0"), "{w}");
+    assert!(!w.contains("COLOR_0"), "{w}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
