@@ -107,7 +107,16 @@ fn strict(materials: bool) -> ObjOptions {
 /// MTL libraries (in `mtllib` order), then in the materials, then an undefined `usemtl`.
 pub fn parse_obj_with(bytes: &[u8], path: &Path, options: &ObjOptions) -> Result<ObjData> {
     let text = utf8(bytes, path, "OBJ")?;
-    let scan = scanner::scan(text, path)?;
+    from_scan(scanner::scan(text, path)?, text, path, options)
+}
+
+/// The rest of [`parse_obj_with`] after the OBJ statements of `text` are scanned.
+fn from_scan(
+    scan: scanner::ObjScan,
+    text: &str,
+    path: &Path,
+    options: &ObjOptions,
+) -> Result<ObjData> {
     let dir = path.parent().unwrap_or(Path::new(""));
     let mut data = ObjData::default();
 
@@ -200,4 +209,93 @@ fn check_usemtl(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The file parsed with the text cut into pieces of `chunk` bytes.
+    fn parse_in_chunks(text: &str, chunk: usize) -> Result<ObjData> {
+        let path = Path::new("chunks.obj");
+        let scan = scanner::scan_in_chunks(text, path, chunk)?;
+        from_scan(scan, text, path, &strict(false))
+    }
+
+    /// Every piece size from one byte (a piece per line) to the whole file gives what
+    /// one pass gives.
+    fn assert_same_in_chunks(text: &str) -> Result<ObjData> {
+        let whole = parse_in_chunks(text, usize::MAX);
+        for chunk in [1, 2, 5, 13, 40, 100, text.len()] {
+            let pieces = parse_in_chunks(text, chunk);
+            assert_eq!(format!("{pieces:?}"), format!("{whole:?}"), "chunk {chunk}");
+        }
+        whole
+    }
+
+    /// A file with groups, materials, relative (negative) indices reaching back across
+    /// pieces, vertices defined after some faces, quads and comments.
+    fn sample() -> String {
+        let mut s = String::from("# sample\nmtllib none.mtl\no first\n");
+        for i in 0..12 {
+            let (x, y) = ((i % 4) as f32, (i / 4) as f32);
+            s += &format!("v {x} {y} 0.5\nvt {} {}\nvn 0 0 1\n", x / 4.0, y / 3.0);
+        }
+        s += "f 1/1/1 2/2/2 6/6/6 5/5/5\r\ng second\nusemtl a\n";
+        s += "f -12/-12/-12 -11/-11/-11 -7/-7/-7\n   # comment\n\n";
+        s += "v 9 9 9 # late\nv 9 8 9\nf -1 -2 -3\nf 3//3 4//4 8//8\n";
+        s += "o\nusemtl b\nf 13 -2 11\nf 6/6 7/7 11/11 10/10\n";
+        s
+    }
+
+    #[test]
+    fn pieces_give_the_meshes_of_one_pass() {
+        let data = assert_same_in_chunks(&sample()).expect("the sample parses");
+        assert!(data.meshes.len() >= 3, "{data:?}");
+    }
+
+    #[test]
+    fn errors_in_later_pieces_are_located_as_in_one_pass() {
+        let good = sample();
+        let lines = good.lines().count();
+        let bad = [
+            "f 1 2 99",      // out of range, counted across pieces
+            "f 1 -40 2",     // negative, out of range
+            "v 1 nope 2",    // bad number
+            "f 1/2/3/4 2 3", // bad corner
+            "vn 1 2",        // short normal
+            "f 1/x 2 3",     // bad index
+            "f 99/x 2 3",    // out of range before the bad part
+        ];
+        for line in bad {
+            let text = format!("{good}{line}\nv 0 0 0\n");
+            let err = assert_same_in_chunks(&text).expect_err(line);
+            let Error::Input(d) = err else {
+                panic!("{line}: not an input error");
+            };
+            assert_eq!(d.line, lines + 1, "{line}: {d:?}");
+        }
+    }
+
+    #[test]
+    fn a_position_with_two_texture_coordinates_is_two_vertices_numbered_in_order() {
+        let text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 1\n\
+                    f 1/1 2/1 3/1\nf 1/2 3/1 2/2\ng next\nf 2/2 3/2 1/1\n";
+        let data = assert_same_in_chunks(text).expect("parses");
+        let [a, b] = &data.meshes[..] else {
+            panic!("two meshes: {data:?}");
+        };
+        assert_eq!(a.mesh.indices, [[0, 1, 2], [3, 2, 4]]);
+        let x = |x, y| crate::Vec3::new(x, y, 0.0);
+        let first = [x(0., 0.), x(1., 0.), x(0., 1.), x(0., 0.), x(1., 0.)];
+        assert_eq!(a.mesh.positions, first);
+        assert_eq!(b.mesh.indices, [[0, 1, 2]]);
+        assert_eq!(b.mesh.positions, [x(1., 0.), x(0., 1.), x(0., 0.)]);
+    }
+
+    #[test]
+    fn an_empty_or_unterminated_file_is_one_piece() {
+        assert_eq!(scanner::chunk_ranges("", 4), vec![0..0]);
+        assert_eq!(scanner::chunk_ranges("v 1\nv 2", 1), vec![0..4, 4..7]);
+    }
 }

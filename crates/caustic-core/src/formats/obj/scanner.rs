@@ -4,9 +4,12 @@
 //! [`mesh`](super::mesh) to assemble. Vertex colours, points (`p`), polylines (`l`),
 //! smoothing groups and free-form geometry are ignored.
 
+use std::ops::Range;
 use std::path::Path;
 
-use super::text::{Line, lines, numbers};
+use rayon::prelude::*;
+
+use super::text::{Line, first_numbers, lines};
 use crate::{Diagnostic, Error, Result, Vec2, Vec3};
 
 /// One corner of a face: 0-based indices of its position, texture coordinate and normal,
@@ -58,14 +61,141 @@ impl ObjScan {
     }
 }
 
-/// Reads the OBJ text `text` of `path`.
+/// Below this many bytes a file is scanned as one piece: splitting costs more than it saves.
+const MIN_CHUNK: usize = 1 << 20;
+
+/// Reads the OBJ text `text` of `path`, in parallel pieces for a large file.
 pub(super) fn scan(text: &str, path: &Path) -> Result<ObjScan> {
+    let pieces = rayon::current_num_threads() * 4;
+    scan_in_chunks(text, path, (text.len() / pieces).max(MIN_CHUNK))
+}
+
+/// [`scan`] with the text cut into pieces of about `chunk` bytes (whole lines each).
+///
+/// The result and the errors are those of scanning the whole text in one pass: a first
+/// pass counts the `v`, `vt` and `vn` lines of each piece, so that each piece is then
+/// scanned knowing how many of each come before it (face indices, negative ones too,
+/// are resolved and checked exactly as in one pass), and the pieces are joined in order.
+/// The first piece with an error holds the first error of the file: the pieces before it
+/// scan exactly as in one pass, so their counts are right.
+pub(super) fn scan_in_chunks(text: &str, path: &Path, chunk: usize) -> Result<ObjScan> {
+    let ranges = chunk_ranges(text, chunk.max(1));
+    if ranges.len() == 1 {
+        return scan_range(text, 0..text.len(), [0; 3], path);
+    }
+    let counts: Vec<[usize; 3]> = ranges
+        .par_iter()
+        .map(|r| count_vertices(&text[r.clone()]))
+        .collect();
+    let mut before = Vec::with_capacity(ranges.len());
+    let mut sum = [0; 3];
+    for c in &counts {
+        before.push(sum);
+        for k in 0..3 {
+            sum[k] += c[k];
+        }
+    }
+    let scans: Vec<Result<ObjScan>> = ranges
+        .into_par_iter()
+        .zip(before)
+        .map(|(r, before)| scan_range(text, r, before, path))
+        .collect();
+    let mut all = ObjScan::default();
+    for piece in scans {
+        all.append(piece?);
+    }
+    Ok(all)
+}
+
+/// `text` cut after a `\n` about every `chunk` bytes (one range for a short text).
+pub(super) fn chunk_ranges(text: &str, chunk: usize) -> Vec<Range<usize>> {
+    let bytes = text.as_bytes();
+    let mut ranges = Vec::new();
+    let mut start = 0;
+    while start < bytes.len() {
+        let target = start.saturating_add(chunk).min(bytes.len());
+        // `\n` is never inside a multi-byte character, so the cut is a char boundary.
+        let end = bytes[target..]
+            .iter()
+            .position(|&b| b == b'\n')
+            .map_or(bytes.len(), |i| target + i + 1);
+        ranges.push(start..end);
+        start = end;
+    }
+    if ranges.is_empty() {
+        ranges.push(0..0);
+    }
+    ranges
+}
+
+/// The `v`, `vt` and `vn` lines of `text`: the keywords as [`scan_range`] sees them.
+fn count_vertices(text: &str) -> [usize; 3] {
+    let mut counts = [0; 3];
+    for (_, line) in lines(text) {
+        match line.split_whitespace().next() {
+            Some("v") => counts[0] += 1,
+            Some("vt") => counts[1] += 1,
+            Some("vn") => counts[2] += 1,
+            _ => {}
+        }
+    }
+    counts
+}
+
+impl ObjScan {
+    /// Appends the scan of the text after this one's: face, `mtllib` and `usemtl`
+    /// numbers are shifted past this one's (vertex indices are already file-wide).
+    fn append(&mut self, next: ObjScan) {
+        // Every statement that is kept adds to one of these.
+        let empty = [
+            self.positions.len(),
+            self.texcoords.len(),
+            self.normals.len(),
+        ] == [0; 3]
+            && self.face_ends.is_empty()
+            && self.events.is_empty();
+        if empty {
+            // The first piece: nothing to shift, nothing to copy.
+            *self = next;
+            return;
+        }
+        let (faces, corners) = (self.face_ends.len(), self.corners.len());
+        let (mtllibs, usemtl) = (self.mtllibs.len(), self.usemtl.len());
+        self.positions.extend(next.positions);
+        self.texcoords.extend(next.texcoords);
+        self.normals.extend(next.normals);
+        self.corners.extend(next.corners);
+        self.face_ends
+            .extend(next.face_ends.into_iter().map(|e| e + corners));
+        self.events
+            .extend(next.events.into_iter().map(|(f, event)| {
+                let event = match event {
+                    Event::UseMtl(i) => Event::UseMtl(i + usemtl),
+                    Event::MtlLib(i) => Event::MtlLib(i + mtllibs),
+                    group => group,
+                };
+                (f + faces, event)
+            }));
+        self.mtllibs.extend(next.mtllibs);
+        self.usemtl.extend(next.usemtl);
+    }
+}
+
+/// Scans the lines of `text[range]` (`range` starts a line), with `before` the numbers
+/// of `v`, `vt` and `vn` lines before it; offsets are into the whole `text`.
+fn scan_range(text: &str, range: Range<usize>, before: [usize; 3], path: &Path) -> Result<ObjScan> {
     let mut scan = ObjScan::default();
     let err =
         |at: usize, msg: String| -> Error { Diagnostic::at_offset(path, text, at, msg).into() };
-    for (line_at, raw) in lines(text) {
-        let Some(line) = Line::split(line_at, raw) else {
-            continue;
+    let base = range.start;
+    let mut buf = Vec::new();
+    for (line_at, raw) in lines(&text[range]) {
+        let line = match Line::split_reusing(base + line_at, raw, buf) {
+            Ok(line) => line,
+            Err(b) => {
+                buf = b;
+                continue;
+            }
         };
         let args = &line.args;
         match line.keyword {
@@ -77,11 +207,11 @@ pub(super) fn scan(text: &str, path: &Path) -> Result<ObjScan> {
                     );
                     return Err(err(line.keyword_at, msg));
                 }
-                let xyz = numbers(&args[..3], &err)?;
+                let xyz: [f32; 3] = first_numbers(args, &err)?;
                 let mut p = Vec3::new(xyz[0], xyz[1], xyz[2]);
                 // Six numbers are a position and a vertex colour, which is not used.
                 if args.len() == 4 {
-                    let w = numbers(&args[3..], &err)?[0];
+                    let [w] = first_numbers(&args[3..], &err)?;
                     if w == 0.0 || xyz.iter().any(|c| !(c / w).is_finite()) {
                         let msg = "the vertex weight w must be non-zero".to_string();
                         return Err(err(args[3].0, msg));
@@ -95,14 +225,14 @@ pub(super) fn scan(text: &str, path: &Path) -> Result<ObjScan> {
                     let msg = "expected a texture coordinate `vt u v`".to_string();
                     return Err(err(line.keyword_at, msg));
                 }
-                let uv = numbers(&args[..2], &err)?;
+                let uv: [f32; 2] = first_numbers(args, &err)?;
                 scan.texcoords.push(Vec2::new(uv[0], uv[1]));
             }
             "vn" => {
                 if args.len() != 3 {
                     return Err(err(line.keyword_at, "expected a normal `vn x y z`".into()));
                 }
-                let n = numbers(args, &err)?;
+                let n: [f32; 3] = first_numbers(args, &err)?;
                 scan.normals.push(Vec3::new(n[0], n[1], n[2]));
             }
             "f" => {
@@ -114,9 +244,9 @@ pub(super) fn scan(text: &str, path: &Path) -> Result<ObjScan> {
                     return Err(err(line.keyword_at, msg));
                 }
                 let counts = [
-                    scan.positions.len(),
-                    scan.texcoords.len(),
-                    scan.normals.len(),
+                    before[0] + scan.positions.len(),
+                    before[1] + scan.texcoords.len(),
+                    before[2] + scan.normals.len(),
                 ];
                 for &(at, t) in args {
                     let corner = face_vertex(t, at, counts, &err)?;
@@ -147,6 +277,7 @@ pub(super) fn scan(text: &str, path: &Path) -> Result<ObjScan> {
             // Everything else (`l`, `p`, `s`, curves, ...) is left out.
             _ => {}
         }
+        buf = line.args;
     }
     Ok(scan)
 }

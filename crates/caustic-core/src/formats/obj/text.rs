@@ -46,16 +46,31 @@ pub(super) struct Line<'a> {
 impl<'a> Line<'a> {
     /// Splits the line `text` that starts at byte `at`; `None` for a blank line.
     pub fn split(at: usize, text: &'a str) -> Option<Self> {
+        Self::split_reusing(at, text, Vec::new()).ok()
+    }
+
+    /// [`split`](Self::split) with `args` (emptied) holding the arguments, so that a loop
+    /// over millions of lines allocates once; a blank line gives `args` back. Take the
+    /// buffer back from [`args`](Self::args) for the next line.
+    pub fn split_reusing(
+        at: usize,
+        text: &'a str,
+        mut args: Vec<(usize, &'a str)>,
+    ) -> std::result::Result<Self, Vec<(usize, &'a str)>> {
+        args.clear();
         let mut toks = text
             .split_whitespace()
             .map(|t| (at + (t.as_ptr() as usize - text.as_ptr() as usize), t));
-        let (keyword_at, keyword) = toks.next()?;
-        Some(Line {
+        let Some((keyword_at, keyword)) = toks.next() else {
+            return Err(args);
+        };
+        args.extend(toks);
+        Ok(Line {
             at,
             text,
             keyword,
             keyword_at,
-            args: toks.collect(),
+            args,
         })
     }
 
@@ -79,13 +94,29 @@ pub(super) fn numbers(
     args: &[(usize, &str)],
     err: &impl Fn(usize, String) -> Error,
 ) -> Result<Vec<f32>> {
-    args.iter()
-        .map(|&(at, t)| match t.parse::<f32>() {
-            Ok(x) if x.is_finite() => Ok(x),
-            Ok(_) => Err(err(at, format!("expected a finite number, found `{t}`"))),
-            Err(_) => Err(err(at, format!("expected a number, found `{t}`"))),
-        })
-        .collect()
+    args.iter().map(|&(at, t)| number(at, t, err)).collect()
+}
+
+/// [`numbers`] of the first `N` tokens of `args` (which has at least `N`), without
+/// allocating: the OBJ scanner calls it for every vertex.
+pub(super) fn first_numbers<const N: usize>(
+    args: &[(usize, &str)],
+    err: &impl Fn(usize, String) -> Error,
+) -> Result<[f32; N]> {
+    let mut out = [0.0; N];
+    for (x, &(at, t)) in out.iter_mut().zip(args) {
+        *x = number(at, t, err)?;
+    }
+    Ok(out)
+}
+
+/// The token `t` at byte `at` as a finite `f32`.
+fn number(at: usize, t: &str, err: &impl Fn(usize, String) -> Error) -> Result<f32> {
+    match t.parse::<f32>() {
+        Ok(x) if x.is_finite() => Ok(x),
+        Ok(_) => Err(err(at, format!("expected a finite number, found `{t}`"))),
+        Err(_) => Err(err(at, format!("expected a number, found `{t}`"))),
+    }
 }
 
 /// Where a diagnostic points, as `file:line:column`, for warnings.
