@@ -38,10 +38,9 @@
 //!   the first non-delta hit after one or more delta bounces (light, specular+, diffuse),
 //!   then end there; a caustic photon whose first hit is not specular is dropped.
 
-use super::projection::{Ball, ProjectionMap};
+use super::projection::ProjectionMap;
 use super::store::{Photon, PhotonKind};
 use crate::Color;
-use crate::accel::Shape;
 use crate::geometry::Frame;
 use crate::geometry::{Ray, spawn_ray};
 use crate::light::{Light, power_weight, power_weights};
@@ -185,52 +184,6 @@ pub fn allocate(weights: &[f64], n: u64) -> Vec<u64> {
     counts
 }
 
-/// Balls bounding the scene's delta-material primitives: runs of consecutive primitives of
-/// one material, at most 64 to a ball.
-pub fn specular_balls(scene: &Scene) -> Vec<Ball> {
-    let accel = scene.accel();
-    let mut balls = Vec::new();
-    let mut run: Option<(u32, crate::geometry::Bounds, u32)> = None;
-    let flush = |run: &mut Option<(u32, crate::geometry::Bounds, u32)>, balls: &mut Vec<Ball>| {
-        if let Some((_, b, _)) = run.take() {
-            let center = (b.min + b.max) * 0.5;
-            let radius = (b.max - b.min).length() * 0.5;
-            balls.push(Ball {
-                center,
-                radius: radius * 1.001 + 1e-6 * center.abs().max_element(),
-            });
-        }
-    };
-    for prim in 0..accel.len() as u32 {
-        let shape = accel.shape(prim);
-        let material = scene.prim_material(prim);
-        if !scene.materials[material as usize].bsdf.is_delta() {
-            flush(&mut run, &mut balls);
-            continue;
-        }
-        if let Shape::Sphere(s) = shape {
-            flush(&mut run, &mut balls);
-            balls.push(Ball {
-                center: s.center,
-                radius: s.radius * 1.001,
-            });
-            continue;
-        }
-        match &mut run {
-            Some((m, b, count)) if *m == material && *count < 64 => {
-                *b = b.union(shape.bounds());
-                *count += 1;
-            }
-            _ => {
-                flush(&mut run, &mut balls);
-                run = Some((material, shape.bounds(), 1));
-            }
-        }
-    }
-    flush(&mut run, &mut balls);
-    balls
-}
-
 /// Index of the light owning global photon number `i`, given the prefix sums of the counts.
 fn locate(prefix: &[u64], i: u64) -> (usize, u64) {
     let l = prefix.partition_point(|&p| p <= i) - 1;
@@ -283,7 +236,7 @@ pub fn emit_until(
     let weights = power_weights(lights);
 
     let targets = if caustic_photons > 0 {
-        specular_balls(scene)
+        super::projection::specular_balls(scene)
     } else {
         Vec::new()
     };

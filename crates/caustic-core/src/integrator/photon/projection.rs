@@ -12,7 +12,10 @@
 //! light's power times the covered fraction divided by their number: unbiased, because every
 //! ray that can reach a specular object first lies in a covered cell.
 
+use crate::accel::Shape;
+use crate::geometry::Bounds;
 use crate::light::Light;
+use crate::world::Scene;
 use glam::{Vec2, Vec3A};
 
 /// A ball bounding (part of) a specular object.
@@ -272,4 +275,50 @@ fn dir_cone(light: &Light, u_area: Vec2, cell: u32, n: u32) -> Cone {
         axis,
         half_angle: half + step,
     }
+}
+
+/// Balls bounding the scene's delta-material primitives: runs of consecutive primitives of
+/// one material, at most 64 to a ball.
+pub fn specular_balls(scene: &Scene) -> Vec<Ball> {
+    let accel = scene.accel();
+    let mut balls = Vec::new();
+    let mut run: Option<(u32, Bounds, u32)> = None;
+    let flush = |run: &mut Option<(u32, Bounds, u32)>, balls: &mut Vec<Ball>| {
+        if let Some((_, b, _)) = run.take() {
+            let center = (b.min + b.max) * 0.5;
+            let radius = (b.max - b.min).length() * 0.5;
+            balls.push(Ball {
+                center,
+                radius: radius * 1.001 + 1e-6 * center.abs().max_element(),
+            });
+        }
+    };
+    for prim in 0..accel.len() as u32 {
+        let shape = accel.shape(prim);
+        let material = scene.prim_material(prim);
+        if !scene.materials[material as usize].bsdf.is_delta() {
+            flush(&mut run, &mut balls);
+            continue;
+        }
+        if let Shape::Sphere(s) = shape {
+            flush(&mut run, &mut balls);
+            balls.push(Ball {
+                center: s.center,
+                radius: s.radius * 1.001,
+            });
+            continue;
+        }
+        match &mut run {
+            Some((m, b, count)) if *m == material && *count < 64 => {
+                *b = b.union(shape.bounds());
+                *count += 1;
+            }
+            _ => {
+                flush(&mut run, &mut balls);
+                run = Some((material, shape.bounds(), 1));
+            }
+        }
+    }
+    flush(&mut run, &mut balls);
+    balls
 }
