@@ -1014,20 +1014,12 @@ fn photon_mapping_agrees_with_the_path_tracer_through_rough_smooth_shaded_glass(
     let scene = Scene::build(&desc);
     let maps = PhotonMaps::build(&scene, &desc.render.photon, 500);
     let (bias, bias_se) = edge_bias(maps.global.items(), rect, radius, 0.5 / PI as f64);
-    let budget = bias.abs() + 4.0 * bias_se;
-    let sigma = pt_se.hypot(pm_se);
-    eprintln!(
-        "through rough glass: path {pt:.5} +- {pt_se:.1e}, photon {pm:.5} +- {pm_se:.1e}: \
-         {:+.2} %, {:.1} sigma; edge bias {bias:.1e} +- {bias_se:.1e}; {} global photons",
-        100.0 * (pm / pt - 1.0),
-        (pm - pt) / sigma,
-        maps.global.len()
-    );
-    assert!(
-        (pm - pt).abs() <= 4.0 * sigma + budget,
-        "photon {pm:.5} +- {pm_se:.1e} vs path {pt:.5} +- {pt_se:.1e}: {:.1} sigma, budget \
-         {budget:.2e}",
-        (pm - pt) / sigma
+    assert_within_budget(
+        "through rough glass",
+        (pt, pt_se),
+        (pm, pm_se),
+        (bias, bias_se),
+        &format!("{} global photons", maps.global.len()),
     );
 }
 
@@ -1089,19 +1081,37 @@ fn the_caustic_of_a_glass_ball_agrees_with_the_path_tracer() {
     let maps = PhotonMaps::build(&scene, &desc.render.photon, 500);
     let reach = 1.0 + caustic_core::integrator::photon::gather::CAUSTIC_REACH;
     let (bias, bias_se) = edge_bias(maps.caustic.items(), rect, reach * radius, 0.5 / PI as f64);
+    assert_within_budget(
+        "caustic",
+        (pt, pt_se),
+        (pm, pm_se),
+        (bias, bias_se),
+        &format!("{} caustic photons", maps.caustic.len()),
+    );
+}
+
+/// Asserts that the photon estimate `pm` agrees with the path tracer's `pt` within four
+/// standard errors of their difference plus the edge-bias budget (the measured bias and
+/// four of its standard errors), after printing both.
+fn assert_within_budget(
+    what: &str,
+    (pt, pt_se): (f64, f64),
+    (pm, pm_se): (f64, f64),
+    (bias, bias_se): (f64, f64),
+    extra: &str,
+) {
     let budget = bias.abs() + 4.0 * bias_se;
     let sigma = pt_se.hypot(pm_se);
     eprintln!(
-        "caustic: path {pt:.5} +- {pt_se:.1e}, photon {pm:.5} +- {pm_se:.1e}: {:+.2} %, \
-         {:.1} sigma; edge bias {bias:.1e} +- {bias_se:.1e}; {} caustic photons",
+        "{what}: path {pt:.5} +- {pt_se:.1e}, photon {pm:.5} +- {pm_se:.1e}: {:+.2} %, \
+         {:.1} sigma; edge bias {bias:.1e} +- {bias_se:.1e}; {extra}",
         100.0 * (pm / pt - 1.0),
         (pm - pt) / sigma,
-        maps.caustic.len()
     );
     assert!(
         (pm - pt).abs() <= 4.0 * sigma + budget,
-        "photon {pm:.5} +- {pm_se:.1e} vs path {pt:.5} +- {pt_se:.1e}: {:.1} sigma, budget \
-         {budget:.2e}",
+        "{what}: photon {pm:.5} +- {pm_se:.1e} vs path {pt:.5} +- {pt_se:.1e}: {:.1} sigma, \
+         budget {budget:.2e}",
         (pm - pt) / sigma
     );
 }

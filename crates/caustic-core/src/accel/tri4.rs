@@ -7,6 +7,7 @@
 //! (same operations in the same order, no fused multiply-adds), so a packet finds exactly
 //! the hits the scalar test finds: the watertightness argument carries over unchanged.
 
+use crate::geometry::triangle::shear_axes;
 use crate::geometry::{Ray, Triangle, gamma};
 use glam::{BVec4A, Vec3A, Vec4};
 
@@ -180,19 +181,7 @@ impl ShearedRay {
     #[inline]
     pub fn new(ray: &Ray) -> ShearedRay {
         let dir = ray.dir;
-        let a = dir.abs();
-        let kz = if a.x > a.y {
-            if a.x > a.z { 0 } else { 2 }
-        } else if a.y > a.z {
-            1
-        } else {
-            2
-        };
-        let mut kx = (kz + 1) % 3;
-        let mut ky = (kx + 1) % 3;
-        if dir[kz] < 0.0 {
-            std::mem::swap(&mut kx, &mut ky);
-        }
+        let [kx, ky, kz] = shear_axes(dir);
         ShearedRay {
             origin: ray.origin,
             axes: [kx, ky, kz],

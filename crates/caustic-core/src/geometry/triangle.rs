@@ -25,19 +25,7 @@ impl RayShear {
     /// Prepares `dir` (which must not be zero) for many triangle tests.
     #[inline]
     pub fn new(dir: Vec3A) -> Self {
-        let a = dir.abs();
-        let kz = if a.x > a.y {
-            if a.x > a.z { 0 } else { 2 }
-        } else if a.y > a.z {
-            1
-        } else {
-            2
-        };
-        let mut kx = (kz + 1) % 3;
-        let mut ky = (kx + 1) % 3;
-        if dir[kz] < 0.0 {
-            std::mem::swap(&mut kx, &mut ky);
-        }
+        let [kx, ky, kz] = shear_axes(dir);
         let (sx, sy, sz) = (dir[kx] / dir[kz], dir[ky] / dir[kz], 1.0 / dir[kz]);
         let mut cols = [Vec3A::ZERO; 3];
         cols[kx] = Vec3A::X;
@@ -47,6 +35,26 @@ impl RayShear {
             m: Mat3A::from_cols(cols[0], cols[1], cols[2]),
         }
     }
+}
+
+/// The watertight test's axes for direction `dir`: `kz` its largest component, `kx` and `ky`
+/// the other two, swapped when `dir[kz]` is negative so that the winding is kept.
+#[inline]
+pub fn shear_axes(dir: Vec3A) -> [usize; 3] {
+    let a = dir.abs();
+    let kz = if a.x > a.y {
+        if a.x > a.z { 0 } else { 2 }
+    } else if a.y > a.z {
+        1
+    } else {
+        2
+    };
+    let mut kx = (kz + 1) % 3;
+    let mut ky = (kx + 1) % 3;
+    if dir[kz] < 0.0 {
+        std::mem::swap(&mut kx, &mut ky);
+    }
+    [kx, ky, kz]
 }
 
 /// Where a ray met a triangle: distance and barycentric weights of p0, p1, p2.
