@@ -240,9 +240,7 @@ impl Accel {
                 }
                 best
             }
-            Tree::Bvh(bvh) => bvh
-                .closest_hit(ray, accept)
-                .map(|(prim, t, b)| Hit { t, prim, b }),
+            Tree::Bvh(bvh) => bvh.closest_hit(ray, accept),
         }
     }
 

@@ -1198,6 +1198,31 @@ fn a_triangle_without_texture_coordinates_reads_them_one_way() {
     let texture = lamp_texture(&desc);
     let scene = Scene::build(&desc);
     let power: f64 = scene.lights.iter().map(|l| l.power().g() as f64).sum();
+    // The same triangles given explicit coordinates (0, 0), (1, 0), (0, 1) at corners 0, 1,
+    // 2 (each triangle its own vertices) must emit exactly the same power per light: the
+    // mean is then computed the same way from the same coordinates.
+    let mut explicit = desc.clone();
+    for o in &mut explicit.objects {
+        if let ShapeDesc::Mesh(m) = &mut o.shape {
+            let corners: Vec<[u32; 3]> = std::mem::take(&mut m.indices);
+            let positions = std::mem::take(&mut m.positions);
+            let normals = std::mem::take(&mut m.normals);
+            for (t, idx) in corners.iter().enumerate() {
+                for (k, &i) in idx.iter().enumerate() {
+                    m.positions.push(positions[i as usize]);
+                    if !normals.is_empty() {
+                        m.normals.push(normals[i as usize]);
+                    }
+                    m.uvs.push([Vec2::ZERO, Vec2::X, Vec2::Y][k]);
+                }
+                let first = 3 * t as u32;
+                m.indices.push([first, first + 1, first + 2]);
+            }
+        }
+    }
+    let explicit_scene = Scene::build(&explicit);
+    let per_light = |s: &Scene| s.lights.iter().map(|l| l.power()).collect::<Vec<_>>();
+    assert_eq!(per_light(&scene), per_light(&explicit_scene));
     // Each triangle of the quad has area 1/2 and reads the texture at (b1, b2): a fine
     // midpoint rule over the triangle u + v <= 1.
     let steps = 400;

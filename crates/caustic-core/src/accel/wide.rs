@@ -10,8 +10,8 @@
 //! entry distance, skipping any whose box begins beyond the closest hit so far; shadow
 //! rays stop at the first accepted hit.
 
-use super::Shape;
 use super::tri4::{LANES, ShearedRay, Tri4};
+use super::{Hit, Shape};
 use crate::geometry::{Bounds, Ray, Sphere, Triangle, gamma};
 use glam::{Vec3A, Vec4};
 use obvhs::aabb::Aabb;
@@ -322,7 +322,7 @@ impl Bvh8 {
         &self,
         ray: &Ray,
         accept: impl Fn(u32, f32, [f32; 3]) -> bool,
-    ) -> Option<(u32, f32, [f32; 3])> {
+    ) -> Option<Hit> {
         if self.stack_need <= INLINE_STACK {
             let mut stack = [(0, 0.0); INLINE_STACK];
             self.closest_with(ray, &accept, &mut stack)
@@ -350,7 +350,7 @@ impl Bvh8 {
         ray: &Ray,
         accept: &impl Fn(u32, f32, [f32; 3]) -> bool,
         stack: &mut [(ChildRef, f32)],
-    ) -> Option<(u32, f32, [f32; 3])> {
+    ) -> Option<Hit> {
         let boxes = BoxRay::new(ray);
         let sheared = ShearedRay::new(ray);
         let mut t_max = ray.t_max;
@@ -399,7 +399,7 @@ impl Bvh8 {
                             let prim = packet.prims[lane];
                             if t < t_max && accept(prim, t, b) {
                                 t_max = t;
-                                best = Some((prim, t, b));
+                                best = Some(Hit { t, prim, b });
                             }
                         }
                     }
@@ -410,7 +410,11 @@ impl Bvh8 {
                             && accept(prim, t, [0.0; 3])
                         {
                             t_max = t;
-                            best = Some((prim, t, [0.0; 3]));
+                            best = Some(Hit {
+                                t,
+                                prim,
+                                b: [0.0; 3],
+                            });
                         }
                     }
                 }
