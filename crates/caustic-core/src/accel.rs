@@ -57,6 +57,9 @@ pub struct Hit {
     pub prim: u32,
     /// Barycentric weights of the triangle's corners (zero for spheres).
     pub b: [f32; 3],
+    /// The primitive's geometry, read where the traversal found it (a packet still in the
+    /// cache), not looked up again by index.
+    pub shape: Shape,
 }
 
 /// Scenes with at most this many primitives get the flat layout by default. Measured with
@@ -234,7 +237,12 @@ impl Accel {
                         && accept(i, t, b)
                     {
                         bounded.t_max = t;
-                        best = Some(Hit { t, prim: i, b });
+                        best = Some(Hit {
+                            t,
+                            prim: i,
+                            b,
+                            shape: self.shapes[i as usize],
+                        });
                         candidates &= !partners[i as usize];
                     }
                 }
@@ -294,6 +302,7 @@ impl Accel {
                     t,
                     prim: i as u32,
                     b,
+                    shape,
                 });
             }
         }

@@ -467,7 +467,7 @@ impl Scene {
     /// Completes a BVH hit into a surface description.
     pub fn surface_hit(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
         let info = self.prims[hit.prim as usize];
-        let (p, p_error, ng, ns, uv, vertex_color) = match self.accel_shape(hit.prim) {
+        let (p, p_error, ng, ns, uv, vertex_color) = match hit.shape {
             Shape::Sphere(s) => {
                 let (p, err, n) = s.surface_point(ray, hit.t);
                 // atan2 and acos on every hit are wasted unless a texture reads them.

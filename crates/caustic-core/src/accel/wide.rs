@@ -18,6 +18,7 @@ use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::builder::build_bvh2;
 use obvhs::{Boundable, BvhBuildParams};
+use std::mem::MaybeUninit;
 use std::time::Duration;
 
 /// Children per node: eight, tested as two 4-lane halves. Eight halves the tree's depth
@@ -299,7 +300,12 @@ impl Bvh8 {
     /// The shape of primitive `prim` (the caller's index), from where the tree stores it.
     #[inline]
     pub fn shape(&self, prim: u32) -> Shape {
-        let at = self.locations[prim as usize];
+        self.shape_at(self.locations[prim as usize])
+    }
+
+    /// The shape stored at `at` (a value of `locations`).
+    #[inline]
+    fn shape_at(&self, at: u32) -> Shape {
         if at & LEAF_SPHERES != 0 {
             Shape::Sphere(self.spheres[(at & !LEAF_SPHERES) as usize].0)
         } else {
@@ -324,10 +330,10 @@ impl Bvh8 {
         accept: impl Fn(u32, f32, [f32; 3]) -> bool,
     ) -> Option<Hit> {
         if self.stack_need <= INLINE_STACK {
-            let mut stack = [(0, 0.0); INLINE_STACK];
+            let mut stack = [MaybeUninit::uninit(); INLINE_STACK];
             self.closest_with(ray, &accept, &mut stack)
         } else {
-            let mut stack = vec![(0, 0.0); self.stack_need];
+            let mut stack = vec![MaybeUninit::uninit(); self.stack_need];
             self.closest_with(ray, &accept, &mut stack)
         }
     }
@@ -336,10 +342,10 @@ impl Bvh8 {
     #[inline]
     pub fn occluded(&self, ray: &Ray, accept: impl Fn(u32, f32, [f32; 3]) -> bool) -> bool {
         if self.stack_need <= INLINE_STACK {
-            let mut stack = [0; INLINE_STACK];
+            let mut stack = [MaybeUninit::uninit(); INLINE_STACK];
             self.occluded_with(ray, &accept, &mut stack)
         } else {
-            let mut stack = vec![0; self.stack_need];
+            let mut stack = vec![MaybeUninit::uninit(); self.stack_need];
             self.occluded_with(ray, &accept, &mut stack)
         }
     }
@@ -349,12 +355,13 @@ impl Bvh8 {
         &self,
         ray: &Ray,
         accept: &impl Fn(u32, f32, [f32; 3]) -> bool,
-        stack: &mut [(ChildRef, f32)],
+        stack: &mut [MaybeUninit<(ChildRef, f32)>],
     ) -> Option<Hit> {
         let boxes = BoxRay::new(ray);
         let sheared = ShearedRay::new(ray);
         let mut t_max = ray.t_max;
-        let mut best = None;
+        // The closest accepted hit so far and where it is stored (see `locations`).
+        let mut best: Option<(f32, u32, [f32; 3], u32)> = None;
         let mut depth = 0;
         let mut current: ChildRef = 0;
         loop {
@@ -379,7 +386,7 @@ impl Bvh8 {
                     }
                     for &(t, child) in &order[..count - 1] {
                         self.prefetch(child);
-                        stack[depth] = (child, t);
+                        stack[depth].write((child, t));
                         depth += 1;
                     }
                     current = order[count - 1].1;
@@ -389,7 +396,7 @@ impl Bvh8 {
                 let first = (current & INDEX_MASK) as usize;
                 let count = ((current >> COUNT_SHIFT) & 0b111) as usize + 1;
                 if current & LEAF_SPHERES == 0 {
-                    for packet in &self.packets[first..first + count] {
+                    for (p, packet) in self.packets[first..first + count].iter().enumerate() {
                         let hits = packet.intersect(&sheared, t_max);
                         let mut mask = hits.mask;
                         while mask != 0 {
@@ -399,22 +406,20 @@ impl Bvh8 {
                             let prim = packet.prims[lane];
                             if t < t_max && accept(prim, t, b) {
                                 t_max = t;
-                                best = Some(Hit { t, prim, b });
+                                best = Some((t, prim, b, ((first + p) * LANES + lane) as u32));
                             }
                         }
                     }
                 } else {
-                    for &(sphere, prim) in &self.spheres[first..first + count] {
+                    for (i, &(sphere, prim)) in
+                        self.spheres[first..first + count].iter().enumerate()
+                    {
                         let bounded = Ray { t_max, ..*ray };
                         if let Some(t) = sphere.intersect(&bounded)
                             && accept(prim, t, [0.0; 3])
                         {
                             t_max = t;
-                            best = Some(Hit {
-                                t,
-                                prim,
-                                b: [0.0; 3],
-                            });
+                            best = Some((t, prim, [0.0; 3], LEAF_SPHERES | (first + i) as u32));
                         }
                     }
                 }
@@ -422,10 +427,16 @@ impl Bvh8 {
             // The next stacked child whose box begins before the closest hit.
             loop {
                 if depth == 0 {
-                    return best;
+                    return best.map(|(t, prim, b, at)| Hit {
+                        t,
+                        prim,
+                        b,
+                        shape: self.shape_at(at),
+                    });
                 }
                 depth -= 1;
-                let (child, near) = stack[depth];
+                // SAFETY: every entry below `depth` was written by the push that raised it.
+                let (child, near) = unsafe { stack[depth].assume_init() };
                 if near <= t_max {
                     current = child;
                     break;
@@ -467,16 +478,17 @@ impl Bvh8 {
         &self,
         ray: &Ray,
         accept: &impl Fn(u32, f32, [f32; 3]) -> bool,
-        stack: &mut [ChildRef],
+        stack: &mut [MaybeUninit<ChildRef>],
     ) -> bool {
         let boxes = BoxRay::new(ray);
         let sheared = ShearedRay::new(ray);
         let mut depth = 0;
-        stack[0] = 0;
+        stack[0].write(0);
         depth += 1;
         while depth > 0 {
             depth -= 1;
-            let current = stack[depth];
+            // SAFETY: every entry below `depth` was written by the push that raised it.
+            let current = unsafe { stack[depth].assume_init() };
             if current & LEAF == 0 {
                 let node = &self.nodes[current as usize];
                 let (mut mask, _) = boxes.hits(node, ray.t_max);
@@ -484,7 +496,7 @@ impl Bvh8 {
                     let slot = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
                     self.prefetch(node.children[slot]);
-                    stack[depth] = node.children[slot];
+                    stack[depth].write(node.children[slot]);
                     depth += 1;
                 }
                 continue;
