@@ -2,8 +2,8 @@
 //! form, tested against a ray in two passes of 4-lane arithmetic, and leaves hold
 //! triangles four to a packet ([`Tri4`]) or single spheres. This is the shape of Embree's
 //! BVH8 with `Triangle4` leaves (Wald et al. 2014); the tree itself comes from obvhs's
-//! binary PLOC build (Meister and Bittner 2018) with reinsertion, cut into packets where a
-//! subtree holds at most four triangles, and widened by pulling up the children of the
+//! binary PLOC build (Meister and Bittner 2018) with reinsertion, cut into leaves of one or
+//! two packets where a subtree holds at most eight triangles, and widened by pulling up the children of the
 //! largest children (Wald et al. 2008).
 //!
 //! Traversal visits the nearest child first and keeps the others on a stack with their
@@ -30,7 +30,16 @@ const WIDTH: usize = 8;
 /// Lanes of a box test.
 const HALF: usize = 4;
 
-/// Marks a binary subtree that cannot become one packet (a sphere in it, or too many
+/// The most triangles in one leaf: two packets. With one packet at most, 47 % of the
+/// bunny's nodes had just two children, both packets of a subtree of five to eight
+/// triangles: a node visit (a dependent load, mostly a cache miss) to choose between two
+/// packet tests. Leaves of up to two packets, `cargo bench --bench kernel_ratio` against
+/// Embree, one run each: 1.31M-triangle bumpy sphere primary 0.576 -> 0.674, bounce 0.506
+/// -> 0.593, any hit 0.579 -> 0.666; bunny 0.577 -> 0.651, 0.540 -> 0.614, 0.673 -> 0.768.
+/// Three packets (12) and four (16) were slower on the bunny (0.613 and 0.601 primary).
+const LEAF_MAX_TRIANGLES: u32 = 8;
+
+/// Marks a binary subtree that cannot become one leaf (a sphere in it, or too many
 /// triangles).
 const NOT_A_PACKET: u32 = u32::MAX;
 
@@ -530,11 +539,12 @@ impl Bvh8 {
     }
 }
 
-/// Per binary node, the triangles under it if they are few enough for one packet (and no
-/// sphere is among them), else [`NOT_A_PACKET`]. A subtree of at most four triangles is
-/// always a leaf: one packet test costs about what one box test does, and splitting it
-/// would add a box test over the same area to the packet tests below (SAH, MacDonald and
-/// Booth 1990, with a packet's cost independent of how many lanes it fills).
+/// Per binary node, the triangles under it if they are few enough for one leaf (and no
+/// sphere is among them), else [`NOT_A_PACKET`]. A subtree of at most
+/// [`LEAF_MAX_TRIANGLES`] triangles is always a leaf: one packet test costs about what one
+/// box test does, and splitting it would add a box test over the same area to the packet
+/// tests below (SAH, MacDonald and Booth 1990, with a packet's cost independent of how many
+/// lanes it fills).
 fn packet_sizes(bvh2: &Bvh2, shapes: &[Shape]) -> Vec<u32> {
     let mut sizes = vec![NOT_A_PACKET; bvh2.nodes.len()];
     // Post-order over an explicit stack: (node, children done).
@@ -554,7 +564,7 @@ fn packet_sizes(bvh2: &Bvh2, shapes: &[Shape]) -> Vec<u32> {
                 sizes[node.first_index as usize],
                 sizes[node.first_index as usize + 1],
             );
-            if a != NOT_A_PACKET && b != NOT_A_PACKET && a + b <= LANES as u32 {
+            if a != NOT_A_PACKET && b != NOT_A_PACKET && a + b <= LEAF_MAX_TRIANGLES {
                 sizes[n] = a + b;
             }
         } else {
