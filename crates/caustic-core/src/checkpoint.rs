@@ -111,14 +111,14 @@ pub struct RenderState {
 }
 
 /// A stable 64-bit hash (FNV-1a) of a scene description's content, as hex: its `Debug`
-/// text (every number, name and setting, and the meshes' vertices and indices, so the
-/// contents of mesh files too), then the texels of every image its textures use, which
+/// text (every number, name and setting, and a digest of each mesh array, which covers
+/// the bit pattern of every vertex and index, so the contents of mesh files too), then the texels of every image its textures use, which
 /// that text only names. Editing a texture file changes the hash, so a render state or a
 /// cached reference made with the old pixels is not taken for the new scene's. Costs one
 /// pass over the scene's data (nothing is copied): compute it once per render.
 pub fn scene_hash(desc: &SceneDesc) -> String {
     use std::fmt::Write as _;
-    let mut h = Fnv1a::default();
+    let mut h = crate::digest::Fnv1a::default();
     // Streamed, not formatted into a String: a large mesh's text would be hundreds of MB.
     write!(h, "{desc:?}").expect("hashing never fails");
     let mut seen: Vec<*const crate::texture::ImageData> = Vec::new();
@@ -135,31 +135,6 @@ pub fn scene_hash(desc: &SceneDesc) -> String {
         h.bytes(image.texels.as_flattened());
     }
     format!("{:016x}", h.0)
-}
-
-/// FNV-1a, 64 bits (Fowler, Noll, Vo; the offset basis and prime of the reference).
-struct Fnv1a(u64);
-
-impl Default for Fnv1a {
-    fn default() -> Self {
-        Fnv1a(0xcbf2_9ce4_8422_2325)
-    }
-}
-
-impl Fnv1a {
-    fn bytes(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 ^= b as u64;
-            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-    }
-}
-
-impl std::fmt::Write for Fnv1a {
-    fn write_str(&mut self, s: &str) -> std::fmt::Result {
-        self.bytes(s.as_bytes());
-        Ok(())
-    }
 }
 
 /// Writes a render state atomically.

@@ -12,6 +12,7 @@ pub mod camera;
 pub mod checkpoint;
 pub mod color;
 pub mod desc;
+mod digest;
 pub mod error;
 pub mod files;
 pub mod film;

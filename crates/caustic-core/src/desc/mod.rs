@@ -233,7 +233,7 @@ impl Default for CameraDesc {
 }
 
 /// A triangle mesh in world space.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Clone, PartialEq, Default)]
 pub struct MeshDesc {
     /// Vertex positions.
     pub positions: Vec<Vec3>,
@@ -249,6 +249,38 @@ pub struct MeshDesc {
     pub colors: Vec<Color>,
     /// Triangles as indices into the vertex arrays; every index is in range.
     pub indices: Vec<[u32; 3]>,
+}
+
+/// Each array by its length and a digest of its contents, not number by number: a
+/// million-vertex mesh's text is tens of megabytes, and formatting it for the scene hash
+/// took 0.43 s of a 1.1M-triangle OBJ's time to first pixel (the digests: 0.05 s).
+impl std::fmt::Debug for MeshDesc {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        use crate::digest::array;
+        fn floats(len: usize, v: impl Iterator<Item = f32>) -> crate::digest::ArrayDigest {
+            array(len, v.map(f32::to_bits))
+        }
+        let (p, n, t, c) = (&self.positions, &self.normals, &self.uvs, &self.colors);
+        f.debug_struct("MeshDesc")
+            .field(
+                "positions",
+                &floats(p.len(), p.iter().flat_map(|v| v.to_array())),
+            )
+            .field(
+                "normals",
+                &floats(n.len(), n.iter().flat_map(|v| v.to_array())),
+            )
+            .field("uvs", &floats(t.len(), t.iter().flat_map(|v| v.to_array())))
+            .field(
+                "colors",
+                &floats(c.len(), c.iter().flat_map(|c| [c.r(), c.g(), c.b()])),
+            )
+            .field(
+                "indices",
+                &array(self.indices.len(), self.indices.iter().flatten().copied()),
+            )
+            .finish()
+    }
 }
 
 /// The geometry of one object.
