@@ -21,6 +21,7 @@ pub mod image_io;
 pub mod integrator;
 pub mod light;
 pub mod material;
+pub mod medium;
 pub mod render;
 pub mod sampling;
 pub mod texture;

@@ -8,12 +8,15 @@ use crate::desc::{RenderSettings, SceneDesc, ShapeDesc};
 use crate::geometry::{Bounds, Ray, Sphere, Triangle};
 use crate::light::{EmitterObject, Light, LightSample, LightSampler};
 use crate::material::{Bsdf, Material};
+use crate::medium::Medium;
 use crate::sampling::uniform_triangle;
 use crate::texture::Texture;
 use glam::{Vec2, Vec3A};
 
 mod hit;
+mod transmittance;
 pub use hit::SurfaceHit;
+pub use transmittance::MAX_CROSSINGS;
 
 /// What a primitive belongs to.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -73,6 +76,13 @@ pub struct Scene {
     pub emitters: Vec<EmitterObject>,
     /// Radiance of rays that leave the scene.
     pub background: Color,
+    /// Participating media, by index (materials name them).
+    pub media: Vec<Medium>,
+    /// The medium outside every object, which camera rays start in.
+    pub medium: Option<u32>,
+    /// True if any ray can travel in a medium: integrators take their volumetric paths
+    /// only then, so scenes without media pay one test per camera ray.
+    has_media: bool,
     accel: Accel,
     prims: Vec<PrimInfo>,
     meshes: Vec<MeshShading>,
@@ -240,6 +250,9 @@ impl Scene {
             lights,
             emitters,
             background: desc.background,
+            media: desc.media.iter().map(|m| m.medium).collect(),
+            medium: desc.medium,
+            has_media: desc.uses_media(),
             accel,
             prims,
             meshes,
@@ -247,6 +260,13 @@ impl Scene {
             alpha_tested,
             stats,
         }
+    }
+
+    /// True if a ray can travel in a participating medium (the scene has a medium, or a
+    /// material names one).
+    #[inline]
+    pub fn has_media(&self) -> bool {
+        self.has_media
     }
 
     /// What the scene holds.

@@ -1398,3 +1398,45 @@ fn directional_light_emits_parallel_rays_from_a_uniform_disk() {
         Vec2::new(local.x, local.y)
     });
 }
+
+// ---------------------------------------------------------------- phase functions
+
+/// Henyey-Greenstein sampling about a tilted direction of travel, against its own pdf.
+fn henyey_greenstein_case(g_sample: f32, g_pdf: f32, seed: u64, expect_fit: bool) {
+    use caustic_core::medium::HenyeyGreenstein;
+    let d_in = tilted_normal();
+    // Fine bins near the forward (g > 0) or backward (g < 0) peak.
+    let edges = if g_pdf.abs() > 0.5 {
+        concentrated_edges(0.6, 24, 16)
+    } else {
+        uniform_edges(36)
+    };
+    let axis = if g_pdf < 0.0 { -d_in } else { d_in };
+    let bins = SphereBins::new(axis, edges, 32);
+    let (sampler, pdf) = (
+        HenyeyGreenstein { g: g_sample },
+        HenyeyGreenstein { g: g_pdf },
+    );
+    direction_test(
+        &format!("henyey_greenstein g {g_sample} against pdf g {g_pdf}"),
+        &bins,
+        N,
+        seed,
+        |r| Some(sampler.sample(d_in, r.vec2()).wi),
+        &|w| pdf.pdf(d_in, w) as f64,
+        expect_fit,
+    );
+}
+
+#[test]
+fn henyey_greenstein_sample_follows_pdf() {
+    for (i, g) in [-0.7f32, 0.0, 0.0005, 0.3, 0.9].into_iter().enumerate() {
+        henyey_greenstein_case(g, g, 300 + i as u64, true);
+    }
+}
+
+#[test]
+fn henyey_greenstein_test_rejects_a_slightly_wrong_g() {
+    henyey_greenstein_case(0.3, 0.32, 310, false);
+    henyey_greenstein_case(0.9, 0.89, 311, false);
+}

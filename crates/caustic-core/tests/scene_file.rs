@@ -1679,3 +1679,75 @@ proptest! {
         }
     }
 }
+
+// Participating media: `[media.NAME]`, `[render] medium`, a glass's `medium` and the
+// `boundary` material.
+
+#[test]
+fn media_are_read_with_both_ways_of_giving_their_coefficients() {
+    use caustic_core::medium::{Homogeneous, Medium};
+    let text = format!(
+        "{CAMERA}
+[render]
+integrator = \"path\"
+medium = \"fog\"
+
+[materials.milky]
+type = \"glass\"
+ior = 1.33
+medium = \"milk\"
+
+[materials.box]
+type = \"boundary\"
+medium = \"smoke\"
+
+[media.fog]
+type = \"homogeneous\"
+sigma_a = [0.01, 0.02, 0.03]
+sigma_s = 0.1
+g = 0.3
+
+[media.milk]
+type = \"homogeneous\"
+albedo = [0.9, 0.8, 0.5]
+mean_free_path = [0.5, 0.25, 2]
+g = -0.2
+
+[media.smoke]
+type = \"homogeneous\"
+sigma_s = 2
+"
+    );
+    let s = ok(&text);
+    let names: Vec<&str> = s.media.iter().map(|m| m.name.as_str()).collect();
+    assert_eq!(names, ["fog", "milk", "smoke"]);
+    assert_eq!(s.medium, Some(0));
+    assert!(s.uses_media());
+    let Medium::Homogeneous(fog) = s.media[0].medium;
+    assert_eq!(fog.sigma_a, Color::new(0.01, 0.02, 0.03));
+    assert_eq!(fog.sigma_s, Color::splat(0.1));
+    assert_eq!(fog.phase.g, 0.3);
+    let Medium::Homogeneous(milk) = s.media[1].medium;
+    let want =
+        Homogeneous::from_albedo(Color::new(0.9, 0.8, 0.5), Color::new(0.5, 0.25, 2.0), -0.2);
+    assert_eq!(milk, want);
+    // sigma_t = 1 / mean free path; sigma_s = albedo sigma_t.
+    let st = milk.sigma_t().to_array();
+    for (c, want) in [2.0f32, 4.0, 0.5].into_iter().enumerate() {
+        assert!((st[c] - want).abs() < 1e-6, "channel {c}: {}", st[c]);
+    }
+    assert!((milk.sigma_s.g() - 3.2).abs() < 1e-6);
+    let Medium::Homogeneous(smoke) = s.media[2].medium;
+    assert_eq!((smoke.sigma_a, smoke.phase.g), (Color::ZERO, 0.0));
+
+    let milky = &s.materials[0];
+    assert_eq!((milky.medium, milky.boundary), (Some(1), false));
+    assert!(matches!(milky.bsdf, Bsdf::Transmissive { ior, .. } if ior == 1.33));
+    let boundary = &s.materials[1];
+    assert_eq!((boundary.medium, boundary.boundary), (Some(2), true));
+    assert_eq!(boundary.bsdf, Bsdf::INVISIBLE);
+
+    // Scenes without media use none.
+    let plain = ok(&format!("{CAMERA}{WHITE}"));
+    assert!(plain.media.is_empty() && plain.medium.is_none() && !plain.uses_media());
+}

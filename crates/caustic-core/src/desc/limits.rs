@@ -20,3 +20,6 @@ pub const MAX_PHOTON_K: u32 = 4096;
 pub const MAX_GATHER_RAYS: u32 = 4096;
 /// The largest `[photon] max_depth`.
 pub const MAX_PHOTON_DEPTH: u32 = 1000;
+/// The largest medium coefficient (sigma_a, sigma_s, 1 / mean_free_path) per unit length:
+/// their sum must stay finite in `f32`.
+pub const MAX_SIGMA: f32 = 1e30;

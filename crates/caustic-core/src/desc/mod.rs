@@ -6,6 +6,7 @@ pub mod limits;
 
 use crate::geometry::Triangle;
 use crate::material::Material;
+use crate::medium::Medium;
 use crate::{Color, Vec2, Vec3};
 
 /// Which integrator renders the image.
@@ -43,6 +44,13 @@ impl IntegratorKind {
     /// Every integrator name, for error messages.
     pub const NAMES: [&'static str; 3] = ["whitted", "path", "photon"];
 }
+
+/// Why the photon mapper refuses a scene with participating media: it would ignore them
+/// (its photons would fly through fog untouched), and a silently wrong image is worse
+/// than none.
+pub const PHOTON_MEDIA_UNSUPPORTED: &str = "the photon integrator does not support \
+     participating media yet (volume photon maps, Jensen & Christensen 1998, are future \
+     work); render this scene with the path or whitted integrator";
 
 /// Settings of the Whitted integrator.
 #[derive(Debug, Clone, PartialEq)]
@@ -309,6 +317,15 @@ pub struct DirectionalLightDesc {
     pub irradiance: Color,
 }
 
+/// A named participating medium.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MediumDesc {
+    /// The name it has in the scene file.
+    pub name: String,
+    /// Its coefficients and phase function.
+    pub medium: Medium,
+}
+
 /// A whole scene, validated: finite numbers, positive sizes, indices in range.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SceneDesc {
@@ -328,9 +345,21 @@ pub struct SceneDesc {
     pub directional_lights: Vec<DirectionalLightDesc>,
     /// Constant radiance of everything a ray that leaves the scene sees.
     pub background: Color,
+    /// Participating media; materials and [`SceneDesc::medium`] refer to them by index.
+    pub media: Vec<MediumDesc>,
+    /// The medium that fills the space outside every object (the camera is in it), as an
+    /// index into [`SceneDesc::media`]; `None` is vacuum.
+    pub medium: Option<u32>,
     /// What loading left out or approximated (unsupported glTF extensions of included
     /// models, ...), one line each, for the user to see. Empty for most scenes.
     pub warnings: Vec<String>,
+}
+
+impl SceneDesc {
+    /// True if some ray can be in a medium: the scene has one, or a material names one.
+    pub fn uses_media(&self) -> bool {
+        self.medium.is_some() || self.materials.iter().any(|m| m.medium.is_some())
+    }
 }
 
 impl MeshDesc {

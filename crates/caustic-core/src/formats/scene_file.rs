@@ -13,6 +13,7 @@
 //! [`Spanned`] so the check can point at it.
 
 mod materials;
+mod media;
 mod objects;
 mod tables;
 mod values;
@@ -28,8 +29,8 @@ use toml::de::{DeTable, DeValue, ValueDeserializer};
 
 use crate::desc::limits::*;
 use crate::desc::{
-    CameraDesc, IntegratorKind, PathSettings, PhotonFilter, PhotonSettings, RenderSettings,
-    SceneDesc, WhittedSettings,
+    CameraDesc, IntegratorKind, PHOTON_MEDIA_UNSUPPORTED, PathSettings, PhotonFilter,
+    PhotonSettings, RenderSettings, SceneDesc, WhittedSettings,
 };
 use crate::files::read_input_file;
 use crate::{Color, Diagnostic, Error, Result, Vec3};
@@ -157,6 +158,7 @@ impl<'a> Parser<'a> {
         let materials = table.remove("materials");
         let objects = table.remove("objects");
         let lights = table.remove("lights");
+        let media = table.remove("media");
         let settings: SettingsIn = self.de(Spanned::new(root_span, DeValue::Table(table)), "")?;
 
         let camera = self.camera(&settings.camera)?;
@@ -168,13 +170,28 @@ impl<'a> Parser<'a> {
             ..Default::default()
         };
 
+        // Media first: materials and [render] name them, wherever their tables are.
+        let mut medium_names = HashMap::new();
+        if let Some(m) = media {
+            for (name, value) in self.named_tables(m, "media")? {
+                if name.get_ref().is_empty() {
+                    return Err(self.error(&name.span(), "a medium name must not be empty"));
+                }
+                let medium = self.medium(name.get_ref(), value)?;
+                medium_names.insert(name.into_inner(), scene.media.len());
+                scene.media.push(medium);
+            }
+        }
+        if let Some(m) = &settings.render.medium {
+            scene.medium = Some(self.medium_index(m, &medium_names, "render.medium")?);
+        }
         let mut names = HashMap::new();
         if let Some(m) = materials {
             for (name, value) in self.named_tables(m, "materials")? {
                 if name.get_ref().is_empty() {
                     return Err(self.error(&name.span(), "a material name must not be empty"));
                 }
-                let material = self.material(name.get_ref(), value)?;
+                let material = self.material(name.get_ref(), value, &medium_names)?;
                 names.insert(name.into_inner(), scene.materials.len());
                 scene.materials.push(material);
             }
@@ -188,6 +205,13 @@ impl<'a> Parser<'a> {
             for (i, value) in self.array_of_tables(l, "lights")?.into_iter().enumerate() {
                 scene.point_lights.push(self.light(i, value)?);
             }
+        }
+        if let Some(name) = &settings.render.integrator
+            && scene.render.integrator == IntegratorKind::Photon
+            && scene.uses_media()
+        {
+            let msg = format!("render.integrator: {PHOTON_MEDIA_UNSUPPORTED}");
+            return Err(self.error(&name.span(), msg));
         }
         Ok(scene)
     }

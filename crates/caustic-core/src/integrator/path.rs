@@ -25,7 +25,7 @@ const RR_CAP_DEPTH: u32 = 64;
 /// otherwise; past [`RR_CAP_DEPTH`] bounces at most 0.95. Measured against a 0.95 cap at
 /// every depth on cornell-spheres in bench/russian-roulette.md.
 #[inline]
-fn survival(rr: f32, depth: u32) -> f32 {
+pub(super) fn survival(rr: f32, depth: u32) -> f32 {
     if depth < RR_CAP_DEPTH {
         rr.min(1.0)
     } else {
@@ -62,6 +62,9 @@ impl PathTracer {
         sampler: &mut Sampler,
         stats: &mut TraceStats,
     ) -> Color {
+        if scene.has_media() {
+            return self.li_volumetric(scene, camera_ray, sampler, stats);
+        }
         let mut l = Color::ZERO;
         let mut beta = Color::ONE;
         // Throughput without the eta^2 radiance scaling, for Russian roulette.
@@ -148,7 +151,7 @@ impl PathTracer {
 
     /// Draws the numbers [`Self::direct_light`] would have, to keep later bounces aligned.
     #[inline]
-    fn skip_light_samples(&self, sampler: &mut Sampler) {
+    pub(super) fn skip_light_samples(&self, sampler: &mut Sampler) {
         for _ in 0..self.shadow_rays {
             sampler.next_4d();
         }

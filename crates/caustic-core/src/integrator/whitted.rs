@@ -2,6 +2,11 @@
 //! Fresnel-weighted reflection and refraction at dielectrics (two rays), total internal
 //! reflection, and direct light at diffuse surfaces through one shadow ray per light. An
 //! area light acts as a point at its centre, so shadows are hard.
+//!
+//! Participating media only attenuate: every ray and shadow ray is multiplied by the
+//! transmittance of the media it crosses (Beer's law, exp(-sigma_t d), for a homogeneous
+//! medium), and invisible boundaries are passed straight through. There is no
+//! in-scattering (fog darkens and hides, it does not glow); the path tracer computes that.
 
 use super::TraceStats;
 use crate::Color;
@@ -10,7 +15,7 @@ use crate::light::Light;
 use crate::material::Bsdf;
 use crate::material::dielectric::{fresnel_dielectric, reflect, refract};
 use crate::sampling::Sampler;
-use crate::world::{Scene, SurfaceHit};
+use crate::world::{MAX_CROSSINGS, Scene, SurfaceHit};
 use glam::Vec3A;
 use std::f32::consts::PI;
 
@@ -27,34 +32,85 @@ impl Whitted {
         &self,
         scene: &Scene,
         ray: &Ray,
-        _sampler: &mut Sampler,
+        sampler: &mut Sampler,
         stats: &mut TraceStats,
     ) -> Color {
-        self.trace(scene, ray, 0, stats)
+        self.trace(scene, ray, scene.medium, 0, sampler, stats)
     }
 
-    fn trace(&self, scene: &Scene, ray: &Ray, depth: u32, stats: &mut TraceStats) -> Color {
+    /// Radiance along `ray`, which starts in `medium`.
+    fn trace(
+        &self,
+        scene: &Scene,
+        ray: &Ray,
+        medium: Option<u32>,
+        depth: u32,
+        sampler: &mut Sampler,
+        stats: &mut TraceStats,
+    ) -> Color {
         stats.rays += 1;
-        let Some(hit) = scene.intersect(ray) else {
-            return scene.background;
+        let (mut ray, mut medium) = (*ray, medium);
+        let mut hit = scene.intersect(&ray);
+        let mut tr = Color::ONE;
+        if scene.has_media() {
+            // Through the media (and invisible boundaries) to the first visible surface.
+            let mut crossings = 0;
+            loop {
+                if let Some(m) = medium {
+                    let t_end = hit.as_ref().map_or(f32::INFINITY, |h| h.t);
+                    let m = &scene.media[m as usize];
+                    tr *= m.transmittance(&ray, t_end, &mut || sampler.next_1d());
+                }
+                let Some(h) = hit.filter(|h| scene.material(h).boundary) else {
+                    break;
+                };
+                crossings += 1;
+                if tr == Color::ZERO || crossings > MAX_CROSSINGS {
+                    return Color::ZERO;
+                }
+                medium = scene.medium_across(scene.material(&h), &h, medium);
+                ray = spawn_ray(h.p, h.p_error, h.n, ray.dir);
+                stats.rays += 1;
+                hit = scene.intersect(&ray);
+            }
+        }
+        let Some(hit) = hit else {
+            return tr * scene.background;
         };
+        let l = self.shade(scene, &ray, &hit, medium, depth, sampler, stats);
+        if scene.has_media() { tr * l } else { l }
+    }
+
+    /// Radiance leaving the surface at `hit` back along `ray`, which arrived in `medium`.
+    #[allow(clippy::too_many_arguments)]
+    fn shade(
+        &self,
+        scene: &Scene,
+        ray: &Ray,
+        hit: &SurfaceHit,
+        medium: Option<u32>,
+        depth: u32,
+        sampler: &mut Sampler,
+        stats: &mut TraceStats,
+    ) -> Color {
+        let hit = *hit;
         let wo = -ray.dir.normalize();
         let mut l = scene.emitted(&hit);
         let bsdf = scene.bsdf_at(&hit);
         match &bsdf {
             Bsdf::Diffuse { .. } | Bsdf::Plastic { .. } => {
-                l += direct_light(scene, &hit, wo, &bsdf, stats);
+                l += direct_light(scene, &hit, wo, &bsdf, medium, sampler, stats);
             }
             Bsdf::Reflective { tint, .. } => {
                 if depth < self.max_depth {
                     let wi = reflect(wo, hit.ns);
                     let next = spawn_ray(hit.p, hit.p_error, hit.n, wi);
-                    l += *tint * self.trace(scene, &next, depth + 1, stats);
+                    l += *tint * self.trace(scene, &next, medium, depth + 1, sampler, stats);
                 }
             }
             Bsdf::Transmissive { ior, .. } => {
                 if depth < self.max_depth {
-                    l += self.dielectric(scene, &hit, wo, *ior, depth, stats);
+                    l += self.dielectric(scene, &hit, wo, *ior, medium, depth, sampler, stats);
                 }
                 if let Some(transmittance) = hit.interior_transmittance(&bsdf, ray) {
                     l *= transmittance;
@@ -64,14 +120,18 @@ impl Whitted {
         l
     }
 
-    /// Both branches at a smooth dielectric, weighted by exact Fresnel reflectance.
+    /// Both branches at a smooth dielectric, weighted by exact Fresnel reflectance; the
+    /// refracted ray goes on in the medium across the surface.
+    #[allow(clippy::too_many_arguments)]
     fn dielectric(
         &self,
         scene: &Scene,
         hit: &SurfaceHit,
         wo: Vec3A,
         ior: f32,
+        medium: Option<u32>,
         depth: u32,
+        sampler: &mut Sampler,
         stats: &mut TraceStats,
     ) -> Color {
         // Entering when the ray hit the outside; eta = index behind / index in front.
@@ -80,27 +140,64 @@ impl Whitted {
         let fr = fresnel_dielectric(cos_i, eta);
         let wr = reflect(wo, hit.ns);
         let reflected = spawn_ray(hit.p, hit.p_error, hit.n, wr);
-        let mut l = fr * self.trace(scene, &reflected, depth + 1, stats);
+        let mut l = fr * self.trace(scene, &reflected, medium, depth + 1, sampler, stats);
         if fr < 1.0
             && let Some(wt) = refract(wo, hit.ns, eta)
         {
             let refracted = spawn_ray(hit.p, hit.p_error, hit.n, wt);
             // Radiance is compressed by eta^2 on the way in and expanded on the way out.
-            l += (1.0 - fr) / (eta * eta) * self.trace(scene, &refracted, depth + 1, stats);
+            let inside = scene.medium_across(scene.material(hit), hit, medium);
+            let li = self.trace(scene, &refracted, inside, depth + 1, sampler, stats);
+            l += (1.0 - fr) / (eta * eta) * li;
         }
         l
     }
 }
 
+/// What a shadow ray needs besides its geometry: the medium it starts in, numbers for
+/// media whose transmittance is estimated, and the ray counter.
+struct Shadow<'a> {
+    medium: Option<u32>,
+    sampler: &'a mut Sampler,
+    stats: &'a mut TraceStats,
+}
+
+impl Shadow<'_> {
+    /// `unoccluded`, the light that arrives along `ray` if nothing blocks it, times what
+    /// gets through: all or nothing without media; with them the transmittance of the
+    /// media the ray crosses.
+    #[inline]
+    fn light(&mut self, scene: &Scene, ray: &Ray, unoccluded: Color) -> Color {
+        self.stats.rays += 1;
+        if !scene.has_media() {
+            if scene.occluded(ray) {
+                Color::ZERO
+            } else {
+                unoccluded
+            }
+        } else {
+            let sampler = &mut *self.sampler;
+            unoccluded * scene.transmittance(ray, self.medium, &mut || sampler.next_1d())
+        }
+    }
+}
+
 /// Direct light from every light, each treated as a point (an emissive object at its
-/// area-weighted centre), with one shadow ray each.
+/// area-weighted centre), with one shadow ray each, which starts in `medium`.
 fn direct_light(
     scene: &Scene,
     hit: &SurfaceHit,
     wo: Vec3A,
     bsdf: &Bsdf,
+    medium: Option<u32>,
+    sampler: &mut Sampler,
     stats: &mut TraceStats,
 ) -> Color {
+    let mut shadow = Shadow {
+        medium,
+        sampler,
+        stats,
+    };
     if bsdf.is_black() {
         return Color::ZERO;
     }
@@ -109,10 +206,11 @@ fn direct_light(
         match light {
             Light::Point { position, .. } | Light::Spot { position, .. } => {
                 let towards = |w| light.intensity_towards(w);
-                l += light_from_point(scene, hit, wo, bsdf, *position, *position, towards, stats);
+                let p = *position;
+                l += light_from_point(scene, hit, wo, bsdf, p, p, towards, &mut shadow);
             }
             Light::Directional { .. } => {
-                l += light_from_direction(scene, hit, wo, bsdf, light, stats);
+                l += light_from_direction(scene, hit, wo, bsdf, light, &mut shadow);
             }
             Light::Triangle { .. } | Light::Sphere { .. } => {}
         }
@@ -134,7 +232,7 @@ fn direct_light(
             target,
             emitter.center,
             |w| point_intensity(parts, w),
-            stats,
+            &mut shadow,
         );
     }
     l
@@ -152,7 +250,7 @@ fn light_from_point(
     target: Vec3A,
     center: Vec3A,
     intensity: impl Fn(Vec3A) -> Color,
-    stats: &mut TraceStats,
+    shadow: &mut Shadow,
 ) -> Color {
     let to_light = center - hit.p;
     let dist2 = to_light.length_squared();
@@ -169,13 +267,8 @@ fn light_from_point(
     if f == Color::ZERO || i == Color::ZERO {
         return Color::ZERO;
     }
-    stats.rays += 1;
-    let shadow = spawn_ray_to(hit.p, hit.p_error, hit.n, target, Vec3A::ZERO, Vec3A::ZERO);
-    if scene.occluded(&shadow) {
-        Color::ZERO
-    } else {
-        f * i * (cos / dist2)
-    }
+    let ray = spawn_ray_to(hit.p, hit.p_error, hit.n, target, Vec3A::ZERO, Vec3A::ZERO);
+    shadow.light(scene, &ray, f * i * (cos / dist2))
 }
 
 /// Light reaching `hit` from a directional light, with one shadow ray.
@@ -185,7 +278,7 @@ fn light_from_direction(
     wo: Vec3A,
     bsdf: &Bsdf,
     light: &Light,
-    stats: &mut TraceStats,
+    shadow: &mut Shadow,
 ) -> Color {
     let Some(ls) = light.sample_li(hit.p, glam::Vec2::ZERO) else {
         return Color::ZERO;
@@ -198,8 +291,7 @@ fn light_from_direction(
     if f == Color::ZERO || ls.radiance == Color::ZERO {
         return Color::ZERO;
     }
-    stats.rays += 1;
-    let shadow = spawn_ray_to(
+    let ray = spawn_ray_to(
         hit.p,
         hit.p_error,
         hit.n,
@@ -207,11 +299,7 @@ fn light_from_direction(
         Vec3A::ZERO,
         Vec3A::ZERO,
     );
-    if scene.occluded(&shadow) {
-        Color::ZERO
-    } else {
-        f * ls.radiance * cos
-    }
+    shadow.light(scene, &ray, f * ls.radiance * cos)
 }
 
 /// Radiant intensity (W/sr) of a group of emissive primitives towards direction `w`,

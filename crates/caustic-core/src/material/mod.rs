@@ -102,6 +102,13 @@ impl Bsdf {
         albedo: Color::ZERO,
     };
 
+    /// Straight transmission with no reflection: a smooth dielectric of index 1.
+    pub const INVISIBLE: Bsdf = Bsdf::Transmissive {
+        ior: 1.0,
+        exponent: None,
+        absorption: Color::ZERO,
+    };
+
     /// True for the delta (perfectly specular) models, which shadow rays cannot sample.
     pub fn is_delta(&self) -> bool {
         matches!(
@@ -328,6 +335,16 @@ pub struct Material {
     pub two_sided_emission: bool,
     /// Textures (base colour, emission, alpha mask); empty for most materials.
     pub textures: MaterialTextures,
+    /// The medium inside the closed object this material covers, as an index into the
+    /// scene's media: a ray that crosses the surface from its front enters it, one that
+    /// crosses from its back returns to the scene's medium. `None`: crossing the surface
+    /// leaves the ray in the medium it was in.
+    pub medium: Option<u32>,
+    /// An invisible boundary (the surface of a smoke box): rays pass straight through it
+    /// and only change medium; it is no vertex of a path and does not block shadow rays.
+    /// Its `bsdf` is a dielectric of index 1 (straight transmission) for code that does
+    /// not ask.
+    pub boundary: bool,
 }
 
 impl Material {
@@ -339,7 +356,17 @@ impl Material {
             emission: Color::ZERO,
             two_sided_emission: false,
             textures: MaterialTextures::default(),
+            medium: None,
+            boundary: false,
         }
+    }
+
+    /// An invisible boundary around the medium `medium` (see [`Material::boundary`]).
+    pub fn boundary(name: impl Into<String>, medium: u32) -> Self {
+        let mut m = Material::new(name, Bsdf::INVISIBLE);
+        m.medium = Some(medium);
+        m.boundary = true;
+        m
     }
 
     /// True if the material emits light.

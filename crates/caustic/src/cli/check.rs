@@ -74,6 +74,19 @@ pub fn run(path: &Path) -> Result<()> {
     );
     let names: Vec<&str> = desc.materials.iter().map(|m| m.name.as_str()).collect();
     outln!(out, "  materials  {} ({})", s.materials, names.join(", "));
+    if !desc.media.is_empty() {
+        let names: Vec<&str> = desc.media.iter().map(|m| m.name.as_str()).collect();
+        let filled = match desc.medium {
+            Some(i) => format!("; outside the objects: {}", desc.media[i as usize].name),
+            None => String::new(),
+        };
+        outln!(
+            out,
+            "  media      {} ({}){filled}",
+            names.len(),
+            names.join(", ")
+        );
+    }
     if s.bounds.is_empty() {
         outln!(out, "  bounds     empty");
     } else {

@@ -180,6 +180,8 @@ impl Importer<'_> {
             emission,
             two_sided_emission: m.double_sided(),
             textures,
+            medium: None,
+            boundary: false,
         })
     }
 }

@@ -109,6 +109,8 @@ impl MaterialConversion<'_> {
             emission: ke,
             two_sided_emission: false,
             textures,
+            medium: None,
+            boundary: false,
         })
     }
 

@@ -5,17 +5,26 @@ use std::collections::HashMap;
 use toml::Spanned;
 use toml::de::DeValue;
 
-use super::tables::{DiffuseIn, EmitterIn, GlassIn, GlossyIn, MATERIAL_TYPES, MirrorIn, PlasticIn};
+use super::tables::{
+    BoundaryIn, DiffuseIn, EmitterIn, GlassIn, GlossyIn, MATERIAL_TYPES, MirrorIn, PlasticIn,
+};
 use super::values::Rgb;
 use super::{Parser, key_repr, one_of};
 use crate::material::{Bsdf, Material};
 use crate::{Color, Result};
 
 impl<'a> Parser<'a> {
-    pub(super) fn material(&self, name: &str, value: Spanned<DeValue<'a>>) -> Result<Material> {
+    /// The material `[materials.NAME]`; `media` maps medium names to indices.
+    pub(super) fn material(
+        &self,
+        name: &str,
+        value: Spanned<DeValue<'a>>,
+        media: &HashMap<String, usize>,
+    ) -> Result<Material> {
         let path = format!("materials.{}", key_repr(name));
         let p = path.as_str();
         let ty = self.type_of(&value, p, &MATERIAL_TYPES)?;
+        let mut medium = None;
         let (bsdf, emission, two_sided) = match ty.as_str() {
             "diffuse" => {
                 let m: DiffuseIn = self.de(value, p)?;
@@ -63,6 +72,9 @@ impl<'a> Parser<'a> {
                     exponent,
                     absorption,
                 };
+                if let Some(name) = &m.medium {
+                    medium = Some(self.medium_index(name, media, &format!("{p}.medium"))?);
+                }
                 (bsdf, m.emission, m.two_sided)
             }
             "plastic" => {
@@ -84,6 +96,11 @@ impl<'a> Parser<'a> {
                 let exponent = self.exponent(&m.exponent, p)?;
                 (Bsdf::Plastic { kd, ks, exponent }, m.emission, m.two_sided)
             }
+            "boundary" => {
+                let m: BoundaryIn = self.de(value, p)?;
+                let index = self.medium_index(&m.medium, media, &format!("{p}.medium"))?;
+                return Ok(Material::boundary(name, index));
+            }
             _ => {
                 let m: EmitterIn = self.de(value, p)?;
                 (Bsdf::BLACK, Some(m.emission), m.two_sided)
@@ -99,6 +116,8 @@ impl<'a> Parser<'a> {
             emission,
             two_sided_emission: two_sided.unwrap_or(false),
             textures: Default::default(),
+            medium,
+            boundary: false,
         })
     }
 

@@ -27,6 +27,8 @@ pub(super) struct SettingsIn {
     _objects: Option<IgnoredAny>,
     #[serde(rename = "lights")]
     _lights: Option<IgnoredAny>,
+    #[serde(rename = "media")]
+    _media: Option<IgnoredAny>,
 }
 
 #[derive(Deserialize)]
@@ -49,6 +51,7 @@ pub(super) struct RenderIn {
     pub(super) spp: Option<Spanned<Int>>,
     pub(super) seed: Option<Spanned<Int>>,
     pub(super) background: Option<Spanned<Rgb>>,
+    pub(super) medium: Option<Spanned<String>>,
 }
 
 #[derive(Deserialize, Default)]
@@ -82,8 +85,9 @@ pub(super) struct PhotonIn {
 }
 
 /// Material types, as written after `type =`.
-pub(super) const MATERIAL_TYPES: [&str; 6] =
-    ["diffuse", "mirror", "glossy", "glass", "plastic", "emitter"];
+pub(super) const MATERIAL_TYPES: [&str; 7] = [
+    "diffuse", "mirror", "glossy", "glass", "plastic", "emitter", "boundary",
+];
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -124,8 +128,32 @@ pub(super) struct GlassIn {
     pub(super) ior: Option<Spanned<Num>>,
     pub(super) exponent: Option<Spanned<Num>>,
     pub(super) absorption: Option<Spanned<Rgb>>,
+    pub(super) medium: Option<Spanned<String>>,
     pub(super) emission: Option<Spanned<Rgb>>,
     pub(super) two_sided: Option<bool>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct BoundaryIn {
+    #[serde(rename = "type")]
+    _type: IgnoredAny,
+    pub(super) medium: Spanned<String>,
+}
+
+/// Medium types, as written after `type =`.
+pub(super) const MEDIUM_TYPES: [&str; 1] = ["homogeneous"];
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct HomogeneousIn {
+    #[serde(rename = "type")]
+    _type: IgnoredAny,
+    pub(super) sigma_a: Option<Spanned<Rgb>>,
+    pub(super) sigma_s: Option<Spanned<Rgb>>,
+    pub(super) albedo: Option<Spanned<Rgb>>,
+    pub(super) mean_free_path: Option<Spanned<Rgb>>,
+    pub(super) g: Option<Spanned<Num>>,
 }
 
 #[derive(Deserialize)]

@@ -1,0 +1,146 @@
+//! Participating media: `[media.NAME]` tables into [`MediumDesc`]s, and the references to
+//! them (`[render] medium`, a material's `medium`).
+
+use std::collections::HashMap;
+
+use toml::Spanned;
+use toml::de::DeValue;
+
+use super::tables::{HomogeneousIn, MEDIUM_TYPES};
+use super::values::Rgb;
+use super::{Parser, key_repr, one_of};
+use crate::desc::MediumDesc;
+use crate::desc::limits::MAX_SIGMA;
+use crate::medium::{Homogeneous, Medium};
+use crate::{Color, Result};
+
+const CHANNELS: [&str; 3] = ["red", "green", "blue"];
+
+impl<'a> Parser<'a> {
+    pub(super) fn medium(&self, name: &str, value: Spanned<DeValue<'a>>) -> Result<MediumDesc> {
+        let path = format!("media.{}", key_repr(name));
+        let p = path.as_str();
+        let table_span = value.span();
+        self.type_of(&value, p, &MEDIUM_TYPES)?;
+        let m: HomogeneousIn = self.de(value, p)?;
+        let g = match &m.g {
+            Some(g) if !(g.get_ref().0 > -1.0 && g.get_ref().0 < 1.0) => {
+                let msg = format!(
+                    "{p}.g (the Henyey-Greenstein asymmetry) must be between -1 and 1, \
+                     exclusive; found {}",
+                    g.get_ref().0
+                );
+                return Err(self.error(&g.span(), msg));
+            }
+            Some(g) => g.get_ref().0,
+            None => 0.0,
+        };
+        let physical = m.sigma_a.as_ref().or(m.sigma_s.as_ref());
+        let artist = m.albedo.as_ref().or(m.mean_free_path.as_ref());
+        let h = match (physical, artist) {
+            (Some(_), Some(a)) => {
+                let msg = format!(
+                    "{p}: give either sigma_a and sigma_s, or albedo and mean_free_path, not both"
+                );
+                return Err(self.error(&a.span(), msg));
+            }
+            (None, None) => {
+                let msg = format!(
+                    "{p} has no coefficients: give sigma_a and sigma_s (per unit length), or \
+                     albedo and mean_free_path"
+                );
+                return Err(self.error(&table_span, msg));
+            }
+            (Some(_), None) => {
+                let sigma_a = self.sigma(&m.sigma_a, &format!("{p}.sigma_a"))?;
+                let sigma_s = self.sigma(&m.sigma_s, &format!("{p}.sigma_s"))?;
+                Homogeneous::new(sigma_a, sigma_s, g)
+            }
+            (None, Some(given)) => {
+                let (Some(albedo), Some(mfp)) = (&m.albedo, &m.mean_free_path) else {
+                    let missing = if m.albedo.is_none() {
+                        "albedo"
+                    } else {
+                        "mean_free_path"
+                    };
+                    let msg = format!(
+                        "{p}: {missing} is missing (albedo and mean_free_path go together)"
+                    );
+                    return Err(self.error(&given.span(), msg));
+                };
+                let a = albedo.get_ref().0;
+                if let Some(i) = a.iter().position(|x| !(0.0..=1.0).contains(x)) {
+                    let msg = format!(
+                        "{p}.albedo (the single-scattering albedo) must be in [0, 1] per \
+                         channel; channel {} is {}",
+                        CHANNELS[i], a[i]
+                    );
+                    return Err(self.error(&albedo.span(), msg));
+                }
+                let d = mfp.get_ref().0;
+                if let Some(i) = d.iter().position(|x| *x < 1.0 / MAX_SIGMA) {
+                    let msg = format!(
+                        "{p}.mean_free_path must be at least {:e} per channel (a length > 0); \
+                         channel {} is {}",
+                        1.0 / MAX_SIGMA,
+                        CHANNELS[i],
+                        d[i]
+                    );
+                    return Err(self.error(&mfp.span(), msg));
+                }
+                Homogeneous::from_albedo(Color::from(a), Color::from(d), g)
+            }
+        };
+        Ok(MediumDesc {
+            name: name.to_string(),
+            medium: Medium::Homogeneous(h),
+        })
+    }
+
+    /// A coefficient per unit length: >= 0 and at most [`MAX_SIGMA`] per channel; 0 when
+    /// absent.
+    fn sigma(&self, c: &Option<Spanned<Rgb>>, path: &str) -> Result<Color> {
+        let Some(c) = c else {
+            return Ok(Color::ZERO);
+        };
+        let v = c.get_ref().0;
+        if let Some(i) = v.iter().position(|x| !(0.0..=MAX_SIGMA).contains(x)) {
+            let msg = format!(
+                "{path} (per unit length) must be from 0 to {MAX_SIGMA:e} per channel; channel \
+                 {} is {}",
+                CHANNELS[i], v[i]
+            );
+            return Err(self.error(&c.span(), msg));
+        }
+        Ok(c.get_ref().color())
+    }
+
+    /// The index of the medium `m` names; `path` is the key that names it.
+    pub(super) fn medium_index(
+        &self,
+        m: &Spanned<String>,
+        names: &HashMap<String, usize>,
+        path: &str,
+    ) -> Result<u32> {
+        if let Some(&i) = names.get(m.get_ref()) {
+            return Ok(u32::try_from(i).unwrap_or(u32::MAX));
+        }
+        let msg = if names.is_empty() {
+            format!(
+                "{path}: unknown medium \"{}\"; the file defines no media (add a [media.{}] \
+                 table)",
+                m.get_ref(),
+                key_repr(m.get_ref())
+            )
+        } else {
+            let mut known: Vec<&str> = names.keys().map(String::as_str).collect();
+            known.sort_unstable();
+            format!(
+                "{path}: unknown medium \"{}\"; the file defines {}",
+                m.get_ref(),
+                one_of(&known)
+            )
+        };
+        Err(self.error(&m.span(), msg))
+    }
+}

@@ -1,0 +1,511 @@
+//! Participating media against answers known in closed form or by quadrature, with scenes
+//! built in code:
+//!
+//! - the transmittance of a homogeneous slab is exp(-sigma_t d), through invisible
+//!   boundaries and the scene's medium, and zero behind an opaque surface;
+//! - a purely absorbing slab in front of a background of radiance 1 shows exp(-sigma_a d)
+//!   (the path tracer on average, Whitted exactly);
+//! - a medium of albedo 1 in a white furnace vanishes (radiance 1 everywhere), behind an
+//!   invisible boundary and inside glass;
+//! - single scattering of a point light in fog equals the integral along the ray;
+//! - free flights follow the mixture of the channels' exponentials (chi-square), and
+//!   their weights are unbiased per channel;
+//! - the photon mapper refuses media.
+//!
+//! # Tolerances
+//!
+//! Monte Carlo estimates are means of `N` independent paths (one pixel sample each, a
+//! different pixel number per path); the bound is 4.5 standard errors (from the sample
+//! variance), a two-sided normal level of about 7e-6 per channel: with the Bonferroni
+//! correction over the few dozen comparisons below, a correct renderer fails with
+//! probability below 1e-4. Each test also requires its standard error to be small enough
+//! for the check to mean something.
+
+#![allow(clippy::needless_range_loop)] // channel loops read best with the index
+
+mod common;
+
+use caustic_core::Color;
+use caustic_core::desc::{IntegratorKind, MediumDesc, SceneDesc};
+use caustic_core::geometry::Ray;
+use caustic_core::integrator::{Integrator, TraceStats};
+use caustic_core::material::{Bsdf, Material};
+use caustic_core::medium::{FreeFlight, Homogeneous, Medium};
+use caustic_core::sampling::{Sampler, mix64};
+use caustic_core::world::Scene;
+use common::{diffuse, object, quad};
+use glam::{Vec3, Vec3A};
+use statrs::distribution::{ChiSquared, ContinuousCDF};
+
+const K_SIGMA: f64 = 4.5;
+
+fn homogeneous(sigma_a: [f32; 3], sigma_s: [f32; 3], g: f32) -> Medium {
+    Medium::Homogeneous(Homogeneous::new(sigma_a.into(), sigma_s.into(), g))
+}
+
+fn named(name: &str, medium: Medium) -> MediumDesc {
+    MediumDesc {
+        name: name.into(),
+        medium,
+    }
+}
+
+/// The six faces of the box `lo`..`hi`, facing outwards, in material `material`.
+fn boxed(lo: [f32; 3], hi: [f32; 3], material: u32) -> Vec<caustic_core::desc::ObjectDesc> {
+    let [x0, y0, z0] = lo;
+    let [x1, y1, z1] = hi;
+    let faces = [
+        (
+            [[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0]],
+            [0., 0., -1.],
+        ),
+        (
+            [[x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]],
+            [0., 0., 1.],
+        ),
+        (
+            [[x0, y0, z0], [x0, y1, z0], [x0, y1, z1], [x0, y0, z1]],
+            [-1., 0., 0.],
+        ),
+        (
+            [[x1, y0, z0], [x1, y1, z0], [x1, y1, z1], [x1, y0, z1]],
+            [1., 0., 0.],
+        ),
+        (
+            [[x0, y0, z0], [x1, y0, z0], [x1, y0, z1], [x0, y0, z1]],
+            [0., -1., 0.],
+        ),
+        (
+            [[x0, y1, z0], [x1, y1, z0], [x1, y1, z1], [x0, y1, z1]],
+            [0., 1., 0.],
+        ),
+    ];
+    faces
+        .into_iter()
+        .enumerate()
+        .map(|(i, (c, f))| object(&format!("face {i}"), quad(c, f), material))
+        .collect()
+}
+
+/// A slab z in [1, 3] (wide in x and y) of `medium` behind an invisible boundary, in front
+/// of a background of radiance 1.
+fn slab(medium: Medium) -> SceneDesc {
+    SceneDesc {
+        materials: vec![Material::boundary("slab", 0)],
+        objects: boxed([-50., -50., 1.], [50., 50., 3.], 0),
+        media: vec![named("slab", medium)],
+        background: Color::ONE,
+        ..Default::default()
+    }
+}
+
+/// Mean and standard error per channel of `n` paths along `ray(i)`.
+fn estimate(
+    scene: &Scene,
+    integrator: &Integrator,
+    n: usize,
+    seed: u64,
+    ray: impl Fn(usize) -> Ray,
+) -> ([f64; 3], [f64; 3]) {
+    let mut stats = TraceStats::default();
+    let (mut sum, mut sum2) = ([0.0f64; 3], [0.0f64; 3]);
+    for i in 0..n {
+        let mut sampler = Sampler::new(seed, i as u64, 0, 1);
+        let l = integrator.li(scene, &ray(i), &mut sampler, &mut stats);
+        assert!(l.is_finite() && l.is_non_negative(), "path {i}: {l:?}");
+        for (c, v) in l.to_array().into_iter().enumerate() {
+            sum[c] += v as f64;
+            sum2[c] += v as f64 * v as f64;
+        }
+    }
+    let n = n as f64;
+    let mean = sum.map(|s| s / n);
+    let se = [0, 1, 2].map(|c| ((sum2[c] / n - mean[c] * mean[c]).max(0.0) / (n - 1.0)).sqrt());
+    (mean, se)
+}
+
+/// `mean` within [`K_SIGMA`] standard errors of `expected`, and `se` at most `max_rel_se`
+/// of it.
+fn assert_matches(
+    name: &str,
+    (mean, se): ([f64; 3], [f64; 3]),
+    expected: [f64; 3],
+    max_rel_se: f64,
+) {
+    if std::env::var_os("MEDIA_DEBUG").is_some() {
+        eprintln!("{name}: {mean:?} +- {se:?}, expected {expected:?}");
+    }
+    for c in 0..3 {
+        let bound = K_SIGMA * se[c] + 1e-6 * expected[c].abs();
+        assert!(
+            (mean[c] - expected[c]).abs() <= bound,
+            "{name}, channel {c}: {} vs the expected {} (standard error {}, bound {bound})",
+            mean[c],
+            expected[c],
+            se[c]
+        );
+        assert!(
+            se[c] <= max_rel_se * expected[c].abs(),
+            "{name}, channel {c}: standard error {} too large",
+            se[c]
+        );
+    }
+}
+
+/// A uniform number in [0, 1) from a counter (splitmix64).
+fn rng(seed: u64) -> impl FnMut() -> f32 {
+    let mut state = mix64(seed);
+    move || {
+        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        (mix64(state) >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
+    }
+}
+
+#[test]
+fn transmittance_through_a_homogeneous_slab_is_exp_minus_sigma_t_d() {
+    let sigma_a = [0.1f32, 0.4, 0.0];
+    let sigma_s = [0.2f32, 0.0, 1.1];
+    let sigma_t = [0.3f64, 0.4, 1.1];
+    let m = homogeneous(sigma_a, sigma_s, 0.5);
+    // The medium alone, along a ray whose direction is not unit: d = t |dir|.
+    let ray = Ray::new(Vec3A::ZERO, Vec3A::new(0.0, 3.0, 4.0));
+    let tr = m.transmittance(&ray, 0.4, &mut rng(1)).to_array();
+    for c in 0..3 {
+        let want = (-sigma_t[c] * 2.0).exp();
+        assert!(
+            (tr[c] as f64 - want).abs() < 1e-6,
+            "channel {c}: {} vs {want}",
+            tr[c]
+        );
+    }
+    assert_eq!(m.majorant(), Color::from(sigma_a) + Color::from(sigma_s));
+
+    // A shadow ray from z = 0 to z = 5 crosses the slab's two invisible boundaries.
+    let mut desc = slab(m);
+    let scene = Scene::build(&desc);
+    let shadow = Ray {
+        origin: Vec3A::new(0.1, -0.2, 0.0),
+        dir: Vec3A::new(0.5, 0.3, 5.0),
+        t_max: 1.0,
+    };
+    let d = 2.0 * shadow.dir.length() as f64 / 5.0;
+    let tr = scene.transmittance(&shadow, None, &mut rng(2)).to_array();
+    for c in 0..3 {
+        let want = (-sigma_t[c] * d).exp();
+        assert!(
+            (tr[c] as f64 - want).abs() < 1e-5,
+            "channel {c}: {} vs {want}",
+            tr[c]
+        );
+    }
+
+    // With fog outside the slab too: 3 of the 5 units in fog.
+    let fog = [0.05f32, 0.02, 0.01];
+    desc.media
+        .push(named("fog", homogeneous(fog, [0.0; 3], 0.0)));
+    desc.medium = Some(1);
+    let scene = Scene::build(&desc);
+    let tr = scene
+        .transmittance(&shadow, scene.medium, &mut rng(3))
+        .to_array();
+    for c in 0..3 {
+        let want = (-sigma_t[c] * d - fog[c] as f64 * 1.5 * d).exp();
+        assert!(
+            (tr[c] as f64 - want).abs() < 1e-5,
+            "channel {c}: {} vs {want}",
+            tr[c]
+        );
+    }
+
+    // An opaque wall inside the slab blocks the ray.
+    desc.materials.push(diffuse("wall", [0.5; 3]));
+    desc.objects.push(object(
+        "wall",
+        quad(
+            [[-9., -9., 2.], [9., -9., 2.], [9., 9., 2.], [-9., 9., 2.]],
+            [0., 0., -1.],
+        ),
+        1,
+    ));
+    let scene = Scene::build(&desc);
+    assert_eq!(
+        scene.transmittance(&shadow, scene.medium, &mut rng(4)),
+        Color::ZERO
+    );
+}
+
+#[test]
+fn an_absorbing_slab_shows_beers_law_against_the_background() {
+    let sigma_a = [0.2f32, 0.7, 1.5];
+    let desc = slab(homogeneous(sigma_a, [0.0; 3], 0.0));
+    let scene = Scene::build(&desc);
+    // Rays from the origin, a little oblique: the slab is 2 / cos deep along them.
+    let dir = Vec3A::new(0.3, -0.1, 1.0);
+    let depth = 2.0 * dir.length() as f64;
+    let expected = sigma_a.map(|s| (-(s as f64) * depth).exp());
+
+    let whitted = Integrator::new(&scene, IntegratorKind::Whitted).unwrap();
+    let mut sampler = Sampler::new(0, 0, 0, 1);
+    let l = whitted.li(
+        &scene,
+        &Ray::new(Vec3A::ZERO, dir),
+        &mut sampler,
+        &mut Default::default(),
+    );
+    for c in 0..3 {
+        let got = l.to_array()[c] as f64;
+        assert!(
+            (got - expected[c]).abs() < 1e-5 * expected[c] + 1e-7,
+            "whitted channel {c}: {got} vs {}",
+            expected[c]
+        );
+    }
+
+    let path = Integrator::new(&scene, IntegratorKind::Path).unwrap();
+    let est = estimate(&scene, &path, 40_000, 7, |_| Ray::new(Vec3A::ZERO, dir));
+    assert_matches("absorbing slab, path tracer", est, expected, 0.02);
+}
+
+/// A white furnace (background 1, no lights) holding `desc`'s objects: every path's
+/// expected radiance is 1 when nothing absorbs.
+fn furnace_estimate(desc: SceneDesc, seed: u64) -> ([f64; 3], [f64; 3]) {
+    let scene = Scene::build(&desc);
+    let path = Integrator::new(&scene, IntegratorKind::Path).unwrap();
+    // Rays from z = -3 towards points of a disc of radius 1.2 at z = 0: most enter the
+    // unit sphere at the origin, some graze it, a few miss.
+    estimate(&scene, &path, 100_000, seed, |i| {
+        let h = mix64(i as u64 ^ 0x51ed);
+        let (u, v) = (
+            (h >> 40) as f32 / (1 << 24) as f32,
+            (h & 0xff_ffff) as f32 / (1 << 24) as f32,
+        );
+        let (r, phi) = (1.2 * u.sqrt(), std::f32::consts::TAU * v);
+        let target = Vec3A::new(r * phi.cos(), r * phi.sin(), 0.0);
+        let origin = Vec3A::new(0.0, 0.0, -3.0);
+        Ray::new(origin, target - origin)
+    })
+}
+
+#[test]
+fn a_medium_of_albedo_one_vanishes_in_the_white_furnace() {
+    // Chromatic, so that every channel's weight differs from one.
+    let milk = homogeneous([0.0; 3], [0.6, 1.0, 1.6], 0.6);
+    let sphere = caustic_core::desc::ShapeDesc::Sphere {
+        center: Vec3::ZERO,
+        radius: 1.0,
+    };
+    // Behind an invisible boundary.
+    let desc = SceneDesc {
+        materials: vec![Material::boundary("cloud", 0)],
+        objects: vec![object("cloud", sphere.clone(), 0)],
+        media: vec![named("milk", milk)],
+        background: Color::ONE,
+        ..Default::default()
+    };
+    assert_matches(
+        "boundary sphere",
+        furnace_estimate(desc, 11),
+        [1.0; 3],
+        0.01,
+    );
+
+    // Inside lossless glass, with backward scattering.
+    let milk = homogeneous([0.0; 3], [1.6, 0.9, 0.5], -0.4);
+    let mut glass = Material::new(
+        "glass",
+        Bsdf::Transmissive {
+            ior: 1.5,
+            exponent: None,
+            absorption: Color::ZERO,
+        },
+    );
+    glass.medium = Some(0);
+    let desc = SceneDesc {
+        materials: vec![glass],
+        objects: vec![object("glass", sphere, 0)],
+        media: vec![named("milk", milk)],
+        background: Color::ONE,
+        ..Default::default()
+    };
+    assert_matches("glass sphere", furnace_estimate(desc, 12), [1.0; 3], 0.01);
+}
+
+#[test]
+fn single_scattering_of_a_point_light_in_fog_matches_quadrature() {
+    // Fog everywhere, a point light off the camera ray; one bounce only, so the radiance
+    // along the ray is the single-scattering integral
+    //   L = int_0^inf T(s) sigma_s p(cos theta(s)) I T(r(s)) / r(s)^2 ds.
+    let sigma_t = [0.3f32, 0.6, 1.2];
+    let sigma_s = sigma_t.map(|s| 0.8 * s);
+    let sigma_a = [0, 1, 2].map(|c| sigma_t[c] - sigma_s[c]);
+    let g = 0.5f32;
+    let light = Vec3::new(0.0, 1.0, 2.0);
+    let intensity = [2.0f32, 3.0, 4.0];
+    let mut desc = SceneDesc {
+        media: vec![named("fog", homogeneous(sigma_a, sigma_s, g))],
+        medium: Some(0),
+        point_lights: vec![common::point_light(light.into(), intensity)],
+        ..Default::default()
+    };
+    desc.render.path.max_depth = Some(1);
+    let scene = Scene::build(&desc);
+    let path = Integrator::new(&scene, IntegratorKind::Path).unwrap();
+
+    let hg = |cos: f64| {
+        let g = g as f64;
+        (1.0 - g * g) / (4.0 * std::f64::consts::PI * (1.0 + g * g - 2.0 * g * cos).powf(1.5))
+    };
+    let mut expected = [0.0f64; 3];
+    let (steps, s_end) = (400_000, 80.0f64);
+    let ds = s_end / steps as f64;
+    for i in 0..steps {
+        let s = (i as f64 + 0.5) * ds;
+        let to_light = glam::DVec3::new(0.0, 1.0, 2.0 - s);
+        let r = to_light.length();
+        let cos = to_light.z / r;
+        for c in 0..3 {
+            let st = sigma_t[c] as f64;
+            expected[c] += (-st * s).exp()
+                * sigma_s[c] as f64
+                * hg(cos)
+                * intensity[c] as f64
+                * (-st * r).exp()
+                / (r * r)
+                * ds;
+        }
+    }
+    let est = estimate(&scene, &path, 60_000, 21, |_| {
+        Ray::new(Vec3A::ZERO, Vec3A::Z)
+    });
+    assert_matches("single scattering", est, expected, 0.01);
+}
+
+/// Free flights of `medium` along a ray of direction length 2 over parameters (0, 1.5)
+/// (3 units): observed counts in 30 distance bins and the pass bin, expected counts under
+/// the mixture of the channels' exponentials.
+fn flight_histogram(m: &Medium, sigma_t: [f64; 3], n: usize, seed: u64) -> (Vec<f64>, Vec<f64>) {
+    let ray = Ray::new(Vec3A::ZERO, Vec3A::new(0.0, 1.2, 1.6));
+    let (t_max, s_max, bins) = (1.5f32, 3.0f64, 30);
+    let mut observed = vec![0.0; bins + 1];
+    let mut u = rng(seed);
+    for _ in 0..n {
+        match m.sample_free_flight(&ray, t_max, &mut u) {
+            FreeFlight::Scatter { t, .. } => {
+                let s = t as f64 * 2.0;
+                assert!(
+                    (0.0..s_max).contains(&s),
+                    "a collision at {s}, outside the segment"
+                );
+                observed[((s / s_max * bins as f64) as usize).min(bins - 1)] += 1.0;
+            }
+            FreeFlight::Pass { .. } => observed[bins] += 1.0,
+        }
+    }
+    let cdf = |s: f64| sigma_t.iter().map(|st| 1.0 - (-st * s).exp()).sum::<f64>() / 3.0;
+    let mut expected: Vec<f64> = (0..bins)
+        .map(|i| {
+            let (a, b) = (
+                s_max * i as f64 / bins as f64,
+                s_max * (i + 1) as f64 / bins as f64,
+            );
+            (cdf(b) - cdf(a)) * n as f64
+        })
+        .collect();
+    expected.push((1.0 - cdf(s_max)) * n as f64);
+    (observed, expected)
+}
+
+fn chi_square_p(observed: &[f64], expected: &[f64]) -> f64 {
+    assert!(
+        expected.iter().all(|&e| e >= 5.0),
+        "bins too small: {expected:?}"
+    );
+    let stat: f64 = observed
+        .iter()
+        .zip(expected)
+        .map(|(o, e)| (o - e) * (o - e) / e)
+        .sum();
+    ChiSquared::new((observed.len() - 1) as f64)
+        .unwrap()
+        .sf(stat)
+}
+
+#[test]
+fn free_flights_follow_the_mixture_of_the_channels_exponentials() {
+    let n = 400_000;
+    for (i, (sa, ss)) in [
+        ([0.0, 0.0, 0.0], [0.7f32, 0.7, 0.7]),
+        ([0.1, 0.0, 0.5], [0.1, 0.5, 1.5]),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let m = homogeneous(sa, ss, 0.2);
+        let sigma_t = [0, 1, 2].map(|c| (sa[c] + ss[c]) as f64);
+        let (o, e) = flight_histogram(&m, sigma_t, n, 40 + i as u64);
+        let p = chi_square_p(&o, &e);
+        assert!(
+            p > 1e-5,
+            "case {i}: free-flight distances do not fit (p = {p:e})"
+        );
+        // The test has the power to tell the mixture from its middle channel alone.
+        let middle = [sigma_t[1]; 3];
+        if i == 1 {
+            let (o, e) = flight_histogram(&m, middle, n, 50);
+            let p = chi_square_p(&o, &e);
+            assert!(
+                p < 1e-5,
+                "the chi-square test accepted a wrong distribution (p = {p:e})"
+            );
+        }
+    }
+}
+
+#[test]
+fn free_flight_weights_are_unbiased_per_channel() {
+    // E[weight at a collision] = int_0^d sigma_s e^(-sigma_t s) ds and
+    // E[weight on passing] = e^(-sigma_t d), per channel, whatever channel is sampled.
+    let (sa, ss) = ([0.1f32, 0.0, 0.9], [0.2f32, 1.3, 0.4]);
+    let m = homogeneous(sa, ss, 0.0);
+    let ray = Ray::new(Vec3A::ZERO, Vec3A::new(0.0, 0.0, 0.5));
+    let (t_max, d) = (4.0f32, 2.0f64);
+    let n = 200_000;
+    let mut u = rng(60);
+    let (mut scatter, mut pass) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    for _ in 0..n {
+        let (ws, wp) = match m.sample_free_flight(&ray, t_max, &mut u) {
+            FreeFlight::Scatter { weight, .. } => (weight, Color::ZERO),
+            FreeFlight::Pass { weight } => (Color::ZERO, weight),
+        };
+        assert!(ws.is_finite() && wp.is_finite());
+        scatter.push(ws.to_array());
+        pass.push(wp.to_array());
+    }
+    let stats = |v: &[[f32; 3]]| {
+        let n = v.len() as f64;
+        let mean = [0, 1, 2].map(|c| v.iter().map(|x| x[c] as f64).sum::<f64>() / n);
+        let se = [0, 1, 2].map(|c| {
+            let var = v
+                .iter()
+                .map(|x| (x[c] as f64 - mean[c]).powi(2))
+                .sum::<f64>()
+                / (n - 1.0);
+            (var / n).sqrt()
+        });
+        (mean, se)
+    };
+    let st = [0, 1, 2].map(|c| (sa[c] + ss[c]) as f64);
+    let want_scatter = [0, 1, 2].map(|c| ss[c] as f64 / st[c] * (1.0 - (-st[c] * d).exp()));
+    let want_pass = st.map(|s| (-s * d).exp());
+    assert_matches("collision weights", stats(&scatter), want_scatter, 0.01);
+    assert_matches("pass weights", stats(&pass), want_pass, 0.01);
+}
+
+#[test]
+fn the_photon_mapper_refuses_media() {
+    let desc = slab(homogeneous([0.1; 3], [0.1; 3], 0.0));
+    let scene = Scene::build(&desc);
+    let err = Integrator::new(&scene, IntegratorKind::Photon).unwrap_err();
+    assert_eq!(err.exit_code(), 2);
+    assert!(err.to_string().contains("participating media"), "{err}");
+}
