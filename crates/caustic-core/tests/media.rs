@@ -7,7 +7,8 @@
 //!   (the path tracer on average, Whitted exactly);
 //! - a medium of albedo 1 in a white furnace vanishes (radiance 1 everywhere), behind an
 //!   invisible boundary and inside glass;
-//! - single scattering of a point light in fog equals the integral along the ray;
+//! - single scattering of a point light, and of a sphere light (light and phase sampling
+//!   combined by MIS), in fog equals the integral along the ray;
 //! - free flights follow the mixture of the channels' exponentials (chi-square), and
 //!   their weights are unbiased per channel;
 //! - the photon mapper refuses media.
@@ -378,6 +379,93 @@ fn single_scattering_of_a_point_light_in_fog_matches_quadrature() {
         Ray::new(Vec3A::ZERO, Vec3A::Z)
     });
     assert_matches("single scattering", est, expected, 0.01);
+}
+
+#[test]
+fn single_scattering_of_a_sphere_light_in_fog_matches_quadrature() {
+    // As above with a sphere light, which light sampling and phase sampling both find:
+    // the power heuristic's weights must add up to one over the light's cone.
+    //   L = int_0^inf T(s) sigma_s int_cone p(cos) Le T(d(w)) dw ds.
+    let sigma_t = [0.2f32, 0.5, 0.9];
+    let sigma_s = sigma_t.map(|s| 0.9 * s);
+    let sigma_a = [0, 1, 2].map(|c| sigma_t[c] - sigma_s[c]);
+    // Close to the ray and large, so that phase sampling finds it often enough for its
+    // share of the weights to matter.
+    let g = 0.2f32;
+    let (center, radius) = (glam::DVec3::new(0.0, 0.5, 1.5), 0.4f64);
+    let le = [1.0f32, 2.0, 3.0];
+    let mut lamp = Material::new("lamp", Bsdf::BLACK);
+    lamp.emission = le.into();
+    let mut desc = SceneDesc {
+        materials: vec![lamp],
+        objects: vec![object(
+            "lamp",
+            caustic_core::desc::ShapeDesc::Sphere {
+                center: center.as_vec3(),
+                radius: radius as f32,
+            },
+            0,
+        )],
+        media: vec![named("fog", homogeneous(sigma_a, sigma_s, g))],
+        medium: Some(0),
+        ..Default::default()
+    };
+    desc.render.path.max_depth = Some(1);
+    let scene = Scene::build(&desc);
+    let path = Integrator::new(&scene, IntegratorKind::Path).unwrap();
+
+    let hg = |cos: f64| {
+        let g = g as f64;
+        (1.0 - g * g) / (4.0 * std::f64::consts::PI * (1.0 + g * g - 2.0 * g * cos).powf(1.5))
+    };
+    // Midpoint rule in s, and over the cone in (cos, phi) about the direction to the centre.
+    let mut expected = [0.0f64; 3];
+    let (steps, s_end) = (3000, 60.0f64);
+    let ds = s_end / steps as f64;
+    let (nc, np) = (48, 48);
+    for i in 0..steps {
+        let s = (i as f64 + 0.5) * ds;
+        let x = glam::DVec3::new(0.0, 0.0, s);
+        let to_c = center - x;
+        let dc = to_c.length();
+        let axis = to_c / dc;
+        let cos_max = (1.0 - (radius / dc).powi(2)).max(0.0).sqrt();
+        let (t1, t2) = {
+            let t1 = if axis.x.abs() < 0.9 {
+                glam::DVec3::X
+            } else {
+                glam::DVec3::Y
+            };
+            let t1 = (t1 - axis * axis.dot(t1)).normalize();
+            (t1, axis.cross(t1))
+        };
+        let mut inner = [0.0f64; 3];
+        for a in 0..nc {
+            let cos = cos_max + (1.0 - cos_max) * (a as f64 + 0.5) / nc as f64;
+            let sin = (1.0 - cos * cos).max(0.0).sqrt();
+            for b in 0..np {
+                let phi = std::f64::consts::TAU * (b as f64 + 0.5) / np as f64;
+                let w = axis * cos + (t1 * phi.cos() + t2 * phi.sin()) * sin;
+                // Distance to the sphere along w (the nearer root).
+                let bq = w.dot(to_c);
+                let d = bq - (bq * bq - (dc * dc - radius * radius)).max(0.0).sqrt();
+                let p = hg(w.z);
+                for c in 0..3 {
+                    inner[c] += p * le[c] as f64 * (-(sigma_t[c] as f64) * d).exp();
+                }
+            }
+        }
+        let dw = (1.0 - cos_max) * std::f64::consts::TAU / (nc * np) as f64;
+        for c in 0..3 {
+            let st = sigma_t[c] as f64;
+            expected[c] += (-st * s).exp() * sigma_s[c] as f64 * inner[c] * dw * ds;
+        }
+    }
+    // The ray along +z from the origin passes below the lamp.
+    let est = estimate(&scene, &path, 60_000, 31, |_| {
+        Ray::new(Vec3A::ZERO, Vec3A::Z)
+    });
+    assert_matches("single scattering of a sphere light", est, expected, 0.01);
 }
 
 /// Free flights of `medium` along a ray of direction length 2 over parameters (0, 1.5)
