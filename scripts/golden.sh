@@ -20,14 +20,21 @@ cd "$root"
 render() { # name, scene (or empty), extra flags...
   local name=$1 scene=$2
   shift 2
-  for integ in whitted path photon; do
+  local integrators="whitted path photon"
+  # The photon mapper refuses participating media (no volume photon maps yet).
+  if [ -n "$scene" ] && grep -q '^\[media\.' "$scene"; then
+    integrators="whitted path"
+  fi
+  for integ in $integrators; do
     local stem="$out/$name-$integ"
     # shellcheck disable=SC2086
     "$bin" render $scene --integrator "$integ" --spp 4 --width 96 --height 72 --seed 7 \
       --threads 1 --quiet "$@" -o "$stem.exr" -o "$stem.png" -o "$stem.pfm" \
       -o "$stem.cstate" >/dev/null
   done
-  "$bin" photons $scene --photons 20000 --shadow-photons -o "$out/$name-photons.png" >/dev/null
+  if [[ $integrators == *photon* ]]; then
+    "$bin" photons $scene --photons 20000 --shadow-photons -o "$out/$name-photons.png" >/dev/null
+  fi
 }
 
 render builtin ""

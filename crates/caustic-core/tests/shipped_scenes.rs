@@ -1,4 +1,5 @@
-//! Every scene shipped in `scenes/` parses and renders with every integrator that exists.
+//! Every scene shipped in `scenes/` parses and renders with every integrator that exists
+//! (the photon mapper refuses the scenes with participating media).
 
 use caustic_core::desc::IntegratorKind;
 use caustic_core::film::Film;
@@ -41,6 +42,12 @@ fn every_shipped_scene_renders_with_every_integrator() {
         ] {
             desc.render.integrator = kind;
             let scene = Scene::build(&desc);
+            if kind == IntegratorKind::Photon && desc.uses_media() {
+                // No volume photon maps yet: refused, never rendered without the media.
+                let err = Integrator::new(&scene, kind).unwrap_err();
+                assert!(err.to_string().contains("participating media"), "{err}");
+                continue;
+            }
             let integrator = Integrator::new(&scene, kind).unwrap();
             let mut film = Film::new(12, 9);
             let request = RenderRequest {

@@ -1,11 +1,12 @@
 //! `caustic photons`: draw the stored photons over the scene, like figure 15 of docs/report.md
 //! (global photons white, shadow photons red, caustic photons cyan).
 
-use caustic_core::Result;
+use caustic_core::desc::PHOTON_MEDIA_UNSUPPORTED;
 use caustic_core::formats::builtin;
 use caustic_core::image_io::{PngOptions, write_image};
 use caustic_core::integrator::photon::{PhotonMapper, draw_photons};
 use caustic_core::world::Scene;
+use caustic_core::{Diagnostic, Result};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -46,6 +47,9 @@ pub fn run(args: &PhotonsArgs) -> Result<()> {
     let (w, h) = (desc.camera.width, desc.camera.height);
     super::render::check_memory(w, h, 12 + 3)?;
     super::render::check_photon_memory(&desc.render.photon, w as u64 * h as u64 * 15)?;
+    if desc.uses_media() {
+        return Err(Diagnostic::command_line(PHOTON_MEDIA_UNSUPPORTED).into());
+    }
     let scene = Scene::build(&desc);
     let mapper = PhotonMapper::new(&scene, &desc.render.photon);
     let max_per_map = match args.max_drawn {

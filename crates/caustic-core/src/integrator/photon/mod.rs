@@ -295,6 +295,8 @@ pub struct PhotonMapper {
 
 impl PhotonMapper {
     /// Traces the photons of `scene` (seeded by the scene's seed) and builds the maps.
+    /// Participating media are not seen (no volume photon maps yet): callers refuse
+    /// scenes with media, as [`crate::integrator::Integrator::new`] does.
     pub fn new(scene: &Scene, settings: &PhotonSettings) -> Self {
         let never = AtomicBool::new(false);
         PhotonMapper::new_until(scene, settings, &never)
