@@ -11,6 +11,8 @@
 //!   combined by MIS), in fog equals the integral along the ray;
 //! - free flights follow the mixture of the channels' exponentials (chi-square), and
 //!   their weights are unbiased per channel;
+//! - a heterogeneous medium (a density gradient): ratio tracking's transmittance, delta
+//!   tracking's collision distances, spectral tracking's weights and the furnace;
 //! - the photon mapper refuses media.
 //!
 //! # Tolerances
@@ -596,4 +598,183 @@ fn the_photon_mapper_refuses_media() {
     let err = Integrator::new(&scene, IntegratorKind::Photon).unwrap_err();
     assert_eq!(err.exit_code(), 2);
     assert!(err.to_string().contains("participating media"), "{err}");
+}
+
+// ---------------------------------------------------------------- a heterogeneous medium
+
+fn gradient(sigma_a: [f32; 3], sigma_s: [f32; 3], base: f32, slope: [f32; 3]) -> Medium {
+    Medium::Gradient(caustic_core::medium::Gradient {
+        sigma_a: sigma_a.into(),
+        sigma_s: sigma_s.into(),
+        phase: caustic_core::medium::HenyeyGreenstein { g: 0.3 },
+        base,
+        slope: slope.into(),
+    })
+}
+
+/// Mean and standard error per channel of `n` colours drawn by `f`.
+fn mean_of(n: usize, mut f: impl FnMut() -> Color) -> ([f64; 3], [f64; 3]) {
+    let (mut sum, mut sum2) = ([0.0f64; 3], [0.0f64; 3]);
+    for _ in 0..n {
+        let c = f();
+        assert!(c.is_finite() && c.is_non_negative(), "{c:?}");
+        for (k, v) in c.to_array().into_iter().enumerate() {
+            sum[k] += v as f64;
+            sum2[k] += v as f64 * v as f64;
+        }
+    }
+    let n = n as f64;
+    let mean = sum.map(|s| s / n);
+    let se = [0, 1, 2].map(|k| ((sum2[k] / n - mean[k] * mean[k]).max(0.0) / (n - 1.0)).sqrt());
+    (mean, se)
+}
+
+#[test]
+fn ratio_tracking_estimates_the_transmittance_of_a_density_gradient() {
+    let (sa, ss) = ([0.3f32, 0.1, 0.6], [0.2f32, 0.9, 0.3]);
+    // Density 0.2 + 0.15 z: zero below z = -4/3, below 1 up to z = 16/3.
+    let m = gradient(sa, ss, 0.2, [0.0, 0.0, 0.15]);
+    let tau = |z0: f64, z1: f64| {
+        let f = |z: f64| 0.2 * z + 0.075 * z * z;
+        f(z1) - f(z0.max(-4.0 / 3.0))
+    };
+    for (i, (origin, t_max, dir_len)) in [(0.0f32, 2.0f32, 2.0f32), (-5.0, 3.0, 3.0)]
+        .into_iter()
+        .enumerate()
+    {
+        let ray = Ray::new(Vec3A::new(0.0, 0.0, origin), Vec3A::new(0.0, 0.0, dir_len));
+        let z1 = origin as f64 + (t_max * dir_len) as f64;
+        let depth = tau(origin as f64, z1);
+        let want = [0, 1, 2].map(|c| (-((sa[c] + ss[c]) as f64) * depth).exp());
+        let mut u = rng(70 + i as u64);
+        let est = mean_of(100_000, || m.transmittance(&ray, t_max, &mut u));
+        assert_matches(&format!("ratio tracking, ray {i}"), est, want, 0.01);
+    }
+}
+
+#[test]
+fn delta_tracking_follows_the_density_gradient() {
+    // Grey and purely scattering: analog delta tracking, collisions at the density
+    // sigma_t rho(s) exp(-sigma_t tau(s)), tau(s) = 0.2 s + 0.075 s^2.
+    let m = gradient([0.0; 3], [0.8; 3], 0.2, [0.0, 0.0, 0.15]);
+    let ray = Ray::new(Vec3A::ZERO, Vec3A::Z);
+    let (s_max, bins, n) = (4.0f64, 30, 400_000);
+    let histogram = |seed: u64| {
+        let mut o = vec![0.0; bins + 1];
+        let mut u = rng(seed);
+        for _ in 0..n {
+            match m.sample_free_flight(&ray, s_max as f32, &mut u) {
+                FreeFlight::Scatter { t, weight } => {
+                    let w = weight.to_array();
+                    assert!(
+                        w.iter().all(|x| (x - 1.0).abs() < 1e-6),
+                        "grey weight {w:?}"
+                    );
+                    o[((t as f64 / s_max * bins as f64) as usize).min(bins - 1)] += 1.0;
+                }
+                FreeFlight::Pass { weight } => {
+                    let w = weight.to_array();
+                    assert!(
+                        w.iter().all(|x| (x - 1.0).abs() < 1e-6),
+                        "grey weight {w:?}"
+                    );
+                    o[bins] += 1.0;
+                }
+            }
+        }
+        o
+    };
+    let expected = |tau: &dyn Fn(f64) -> f64| {
+        let cdf = |s: f64| 1.0 - (-0.8 * tau(s)).exp();
+        let mut e: Vec<f64> = (0..bins)
+            .map(|i| {
+                let (a, b) = (
+                    s_max * i as f64 / bins as f64,
+                    s_max * (i + 1) as f64 / bins as f64,
+                );
+                (cdf(b) - cdf(a)) * n as f64
+            })
+            .collect();
+        e.push((1.0 - cdf(s_max)) * n as f64);
+        e
+    };
+    let o = histogram(80);
+    let p = chi_square_p(&o, &expected(&|s| 0.2 * s + 0.075 * s * s));
+    assert!(p > 1e-5, "delta tracking distances do not fit (p = {p:e})");
+    // The same test rejects a homogeneous medium of the same optical depth.
+    let p = chi_square_p(&o, &expected(&|s| 0.5 * s));
+    assert!(
+        p < 1e-5,
+        "the chi-square test accepted a wrong distribution (p = {p:e})"
+    );
+}
+
+#[test]
+fn spectral_tracking_weights_are_unbiased_per_channel() {
+    // E[weight on passing] = T(d) and E[weight at a collision] = int sigma_s rho T ds,
+    // per channel, for a chromatic medium whose density varies.
+    let (sa, ss) = ([0.4f32, 0.0, 0.2], [0.3f32, 1.2, 0.1]);
+    let m = gradient(sa, ss, 0.1, [0.0, 0.0, 0.2]);
+    let ray = Ray::new(Vec3A::ZERO, Vec3A::Z);
+    let d = 4.0f64;
+    let rho = |s: f64| 0.1 + 0.2 * s;
+    let tau = |s: f64| 0.1 * s + 0.1 * s * s;
+    let st = [0, 1, 2].map(|c| (sa[c] + ss[c]) as f64);
+    let want_pass = st.map(|x| (-x * tau(d)).exp());
+    let mut want_scatter = [0.0f64; 3];
+    let steps = 100_000;
+    for i in 0..steps {
+        let s = (i as f64 + 0.5) * d / steps as f64;
+        for c in 0..3 {
+            want_scatter[c] += ss[c] as f64 * rho(s) * (-st[c] * tau(s)).exp() * d / steps as f64;
+        }
+    }
+    let mut u = rng(90);
+    let mut pass = Vec::new();
+    let est_scatter = mean_of(200_000, || {
+        match m.sample_free_flight(&ray, d as f32, &mut u) {
+            FreeFlight::Scatter { weight, .. } => {
+                pass.push(Color::ZERO);
+                weight
+            }
+            FreeFlight::Pass { weight } => {
+                pass.push(weight);
+                Color::ZERO
+            }
+        }
+    });
+    let mut it = pass.into_iter();
+    let est_pass = mean_of(200_000, || it.next().unwrap());
+    assert_matches(
+        "spectral tracking, collisions",
+        est_scatter,
+        want_scatter,
+        0.02,
+    );
+    assert_matches("spectral tracking, passes", est_pass, want_pass, 0.02);
+}
+
+#[test]
+fn a_heterogeneous_medium_of_albedo_one_vanishes_in_the_white_furnace() {
+    let cloud = gradient([0.0; 3], [0.8, 1.6, 2.4], 0.5, [0.4, 0.3, 0.0]);
+    let desc = SceneDesc {
+        materials: vec![Material::boundary("cloud", 0)],
+        objects: vec![object(
+            "cloud",
+            caustic_core::desc::ShapeDesc::Sphere {
+                center: Vec3::ZERO,
+                radius: 1.0,
+            },
+            0,
+        )],
+        media: vec![named("cloud", cloud)],
+        background: Color::ONE,
+        ..Default::default()
+    };
+    assert_matches(
+        "gradient sphere",
+        furnace_estimate(desc, 13),
+        [1.0; 3],
+        0.01,
+    );
 }

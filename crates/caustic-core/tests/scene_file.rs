@@ -1723,11 +1723,15 @@ sigma_s = 2
     assert_eq!(names, ["fog", "milk", "smoke"]);
     assert_eq!(s.medium, Some(0));
     assert!(s.uses_media());
-    let Medium::Homogeneous(fog) = s.media[0].medium;
+    let Medium::Homogeneous(fog) = s.media[0].medium else {
+        panic!("a homogeneous medium")
+    };
     assert_eq!(fog.sigma_a, Color::new(0.01, 0.02, 0.03));
     assert_eq!(fog.sigma_s, Color::splat(0.1));
     assert_eq!(fog.phase.g, 0.3);
-    let Medium::Homogeneous(milk) = s.media[1].medium;
+    let Medium::Homogeneous(milk) = s.media[1].medium else {
+        panic!("a homogeneous medium")
+    };
     let want =
         Homogeneous::from_albedo(Color::new(0.9, 0.8, 0.5), Color::new(0.5, 0.25, 2.0), -0.2);
     assert_eq!(milk, want);
@@ -1737,7 +1741,9 @@ sigma_s = 2
         assert!((st[c] - want).abs() < 1e-6, "channel {c}: {}", st[c]);
     }
     assert!((milk.sigma_s.g() - 3.2).abs() < 1e-6);
-    let Medium::Homogeneous(smoke) = s.media[2].medium;
+    let Medium::Homogeneous(smoke) = s.media[2].medium else {
+        panic!("a homogeneous medium")
+    };
     assert_eq!((smoke.sigma_a, smoke.phase.g), (Color::ZERO, 0.0));
 
     let milky = &s.materials[0];

@@ -5,14 +5,16 @@
 //! scene's medium, which the camera starts in). One enum, dispatched by `match` in the
 //! integrators' loops; each variant answers three questions along a ray segment: where a
 //! free flight ends ([`Medium::sample_free_flight`]), how much light gets through
-//! ([`Medium::transmittance`]) and how it scatters ([`Medium::phase`]). A heterogeneous
-//! variant (a density grid with a majorant) samples its flights by delta tracking
-//! (Woodcock et al. 1965) and estimates transmittance by ratio tracking (Novák et al.
-//! 2014) behind the same three calls.
+//! ([`Medium::transmittance`]) and how it scatters ([`Medium::phase`]). Heterogeneous
+//! media ([`Gradient`] now, a density grid next) sample their flights by delta tracking
+//! against a majorant (Woodcock et al. 1965) and estimate transmittance by ratio tracking
+//! (Novák et al. 2014) behind the same three calls.
 
+pub mod gradient;
 pub mod homogeneous;
 pub mod phase;
 
+pub use gradient::Gradient;
 pub use homogeneous::Homogeneous;
 pub use phase::{HenyeyGreenstein, PhaseSample};
 
@@ -42,6 +44,9 @@ pub enum FreeFlight {
 pub enum Medium {
     /// Constant coefficients.
     Homogeneous(Homogeneous),
+    /// A procedural heterogeneous medium (a linear density), built in code: no scene file
+    /// names it yet. It is tracked as a density grid would be.
+    Gradient(Gradient),
 }
 
 impl Medium {
@@ -60,15 +65,17 @@ impl Medium {
                 let u = rng();
                 h.sample_free_flight(ray, t_max, u_channel, u)
             }
+            Medium::Gradient(g) => g.sample_free_flight(ray, t_max, rng),
         }
     }
 
     /// The transmittance of `ray` over parameters `(0, t_max)`: exact for a homogeneous
     /// medium; an unbiased estimate (drawing from `rng`) for one that is not.
     #[inline]
-    pub fn transmittance(&self, ray: &Ray, t_max: f32, _rng: &mut impl FnMut() -> f32) -> Color {
+    pub fn transmittance(&self, ray: &Ray, t_max: f32, rng: &mut impl FnMut() -> f32) -> Color {
         match self {
             Medium::Homogeneous(h) => h.transmittance(ray, t_max),
+            Medium::Gradient(g) => g.transmittance(ray, t_max, rng),
         }
     }
 
@@ -77,6 +84,7 @@ impl Medium {
     pub fn phase(&self) -> HenyeyGreenstein {
         match self {
             Medium::Homogeneous(h) => h.phase,
+            Medium::Gradient(g) => g.phase,
         }
     }
 
@@ -85,6 +93,7 @@ impl Medium {
     pub fn majorant(&self) -> Color {
         match self {
             Medium::Homogeneous(h) => h.sigma_t(),
+            Medium::Gradient(g) => g.sigma_a + g.sigma_s,
         }
     }
 }
