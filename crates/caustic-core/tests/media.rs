@@ -778,3 +778,31 @@ fn a_heterogeneous_medium_of_albedo_one_vanishes_in_the_white_furnace() {
         0.01,
     );
 }
+
+#[test]
+fn scenes_without_media_hash_as_before_media_existed() {
+    use caustic_core::checkpoint::scene_hash;
+    // The render-state hash is that of the description's Debug text: without media it
+    // must not mention them, so that render states made before media existed resume.
+    let desc = common::cornell(true, 8, 8);
+    let text = format!("{desc:?}");
+    assert!(
+        !text.contains("media") && !text.contains("boundary"),
+        "{text}"
+    );
+    // With media, every part of them counts.
+    let mut fog = desc.clone();
+    fog.media
+        .push(named("fog", homogeneous([0.0; 3], [0.1; 3], 0.3)));
+    let unused = scene_hash(&fog);
+    assert_ne!(scene_hash(&desc), unused);
+    fog.medium = Some(0);
+    assert_ne!(scene_hash(&fog), unused);
+    let mut milky = desc.clone();
+    milky.media = fog.media.clone();
+    milky.materials[5].medium = Some(0);
+    assert_ne!(scene_hash(&milky), unused);
+    let mut thicker = fog.clone();
+    thicker.media[0].medium = homogeneous([0.0; 3], [0.2; 3], 0.3);
+    assert_ne!(scene_hash(&thicker), scene_hash(&fog));
+}

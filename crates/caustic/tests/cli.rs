@@ -243,3 +243,35 @@ fn photons_draws_the_photon_maps() {
         256 * 256
     );
 }
+
+#[test]
+fn the_photon_mapper_refuses_a_scene_with_media_and_the_others_render_it() {
+    let dir = temp_dir("cli-media");
+    let scene = scenes_dir().join("fog-cornell.toml");
+    let scene = scene.to_str().unwrap();
+    let small = ["--width", "8", "--height", "8", "--spp", "1"];
+    for integrator in ["whitted", "path"] {
+        let mut args = vec!["render", scene, "--integrator", integrator, "-o", "fog.png"];
+        args.extend(small);
+        let o = caustic(&dir, &args);
+        assert!(o.status.success(), "{integrator}: {}", stderr(&o));
+    }
+    let mut args = vec!["render", scene, "--integrator", "photon", "-o", "fog.png"];
+    args.extend(small);
+    let o = caustic(&dir, &args);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("does not support participating media"),
+        "{}",
+        stderr(&o)
+    );
+    let o = caustic(&dir, &["photons", scene, "-o", "photons.png"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let o = caustic(&dir, &["check", scene]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("media      1 (fog); outside the objects: fog"),
+        "{out}"
+    );
+}

@@ -327,7 +327,7 @@ pub struct MediumDesc {
 }
 
 /// A whole scene, validated: finite numbers, positive sizes, indices in range.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Clone, PartialEq, Default)]
 pub struct SceneDesc {
     /// The camera.
     pub camera: CameraDesc,
@@ -353,6 +353,27 @@ pub struct SceneDesc {
     /// What loading left out or approximated (unsupported glTF extensions of included
     /// models, ...), one line each, for the user to see. Empty for most scenes.
     pub warnings: Vec<String>,
+}
+
+/// The derived form, but with `media` and `medium` only when the scene has media: the
+/// render-state hash ([`crate::checkpoint::scene_hash`]) of a scene without media stays
+/// what it was before media existed, so its render states still resume.
+impl std::fmt::Debug for SceneDesc {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut d = f.debug_struct("SceneDesc");
+        d.field("camera", &self.camera)
+            .field("render", &self.render)
+            .field("materials", &self.materials)
+            .field("objects", &self.objects)
+            .field("point_lights", &self.point_lights)
+            .field("spot_lights", &self.spot_lights)
+            .field("directional_lights", &self.directional_lights)
+            .field("background", &self.background);
+        if !self.media.is_empty() || self.medium.is_some() {
+            d.field("media", &self.media).field("medium", &self.medium);
+        }
+        d.field("warnings", &self.warnings).finish()
+    }
 }
 
 impl SceneDesc {

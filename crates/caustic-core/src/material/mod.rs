@@ -323,7 +323,7 @@ impl Bsdf {
 }
 
 /// A named material: a scattering model and optional emission.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Clone, PartialEq)]
 pub struct Material {
     /// The name it has in the scene file.
     pub name: String,
@@ -345,6 +345,24 @@ pub struct Material {
     /// Its `bsdf` is a dielectric of index 1 (straight transmission) for code that does
     /// not ask.
     pub boundary: bool,
+}
+
+/// The derived form, but with `medium` and `boundary` only when set, so that scenes
+/// without media hash as before media existed (see `SceneDesc`'s `Debug`).
+impl std::fmt::Debug for Material {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut d = f.debug_struct("Material");
+        d.field("name", &self.name)
+            .field("bsdf", &self.bsdf)
+            .field("emission", &self.emission)
+            .field("two_sided_emission", &self.two_sided_emission)
+            .field("textures", &self.textures);
+        if self.medium.is_some() || self.boundary {
+            d.field("medium", &self.medium)
+                .field("boundary", &self.boundary);
+        }
+        d.finish()
+    }
 }
 
 impl Material {
