@@ -35,11 +35,16 @@ impl Whitted {
         sampler: &mut Sampler,
         stats: &mut TraceStats,
     ) -> Color {
-        self.trace(scene, ray, scene.medium, 0, sampler, stats)
+        // Two instances: scenes without media compile every medium check away.
+        if scene.has_media() {
+            self.trace::<true>(scene, ray, scene.medium, 0, sampler, stats)
+        } else {
+            self.trace::<false>(scene, ray, None, 0, sampler, stats)
+        }
     }
 
-    /// Radiance along `ray`, which starts in `medium`.
-    fn trace(
+    /// Radiance along `ray`, which starts in `medium`; `MEDIA` is [`Scene::has_media`].
+    fn trace<const MEDIA: bool>(
         &self,
         scene: &Scene,
         ray: &Ray,
@@ -52,7 +57,7 @@ impl Whitted {
         let (mut ray, mut medium) = (*ray, medium);
         let mut hit = scene.intersect(&ray);
         let mut tr = Color::ONE;
-        if scene.has_media() {
+        if MEDIA {
             // Through the media (and invisible boundaries) to the first visible surface.
             let mut crossings = 0;
             loop {
@@ -77,13 +82,13 @@ impl Whitted {
         let Some(hit) = hit else {
             return tr * scene.background;
         };
-        let l = self.shade(scene, &ray, &hit, medium, depth, sampler, stats);
-        if scene.has_media() { tr * l } else { l }
+        let l = self.shade::<MEDIA>(scene, &ray, &hit, medium, depth, sampler, stats);
+        if MEDIA { tr * l } else { l }
     }
 
     /// Radiance leaving the surface at `hit` back along `ray`, which arrived in `medium`.
     #[allow(clippy::too_many_arguments)]
-    fn shade(
+    fn shade<const MEDIA: bool>(
         &self,
         scene: &Scene,
         ray: &Ray,
@@ -99,18 +104,20 @@ impl Whitted {
         let bsdf = scene.bsdf_at(&hit);
         match &bsdf {
             Bsdf::Diffuse { .. } | Bsdf::Plastic { .. } => {
-                l += direct_light(scene, &hit, wo, &bsdf, medium, sampler, stats);
+                l += direct_light::<MEDIA>(scene, &hit, wo, &bsdf, medium, sampler, stats);
             }
             Bsdf::Reflective { tint, .. } => {
                 if depth < self.max_depth {
                     let wi = reflect(wo, hit.ns);
                     let next = spawn_ray(hit.p, hit.p_error, hit.n, wi);
-                    l += *tint * self.trace(scene, &next, medium, depth + 1, sampler, stats);
+                    let li = self.trace::<MEDIA>(scene, &next, medium, depth + 1, sampler, stats);
+                    l += *tint * li;
                 }
             }
             Bsdf::Transmissive { ior, .. } => {
                 if depth < self.max_depth {
-                    l += self.dielectric(scene, &hit, wo, *ior, medium, depth, sampler, stats);
+                    l += self
+                        .dielectric::<MEDIA>(scene, &hit, wo, *ior, medium, depth, sampler, stats);
                 }
                 if let Some(transmittance) = hit.interior_transmittance(&bsdf, ray) {
                     l *= transmittance;
@@ -123,7 +130,7 @@ impl Whitted {
     /// Both branches at a smooth dielectric, weighted by exact Fresnel reflectance; the
     /// refracted ray goes on in the medium across the surface.
     #[allow(clippy::too_many_arguments)]
-    fn dielectric(
+    fn dielectric<const MEDIA: bool>(
         &self,
         scene: &Scene,
         hit: &SurfaceHit,
@@ -140,14 +147,18 @@ impl Whitted {
         let fr = fresnel_dielectric(cos_i, eta);
         let wr = reflect(wo, hit.ns);
         let reflected = spawn_ray(hit.p, hit.p_error, hit.n, wr);
-        let mut l = fr * self.trace(scene, &reflected, medium, depth + 1, sampler, stats);
+        let mut l = fr * self.trace::<MEDIA>(scene, &reflected, medium, depth + 1, sampler, stats);
         if fr < 1.0
             && let Some(wt) = refract(wo, hit.ns, eta)
         {
             let refracted = spawn_ray(hit.p, hit.p_error, hit.n, wt);
             // Radiance is compressed by eta^2 on the way in and expanded on the way out.
-            let inside = scene.medium_across(scene.material(hit), hit, medium);
-            let li = self.trace(scene, &refracted, inside, depth + 1, sampler, stats);
+            let inside = if MEDIA {
+                scene.medium_across(scene.material(hit), hit, medium)
+            } else {
+                medium
+            };
+            let li = self.trace::<MEDIA>(scene, &refracted, inside, depth + 1, sampler, stats);
             l += (1.0 - fr) / (eta * eta) * li;
         }
         l
@@ -156,20 +167,20 @@ impl Whitted {
 
 /// What a shadow ray needs besides its geometry: the medium it starts in, numbers for
 /// media whose transmittance is estimated, and the ray counter.
-struct Shadow<'a> {
+struct Shadow<'a, const MEDIA: bool> {
     medium: Option<u32>,
     sampler: &'a mut Sampler,
     stats: &'a mut TraceStats,
 }
 
-impl Shadow<'_> {
+impl<const MEDIA: bool> Shadow<'_, MEDIA> {
     /// `unoccluded`, the light that arrives along `ray` if nothing blocks it, times what
     /// gets through: all or nothing without media; with them the transmittance of the
     /// media the ray crosses.
     #[inline]
     fn light(&mut self, scene: &Scene, ray: &Ray, unoccluded: Color) -> Color {
         self.stats.rays += 1;
-        if !scene.has_media() {
+        if !MEDIA {
             if scene.occluded(ray) {
                 Color::ZERO
             } else {
@@ -184,7 +195,7 @@ impl Shadow<'_> {
 
 /// Direct light from every light, each treated as a point (an emissive object at its
 /// area-weighted centre), with one shadow ray each, which starts in `medium`.
-fn direct_light(
+fn direct_light<const MEDIA: bool>(
     scene: &Scene,
     hit: &SurfaceHit,
     wo: Vec3A,
@@ -193,7 +204,7 @@ fn direct_light(
     sampler: &mut Sampler,
     stats: &mut TraceStats,
 ) -> Color {
-    let mut shadow = Shadow {
+    let mut shadow = Shadow::<MEDIA> {
         medium,
         sampler,
         stats,
@@ -242,7 +253,7 @@ fn direct_light(
 /// a direction is `intensity(direction)`; the shadow ray goes to `target`.
 #[allow(clippy::too_many_arguments)]
 #[inline]
-fn light_from_point(
+fn light_from_point<const MEDIA: bool>(
     scene: &Scene,
     hit: &SurfaceHit,
     wo: Vec3A,
@@ -250,7 +261,7 @@ fn light_from_point(
     target: Vec3A,
     center: Vec3A,
     intensity: impl Fn(Vec3A) -> Color,
-    shadow: &mut Shadow,
+    shadow: &mut Shadow<MEDIA>,
 ) -> Color {
     let to_light = center - hit.p;
     let dist2 = to_light.length_squared();
@@ -272,13 +283,13 @@ fn light_from_point(
 }
 
 /// Light reaching `hit` from a directional light, with one shadow ray.
-fn light_from_direction(
+fn light_from_direction<const MEDIA: bool>(
     scene: &Scene,
     hit: &SurfaceHit,
     wo: Vec3A,
     bsdf: &Bsdf,
     light: &Light,
-    shadow: &mut Shadow,
+    shadow: &mut Shadow<MEDIA>,
 ) -> Color {
     let Some(ls) = light.sample_li(hit.p, glam::Vec2::ZERO) else {
         return Color::ZERO;
