@@ -13,6 +13,9 @@
 //!   their weights are unbiased per channel;
 //! - a heterogeneous medium (a density gradient): ratio tracking's transmittance, delta
 //!   tracking's collision distances, spectral tracking's weights and the furnace;
+//! - a floor in absorbing fog is lit by a point light through it (shadow rays carry the
+//!   transmittance; Whitted exactly, the path tracer on average);
+//! - scenes without media keep their render-state hash;
 //! - the photon mapper refuses media.
 //!
 //! # Tolerances
@@ -805,4 +808,56 @@ fn scenes_without_media_hash_as_before_media_existed() {
     let mut thicker = fog.clone();
     thicker.media[0].medium = homogeneous([0.0; 3], [0.2; 3], 0.3);
     assert_ne!(scene_hash(&thicker), scene_hash(&fog));
+}
+
+#[test]
+fn a_surface_in_absorbing_fog_is_lit_through_it() {
+    // A Lambertian floor under a point light, in fog that only absorbs: the radiance at
+    // the floor point below the light is (rho / pi) I T(1), seen through T(sqrt 5). One
+    // bounce, so that only the light-sampled (shadow ray) part counts.
+    let sigma_a = [0.1f32, 0.3, 0.6];
+    let (rho, intensity) = (0.6f32, [2.0f32, 3.0, 4.0]);
+    let mut desc = SceneDesc {
+        materials: vec![diffuse("floor", [rho; 3])],
+        objects: vec![object(
+            "floor",
+            quad(
+                [[-5., 0., -5.], [5., 0., -5.], [5., 0., 5.], [-5., 0., 5.]],
+                [0., 1., 0.],
+            ),
+            0,
+        )],
+        media: vec![named("fog", homogeneous(sigma_a, [0.0; 3], 0.0))],
+        medium: Some(0),
+        point_lights: vec![common::point_light([0.0, 1.0, 0.0], intensity)],
+        ..Default::default()
+    };
+    desc.render.path.max_depth = Some(1);
+    let scene = Scene::build(&desc);
+    let expected = [0, 1, 2].map(|c| {
+        let s = sigma_a[c] as f64;
+        rho as f64 / std::f64::consts::PI
+            * intensity[c] as f64
+            * (-s).exp()
+            * (-s * 5f64.sqrt()).exp()
+    });
+    let ray = Ray::new(Vec3A::new(0.0, 1.0, 2.0), Vec3A::new(0.0, -1.0, -2.0));
+
+    let whitted = Integrator::new(&scene, IntegratorKind::Whitted).unwrap();
+    let mut sampler = Sampler::new(0, 0, 0, 1);
+    let l = whitted
+        .li(&scene, &ray, &mut sampler, &mut Default::default())
+        .to_array();
+    for c in 0..3 {
+        let rel = (l[c] as f64 / expected[c] - 1.0).abs();
+        assert!(
+            rel < 1e-4,
+            "whitted channel {c}: {} vs {}",
+            l[c],
+            expected[c]
+        );
+    }
+    let path = Integrator::new(&scene, IntegratorKind::Path).unwrap();
+    let est = estimate(&scene, &path, 40_000, 41, |_| ray);
+    assert_matches("floor in absorbing fog, path tracer", est, expected, 0.02);
 }
