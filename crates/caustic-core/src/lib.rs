@@ -22,6 +22,7 @@ pub mod image_io;
 pub mod integrator;
 pub mod light;
 pub mod material;
+pub mod medium;
 pub mod render;
 pub mod sampling;
 pub mod texture;

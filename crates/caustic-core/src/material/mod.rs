@@ -102,6 +102,13 @@ impl Bsdf {
         albedo: Color::ZERO,
     };
 
+    /// Straight transmission with no reflection: a smooth dielectric of index 1.
+    pub const INVISIBLE: Bsdf = Bsdf::Transmissive {
+        ior: 1.0,
+        exponent: None,
+        absorption: Color::ZERO,
+    };
+
     /// True for the delta (perfectly specular) models, which shadow rays cannot sample.
     pub fn is_delta(&self) -> bool {
         matches!(
@@ -316,7 +323,7 @@ impl Bsdf {
 }
 
 /// A named material: a scattering model and optional emission.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Clone, PartialEq)]
 pub struct Material {
     /// The name it has in the scene file.
     pub name: String,
@@ -328,6 +335,34 @@ pub struct Material {
     pub two_sided_emission: bool,
     /// Textures (base colour, emission, alpha mask); empty for most materials.
     pub textures: MaterialTextures,
+    /// The medium inside the closed object this material covers, as an index into the
+    /// scene's media: a ray that crosses the surface from its front enters it, one that
+    /// crosses from its back returns to the scene's medium. `None`: crossing the surface
+    /// leaves the ray in the medium it was in.
+    pub medium: Option<u32>,
+    /// An invisible boundary (the surface of a smoke box): rays pass straight through it
+    /// and only change medium; it is no vertex of a path and does not block shadow rays.
+    /// Its `bsdf` is a dielectric of index 1 (straight transmission) for code that does
+    /// not ask.
+    pub boundary: bool,
+}
+
+/// The derived form, but with `medium` and `boundary` only when set, so that scenes
+/// without media hash as before media existed (see `SceneDesc`'s `Debug`).
+impl std::fmt::Debug for Material {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut d = f.debug_struct("Material");
+        d.field("name", &self.name)
+            .field("bsdf", &self.bsdf)
+            .field("emission", &self.emission)
+            .field("two_sided_emission", &self.two_sided_emission)
+            .field("textures", &self.textures);
+        if self.medium.is_some() || self.boundary {
+            d.field("medium", &self.medium)
+                .field("boundary", &self.boundary);
+        }
+        d.finish()
+    }
 }
 
 impl Material {
@@ -339,7 +374,17 @@ impl Material {
             emission: Color::ZERO,
             two_sided_emission: false,
             textures: MaterialTextures::default(),
+            medium: None,
+            boundary: false,
         }
+    }
+
+    /// An invisible boundary around the medium `medium` (see [`Material::boundary`]).
+    pub fn boundary(name: impl Into<String>, medium: u32) -> Self {
+        let mut m = Material::new(name, Bsdf::INVISIBLE);
+        m.medium = Some(medium);
+        m.boundary = true;
+        m
     }
 
     /// True if the material emits light.
