@@ -38,6 +38,8 @@ fail() {
   exit 1
 }
 now() { date +%s.%N; }
+# The 1-minute load average: the machine may be shared.
+load() { cut -d' ' -f1 /proc/loadavg; }
 mtime() { stat -c %.9Y "$1"; }
 # calc EXPR: floating-point arithmetic.
 calc() { awk "BEGIN { printf \"%.2f\", $1 }"; }
@@ -302,7 +304,8 @@ for scene in path photon; do
     done
     waves=$(((n + SLOTS - 1) / SLOTS))
     model=$(calc "$waves * (${REF_BUILD[$scene]} + ${REF_RENDER[$scene]} / $n)")
-    log "$scene, Slurm, $n part(s) on $SLOTS slots: wall $wall s (submit to merged image; speed-up $(calc "${REF_WALL[$scene]} / $wall")x over the whole render); per part: setup $setups s, render $renders s; split overhead $(calc "$ssum - ${REF_BUILD[$scene]}") s of setup, $(calc "$rsum - ${REF_RENDER[$scene]}") s of render; model ceil($n/$SLOTS) x (build + render/$n) = $model s"
+    [ "$n" = 1 ] && one=$wall
+    log "$scene, Slurm, $n part(s) on $SLOTS slots: wall $wall s (submit to merged image; speed-up $(calc "${REF_WALL[$scene]} / $wall")x over the whole render, $(calc "$one / $wall")x over 1 part; load $(load)); per part: setup $setups s, render $renders s; split overhead $(calc "$ssum - ${REF_BUILD[$scene]}") s of setup, $(calc "$rsum - ${REF_RENDER[$scene]}") s of render; model ceil($n/$SLOTS) x (build + render/$n) = $model s"
     bitexact "$dir" "$scene, Slurm, $n part(s)" "$ref"
     for i in $(seq "$n"); do
       [ "$(field "${jobid}_$i" Restarts)" = 0 ] || fail "part $i was restarted in a run without faults"
@@ -417,8 +420,8 @@ log "faults: parts 1 and 2 resumed from their states (caustic render --resume), 
 
 # (4) A merge while a part is missing.
 mv parts/part3.cstate part3.aside
-cp final.exr final-good.exr
-rm -f final.exr final.png
+mkdir good
+mv final.exr final.png good/
 m=$(bash merge-now.sh)
 wait_done "$m" 120
 [ "$(field "$m" JobState)" = FAILED ] || fail "the merge without part 3 ended $(field "$m" JobState)"
@@ -427,7 +430,7 @@ grep -q 'missing parts: 3/4' "slurm-$m.out" || fail "the merge's message does no
 [ ! -e final.exr ] || fail "the merge without part 3 wrote final.exr"
 log "fault 4: merge job $m without part 3: $(field "$m" JobState), exit $(field "$m" ExitCode), no image written: $(cat "slurm-$m.out")"
 mv part3.aside parts/part3.cstate
-mv final-good.exr final.exr
+mv good/final.exr good/final.png .
 
 # (2) The part that ran past its time limit.
 cd "$tdir"
@@ -445,11 +448,21 @@ restarts=$(field "${tjob}_1" Restarts)
 grep -q 'Time limit exhausted for JobId='"${tjob}_1" "$WORK/slurmctld.log" || fail "slurmctld did not time the part out"
 log "fault 2: the part ended $state after $restarts requeue(s), each resuming: $(grep -a 'requeueing' "slurm-${tjob}_1.out" | tr '\n' ' ')"
 grep -q -- "$tdir render --resume parts/part1.cstate" "$WORK/calls.log" || fail "the timed-out part was not resumed"
-reason=$(field "$tmerge" Reason)
-log "fault 2: the merge job $tmerge waits with reason $reason (the Slurm wart docs/farm.md describes); scancel $tmerge and merge-now.sh"
-scancel "$tmerge"
-m=$(bash merge-now.sh)
-wait_completed "$m" 120
+# The merge's dependency: never satisfied once a task ended TIMEOUT (docs/farm.md).
+for _ in $(seq 100); do
+  reason=$(field "$tmerge" Reason)
+  [ "$reason" = Dependency ] || break
+  sleep 0.2
+done
+if [ "$(field "$tmerge" JobState)" = PENDING ]; then
+  log "fault 2: the merge job $tmerge waits with reason $reason, as docs/farm.md says; scancel $tmerge and merge-now.sh"
+  scancel "$tmerge"
+  m=$(bash merge-now.sh)
+  wait_completed "$m" 120
+else
+  wait_completed "$tmerge" 120
+  log "fault 2: the merge job $tmerge ran by itself"
+fi
 cd "$WORK"
 
 ref=$(render_dir ref-faults path)
@@ -470,7 +483,8 @@ for scene in path photon; do
     t0=$(now)
     N=$n SLOTS=$SLOTS SPP=$spp bash parallel.sh
     wall=$(calc "$(mtime final.exr) - $t0")
-    log "$scene, GNU parallel, $n part(s) on $SLOTS slots: wall $wall s (speed-up $(calc "${REF_WALL[$scene]} / $wall")x over the whole render)"
+    [ "$n" = 1 ] && one=$wall
+    log "$scene, GNU parallel, $n part(s) on $SLOTS slots: wall $wall s (speed-up $(calc "${REF_WALL[$scene]} / $wall")x over the whole render, $(calc "$one / $wall")x over 1 part; load $(load))"
     bitexact "$dir" "$scene, GNU parallel, $n part(s)" "$WORK/ref-$scene"
     cd "$WORK"
   done
