@@ -465,6 +465,22 @@ else
 fi
 cd "$WORK"
 
+# (5) A part cancelled with plain scancel stays cancelled: render.sbatch requeues only a part
+# that is still running or timed out.
+cdir=$(render_dir cancel path)
+cd "$cdir"
+out=$(PARTS=1 CPUS=1 SPP=$FAULT_SPP bash submit.sh)
+cjob=$(echo "$out" | sed -E 's/parts: job ([0-9]+),.*/\1/')
+cmerge=$(echo "$out" | sed -E 's/.*merge: job ([0-9]+)/\1/')
+wait_samples parts/part1.cstate 64 300
+scancel "${cjob}_1"
+wait_done "$cjob" 120
+[ "$(field "${cjob}_1" JobState)" = CANCELLED ] || fail "the cancelled part ended $(field "${cjob}_1" JobState)"
+[ "$(field "${cjob}_1" Restarts)" = 0 ] || fail "the cancelled part was requeued"
+log "cancel: scancel ${cjob}_1: $(field "${cjob}_1" JobState), not requeued: $(grep -a 'cancelled after' "slurm-${cjob}_1.out")"
+scancel "$cmerge"
+cd "$WORK"
+
 ref=$(render_dir ref-faults path)
 res=$(whole_render "$ref" "$FAULT_SPP" "$SLOTS")
 read -r w _ _ _ <<<"$res"
