@@ -207,7 +207,6 @@ def main():
     with open(args.json, "w") as f:
         json.dump(results, f, indent=2)
 
-    npix = None
     print(f"\nMitsuba {results['mitsuba']}; {args.spp} spp, {args.rounds} rounds of two seeds; "
           f"caustic {results['caustic']}")
     print(f"{'scene':<16}{'sampler':<12}{'c s':>7}{'c rend':>7}{'m s':>7}{'c var':>10}{'m var':>10}"

@@ -1121,6 +1121,53 @@ fn the_scene_hash_follows_the_texels_of_textures() {
     assert_ne!(edited, first, "a texel changed, the hash did not");
 }
 
+/// A mesh enters the scene hash through a digest of each array: one vertex coordinate one
+/// ulp away, normals, texture coordinates, colours or one index changed gives another hash,
+/// and the same arrays give the same one.
+#[test]
+fn the_scene_hash_follows_every_number_of_a_mesh() {
+    use caustic_core::checkpoint::scene_hash;
+    use caustic_core::desc::{MeshDesc, SceneDesc, ShapeDesc};
+    fn mesh(desc: &mut SceneDesc) -> &mut MeshDesc {
+        desc.objects
+            .iter_mut()
+            .find_map(|o| match &mut o.shape {
+                ShapeDesc::Mesh(m) => Some(m),
+                ShapeDesc::Sphere { .. } => None,
+            })
+            .expect("the lamp is a mesh")
+    }
+    let dir = temp_dir("hash-mesh");
+    let obj = textured_lamp(&dir);
+    std::fs::write(dir.join("lamp.png"), png(8, 2, &half_black_half_white())).unwrap();
+    let desc = load_model_scene(&obj).unwrap().0;
+    let first = scene_hash(&desc);
+    assert_eq!(scene_hash(&desc.clone()), first);
+    type Edit = (&'static str, fn(&mut MeshDesc));
+    let edits: [Edit; 5] = [
+        ("a vertex one ulp away", |m| {
+            m.positions[2].x = m.positions[2].x.next_up()
+        }),
+        ("the normals", |m| {
+            m.normals = vec![glam::Vec3::Z; m.positions.len()]
+        }),
+        ("a texture coordinate", |m| m.uvs[1].y += 0.25),
+        ("the colours", |m| {
+            m.colors = vec![caustic_core::Color::ONE; m.positions.len()]
+        }),
+        ("an index", |m| m.indices[0].swap(1, 2)),
+    ];
+    for (what, edit) in edits {
+        let mut edited = desc.clone();
+        edit(mesh(&mut edited));
+        assert_ne!(
+            scene_hash(&edited),
+            first,
+            "{what} changed, the hash did not"
+        );
+    }
+}
+
 /// The emission texture of the lamp's material.
 fn lamp_texture(desc: &caustic_core::desc::SceneDesc) -> Texture {
     let m = desc.materials.iter().find(|m| m.is_emissive()).unwrap();

@@ -120,9 +120,69 @@ fn one_of(names: &[&str]) -> String {
     quoted.join(", ")
 }
 
+/// A kind of named table that objects and materials refer to, for the messages about an
+/// unknown name.
+struct Named {
+    /// One of them ("material").
+    singular: &'static str,
+    /// Several ("materials").
+    plural: &'static str,
+    /// The table that defines them ("materials").
+    table: &'static str,
+}
+
+impl Named {
+    const MATERIAL: Named = Named {
+        singular: "material",
+        plural: "materials",
+        table: "materials",
+    };
+    const MEDIUM: Named = Named {
+        singular: "medium",
+        plural: "media",
+        table: "media",
+    };
+}
+
 impl<'a> Parser<'a> {
     fn error(&self, span: &Span, message: impl Into<String>) -> Error {
         Diagnostic::at_offset(self.file, self.text, span.start, message).into()
+    }
+
+    /// The index of the `kind` that `m` names among `names`; otherwise an error at `m`
+    /// naming the key (`path` then `suffix`) and the names the file defines.
+    fn named_index(
+        &self,
+        m: &Spanned<String>,
+        names: &HashMap<String, usize>,
+        path: &str,
+        suffix: &str,
+        kind: Named,
+    ) -> Result<u32> {
+        if let Some(&i) = names.get(m.get_ref()) {
+            return Ok(u32::try_from(i).unwrap_or(u32::MAX));
+        }
+        let Named {
+            singular,
+            plural,
+            table,
+        } = kind;
+        let name = m.get_ref();
+        let msg = if names.is_empty() {
+            format!(
+                "{path}{suffix}: unknown {singular} \"{name}\"; the file defines no {plural} \
+                 (add a [{table}.{}] table)",
+                key_repr(name)
+            )
+        } else {
+            let mut known: Vec<&str> = names.keys().map(String::as_str).collect();
+            known.sort_unstable();
+            format!(
+                "{path}{suffix}: unknown {singular} \"{name}\"; the file defines {}",
+                one_of(&known)
+            )
+        };
+        Err(self.error(&m.span(), msg))
     }
 
     fn toml_error(&self, e: &toml::de::Error, path: &str) -> Error {

@@ -5,7 +5,7 @@
 //! one is set).
 
 use super::TraceStats;
-use super::direct::{light_pdf, power_heuristic, sample_light};
+use super::direct::{LightCandidate, light_pdf, power_heuristic, sample_light};
 use crate::Color;
 use crate::desc::PathSettings;
 use crate::geometry::{Ray, spawn_ray};
@@ -25,7 +25,7 @@ const RR_CAP_DEPTH: u32 = 64;
 /// otherwise; past [`RR_CAP_DEPTH`] bounces at most 0.95. Measured against a 0.95 cap at
 /// every depth on cornell-spheres in bench/russian-roulette.md.
 #[inline]
-pub(super) fn survival(rr: f32, depth: u32) -> f32 {
+fn survival(rr: f32, depth: u32) -> f32 {
     if depth < RR_CAP_DEPTH {
         rr.min(1.0)
     } else {
@@ -89,14 +89,7 @@ impl PathTracer {
             // ---- emission found by the BSDF sample (weighted against light sampling)
             let le = scene.emitted(&hit);
             if le != Color::ZERO {
-                let weight = if prev_delta {
-                    1.0
-                } else {
-                    // Against the vertex's `shadow_rays` light samples (Veach 1997, 9.2).
-                    let p_light = light_pdf(scene, prev_p, &hit);
-                    power_heuristic(prev_pdf, self.shadow_rays as f32 * p_light)
-                };
-                l += beta * le * weight;
+                l += beta * le * self.emission_weight(scene, prev_delta, prev_pdf, prev_p, &hit);
             }
             if bsdf.is_black() {
                 break;
@@ -135,18 +128,47 @@ impl PathTracer {
             ray = spawn_ray(hit.p, hit.p_error, hit.n, bs.wi);
             depth += 1;
 
-            // ---- Russian roulette: continue with probability q in (0, 1], weight 1/q
-            if depth >= self.rr_start {
-                let q = survival(beta.max_element() * eta_scale, depth);
-                if q < 1.0 {
-                    if q <= 0.0 || u_rr >= q {
-                        break;
-                    }
-                    beta /= q;
-                }
+            if !self.roulette(&mut beta, eta_scale, depth, u_rr) {
+                break;
             }
         }
         l
+    }
+
+    /// The MIS weight of emission found at `hit` by the previous vertex's BSDF (or phase)
+    /// sample of density `prev_pdf`, taken at `prev_p`: against that vertex's
+    /// `shadow_rays` light samples (Veach 1997, 9.2); 1 after a delta sample.
+    #[inline]
+    pub(super) fn emission_weight(
+        &self,
+        scene: &Scene,
+        prev_delta: bool,
+        prev_pdf: f32,
+        prev_p: Vec3A,
+        hit: &SurfaceHit,
+    ) -> f32 {
+        if prev_delta {
+            1.0
+        } else {
+            let p_light = light_pdf(scene, prev_p, hit);
+            power_heuristic(prev_pdf, self.shadow_rays as f32 * p_light)
+        }
+    }
+
+    /// Russian roulette after `rr_start` bounces: continue with probability q in (0, 1],
+    /// weight 1/q. False when the path ends; otherwise `beta` is reweighted.
+    #[inline]
+    pub(super) fn roulette(&self, beta: &mut Color, eta_scale: f32, depth: u32, u_rr: f32) -> bool {
+        if depth >= self.rr_start {
+            let q = survival(beta.max_element() * eta_scale, depth);
+            if q < 1.0 {
+                if q <= 0.0 || u_rr >= q {
+                    return false;
+                }
+                *beta /= q;
+            }
+        }
+        true
     }
 
     /// Draws the numbers [`Self::direct_light`] would have, to keep later bounces aligned.
@@ -168,6 +190,25 @@ impl PathTracer {
         sampler: &mut Sampler,
         stats: &mut TraceStats,
     ) -> Color {
+        self.direct_light_through(scene, hit, wo, bsdf, sampler, stats, |c, _| {
+            (!scene.occluded(&c.shadow)).then_some(Color::ONE)
+        })
+    }
+
+    /// [`Self::direct_light`] with each shadow ray's transmittance from `transmittance`
+    /// (`None` or zero: blocked), which may draw numbers of its own from the sampler.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub(super) fn direct_light_through(
+        &self,
+        scene: &Scene,
+        hit: &SurfaceHit,
+        wo: Vec3A,
+        bsdf: &Bsdf,
+        sampler: &mut Sampler,
+        stats: &mut TraceStats,
+        mut transmittance: impl FnMut(&LightCandidate, &mut Sampler) -> Option<Color>,
+    ) -> Color {
         let mut sum = Color::ZERO;
         for _ in 0..self.shadow_rays {
             let [u_light, u_x, u_y, _] = sampler.next_4d();
@@ -176,10 +217,10 @@ impl PathTracer {
                 continue;
             };
             stats.rays += 1;
-            if scene.occluded(&c.shadow) {
+            let Some(tr) = transmittance(&c, sampler).filter(|&tr| tr != Color::ZERO) else {
                 continue;
-            }
-            sum += c.weighted(c.mis_weight(bsdf, wo, hit, self.shadow_rays));
+            };
+            sum += c.weighted(c.mis_weight(bsdf, wo, hit, self.shadow_rays)) * tr;
         }
         sum / self.shadow_rays as f32
     }

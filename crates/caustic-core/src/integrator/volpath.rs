@@ -17,8 +17,8 @@
 //! [`Medium::sample_free_flight`]: crate::medium::Medium::sample_free_flight
 
 use super::TraceStats;
-use super::direct::{light_pdf, power_heuristic, sample_light};
-use super::path::{PathTracer, survival};
+use super::direct::power_heuristic;
+use super::path::PathTracer;
 use crate::Color;
 use crate::geometry::offset::SHADOW_EPSILON;
 use crate::geometry::{Ray, offset_ray_origin, spawn_ray};
@@ -108,13 +108,7 @@ impl PathTracer {
             // ---- emission found by the BSDF or phase sample
             let le = scene.emitted(&hit);
             if le != Color::ZERO {
-                let weight = if prev_delta {
-                    1.0
-                } else {
-                    let p_light = light_pdf(scene, prev_p, &hit);
-                    power_heuristic(prev_pdf, self.shadow_rays as f32 * p_light)
-                };
-                l += beta * le * weight;
+                l += beta * le * self.emission_weight(scene, prev_delta, prev_pdf, prev_p, &hit);
             }
             if bsdf.is_black() || self.max_depth.is_some_and(|max| depth >= max) {
                 break;
@@ -156,22 +150,6 @@ impl PathTracer {
         l
     }
 
-    /// Russian roulette after `rr_start` bounces, as in [`PathTracer::li`]: false when the
-    /// path ends; otherwise `beta` is reweighted.
-    #[inline]
-    fn roulette(&self, beta: &mut Color, eta_scale: f32, depth: u32, u_rr: f32) -> bool {
-        if depth >= self.rr_start {
-            let q = survival(beta.max_element() * eta_scale, depth);
-            if q < 1.0 {
-                if q <= 0.0 || u_rr >= q {
-                    return false;
-                }
-                *beta /= q;
-            }
-        }
-        true
-    }
-
     /// Light-sampled direct light at `hit` (the ray arrived in `medium`), with the
     /// transmittance of each shadow ray, MIS-weighted against BSDF sampling.
     #[allow(clippy::too_many_arguments)]
@@ -185,27 +163,15 @@ impl PathTracer {
         sampler: &mut Sampler,
         stats: &mut TraceStats,
     ) -> Color {
-        let mut sum = Color::ZERO;
-        for _ in 0..self.shadow_rays {
-            let [u_light, u_x, u_y, _] = sampler.next_4d();
-            let u = Vec2::new(u_x, u_y);
-            let Some(c) = sample_light(scene, hit, wo, bsdf, u_light, u) else {
-                continue;
-            };
-            stats.rays += 1;
+        self.direct_light_through(scene, hit, wo, bsdf, sampler, stats, |c, sampler| {
             // A shadow ray through a transmissive surface starts on its other side.
             let start = if c.wi.dot(hit.n) < 0.0 {
                 scene.medium_across(scene.material(hit), hit, medium)
             } else {
                 medium
             };
-            let tr = scene.transmittance(&c.shadow, start, &mut || sampler.next_1d());
-            if tr == Color::ZERO {
-                continue;
-            }
-            sum += c.weighted(c.mis_weight(bsdf, wo, hit, self.shadow_rays)) * tr;
-        }
-        sum / self.shadow_rays as f32
+            Some(scene.transmittance(&c.shadow, start, &mut || sampler.next_1d()))
+        })
     }
 
     /// Light-sampled direct light scattered at the point `p` of `medium` by `phase` into

@@ -9,7 +9,7 @@ use super::tables::{
     BoundaryIn, DiffuseIn, EmitterIn, GlassIn, GlossyIn, MATERIAL_TYPES, MirrorIn, PlasticIn,
 };
 use super::values::Rgb;
-use super::{Parser, key_repr, one_of};
+use super::{Named, Parser, key_repr};
 use crate::material::{Bsdf, Material};
 use crate::{Color, Result};
 
@@ -134,25 +134,6 @@ impl<'a> Parser<'a> {
         names: &HashMap<String, usize>,
         path: &str,
     ) -> Result<u32> {
-        if let Some(&i) = names.get(m.get_ref()) {
-            return Ok(u32::try_from(i).unwrap_or(u32::MAX));
-        }
-        let msg = if names.is_empty() {
-            format!(
-                "{path}.material: unknown material \"{}\"; the file defines no materials (add a \
-                 [materials.{}] table)",
-                m.get_ref(),
-                key_repr(m.get_ref())
-            )
-        } else {
-            let mut known: Vec<&str> = names.keys().map(String::as_str).collect();
-            known.sort_unstable();
-            format!(
-                "{path}.material: unknown material \"{}\"; the file defines {}",
-                m.get_ref(),
-                one_of(&known)
-            )
-        };
-        Err(self.error(&m.span(), msg))
+        self.named_index(m, names, path, ".material", Named::MATERIAL)
     }
 }

@@ -8,7 +8,7 @@ use toml::de::DeValue;
 
 use super::tables::{HomogeneousIn, MEDIUM_TYPES};
 use super::values::Rgb;
-use super::{Parser, key_repr, one_of};
+use super::{Named, Parser, key_repr};
 use crate::desc::MediumDesc;
 use crate::desc::limits::MAX_SIGMA;
 use crate::medium::{Homogeneous, Medium};
@@ -122,25 +122,6 @@ impl<'a> Parser<'a> {
         names: &HashMap<String, usize>,
         path: &str,
     ) -> Result<u32> {
-        if let Some(&i) = names.get(m.get_ref()) {
-            return Ok(u32::try_from(i).unwrap_or(u32::MAX));
-        }
-        let msg = if names.is_empty() {
-            format!(
-                "{path}: unknown medium \"{}\"; the file defines no media (add a [media.{}] \
-                 table)",
-                m.get_ref(),
-                key_repr(m.get_ref())
-            )
-        } else {
-            let mut known: Vec<&str> = names.keys().map(String::as_str).collect();
-            known.sort_unstable();
-            format!(
-                "{path}: unknown medium \"{}\"; the file defines {}",
-                m.get_ref(),
-                one_of(&known)
-            )
-        };
-        Err(self.error(&m.span(), msg))
+        self.named_index(m, names, path, "", Named::MEDIUM)
     }
 }
