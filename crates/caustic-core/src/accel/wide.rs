@@ -18,7 +18,9 @@ use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::builder::build_bvh2;
 use obvhs::{Boundable, BvhBuildParams};
+use rayon::prelude::*;
 use std::mem::MaybeUninit;
+use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::Duration;
 
 /// Children per node: eight, tested as two 4-lane halves. Eight halves the tree's depth
@@ -164,8 +166,6 @@ pub struct Bvh8 {
     locations: Vec<u32>,
     /// Stack entries a traversal can need (seven per level, plus one).
     stack_need: usize,
-    /// Whether some leaf became a node of a triangle leaf and a sphere leaf (one level more).
-    mixed_leaves: bool,
 }
 
 /// Buffers for building leaves, reused from leaf to leaf.
@@ -175,6 +175,42 @@ struct LeafScratch {
     stack: Vec<usize>,
     tris: Vec<(Triangle, u32)>,
     spheres: Vec<(Sphere, u32)>,
+}
+
+/// Wide levels built before the rest of the tree is split into subtrees built in parallel:
+/// two levels leave up to 64 subtrees, enough to keep the threads of a workstation busy.
+const SEQUENTIAL_LEVELS: usize = 2;
+
+/// Binary levels whose post-order pass forks onto rayon in [`packet_sizes`].
+const PARALLEL_BINARY_LEVELS: usize = 8;
+
+/// A wide subtree built on its own: its nodes, packets and spheres, indexed from 0, and
+/// the inner binary children it leaves to others ([`Part::deferred`]).
+#[derive(Default)]
+struct Part {
+    nodes: Vec<Node8>,
+    packets: Vec<Tri4>,
+    spheres: Vec<(Sphere, u32)>,
+    /// Stack entries its traversal can need, counted from the tree's root.
+    stack_need: usize,
+    /// Whether some leaf became a node of a triangle leaf and a sphere leaf.
+    mixed_leaves: bool,
+    /// (binary node, wide node, slot, wide depth) of each child left unbuilt.
+    deferred: Vec<(usize, usize, usize, usize)>,
+}
+
+/// The binary tree and what the wide build reads of it.
+struct Source<'a> {
+    bvh2: &'a Bvh2,
+    packets: &'a [u32],
+    shapes: &'a [Shape],
+}
+
+impl Source<'_> {
+    /// Whether binary node `n` becomes a leaf of the wide tree.
+    fn is_leaf(&self, n: usize) -> bool {
+        self.bvh2.nodes[n].is_leaf() || self.packets[n] != NOT_A_PACKET
+    }
 }
 
 /// A primitive's box for the binary build.
@@ -191,9 +227,13 @@ const INLINE_STACK: usize = 256;
 
 impl Bvh8 {
     /// Builds the tree over `shapes` (at least one), on all rayon threads.
+    ///
+    /// The wide tree's top [`SEQUENTIAL_LEVELS`] are built first; the subtrees below them
+    /// are built in parallel and appended in order, so the tree (its shape, child order and
+    /// packets, hence every hit) is the same on any number of threads.
     pub fn build(shapes: &[Shape]) -> Bvh8 {
         assert!(!shapes.is_empty(), "a BVH needs a primitive");
-        let boxes: Vec<PrimBox> = shapes.iter().map(|s| PrimBox(s.bounds())).collect();
+        let boxes: Vec<PrimBox> = shapes.par_iter().map(|s| PrimBox(s.bounds())).collect();
         // Leaves of one primitive: `packet_sizes` decides which subtrees become packets.
         // obvhs's second reinsertion pass follows its leaf collapsing, which is not run here.
         let params = BvhBuildParams {
@@ -202,20 +242,30 @@ impl Bvh8 {
             ..BvhBuildParams::medium_build()
         };
         let bvh2 = build_bvh2(&boxes, params, &mut Duration::default());
-        let mut tree = Bvh8 {
-            nodes: vec![Node8::EMPTY],
-            packets: Vec::with_capacity(shapes.len().div_ceil(LANES)),
-            spheres: Vec::new(),
-            locations: Vec::new(),
-            stack_need: 4,
-            mixed_leaves: false,
-        };
+        drop(boxes);
         let packets = packet_sizes(&bvh2, shapes);
-        tree.widen(&bvh2, &packets, shapes);
-        if tree.mixed_leaves {
-            tree.stack_need += WIDTH - 1;
+        let source = Source {
+            bvh2: &bvh2,
+            packets: &packets,
+            shapes,
+        };
+        let mut top = Part::widen(&source, 0, 0, Some(SEQUENTIAL_LEVELS));
+        let deferred = std::mem::take(&mut top.deferred);
+        let parts: Vec<Part> = deferred
+            .par_iter()
+            .map(|&(binary, _, _, depth)| Part::widen(&source, binary, depth, None))
+            .collect();
+        for (&(_, wide, slot, _), part) in deferred.iter().zip(parts) {
+            top.nodes[wide].children[slot] = top.nodes.len() as ChildRef;
+            top.append(part);
         }
-        tree.locations = vec![0; shapes.len()];
+        let mut tree = Bvh8 {
+            stack_need: top.stack_need + if top.mixed_leaves { WIDTH - 1 } else { 0 },
+            nodes: top.nodes,
+            packets: top.packets,
+            spheres: top.spheres,
+            locations: vec![0; shapes.len()],
+        };
         for (p, packet) in tree.packets.iter().enumerate() {
             for (lane, &prim) in packet.prims.iter().enumerate() {
                 if prim != u32::MAX {
@@ -228,114 +278,6 @@ impl Bvh8 {
         }
         tree
     }
-
-    /// Turns the binary tree into 8-wide nodes, depth first from the root.
-    fn widen(&mut self, bvh2: &Bvh2, packets: &[u32], shapes: &[Shape]) {
-        let is_leaf = |n: usize| bvh2.nodes[n].is_leaf() || packets[n] != NOT_A_PACKET;
-        let root = &bvh2.nodes[0];
-        // Buffers reused by every leaf: allocating them per leaf was most of this pass.
-        let mut scratch = LeafScratch::default();
-        if is_leaf(0) {
-            let leaf = self.leaf(bvh2, 0, shapes, &mut scratch);
-            self.nodes[0].set_child(0, root.aabb(), leaf);
-            return;
-        }
-        // (binary node, wide node it becomes, depth of the wide node)
-        let mut work = vec![(0usize, 0usize, 0usize)];
-        while let Some((binary, wide, depth)) = work.pop() {
-            // Each level pushes at most seven children (eight, less the one popped).
-            self.stack_need = self.stack_need.max((WIDTH - 1) * (depth + 1) + 1);
-            let first = bvh2.nodes[binary].first_index as usize;
-            let mut slots = [0usize; WIDTH];
-            (slots[0], slots[1]) = (first, first + 1);
-            let mut count = 2;
-            // Open the largest inner child until eight children or only leaves remain.
-            while count < WIDTH {
-                let largest = slots[..count]
-                    .iter()
-                    .enumerate()
-                    .filter(|&(_, &c)| !is_leaf(c))
-                    .max_by(|a, b| {
-                        let area = |c: usize| bvh2.nodes[c].aabb().half_area();
-                        area(*a.1).total_cmp(&area(*b.1))
-                    })
-                    .map(|(slot, _)| slot);
-                let Some(slot) = largest else { break };
-                // Out with the opened child (the last takes its place), in with its two.
-                let first = bvh2.nodes[slots[slot]].first_index as usize;
-                slots[slot] = slots[count - 1];
-                (slots[count - 1], slots[count]) = (first, first + 1);
-                count += 1;
-            }
-            for (slot, &child) in slots[..count].iter().enumerate() {
-                let node = &bvh2.nodes[child];
-                let reference = if is_leaf(child) {
-                    self.leaf(bvh2, child, shapes, &mut scratch)
-                } else {
-                    self.nodes.push(Node8::EMPTY);
-                    let index = self.nodes.len() - 1;
-                    work.push((child, index, depth + 1));
-                    index as ChildRef
-                };
-                self.nodes[wide].set_child(slot, node.aabb(), reference);
-            }
-        }
-    }
-
-    /// The leaf for binary subtree `binary`: its triangles in packets, or its spheres; a
-    /// leaf holding both becomes a node with one leaf of each.
-    fn leaf(
-        &mut self,
-        bvh2: &Bvh2,
-        binary: usize,
-        shapes: &[Shape],
-        scratch: &mut LeafScratch,
-    ) -> ChildRef {
-        let node = &bvh2.nodes[binary];
-        let LeafScratch {
-            prims,
-            stack,
-            tris,
-            spheres,
-        } = scratch;
-        prims.clear();
-        tris.clear();
-        spheres.clear();
-        subtree_prims(bvh2, binary, prims, stack);
-        for &prim in prims.iter() {
-            match shapes[prim as usize] {
-                Shape::Triangle(t) => tris.push((t, prim)),
-                Shape::Sphere(s) => spheres.push((s, prim)),
-            }
-        }
-        let (tris, spheres) = (&*tris, &*spheres);
-        let tri_leaf = |tree: &mut Bvh8| {
-            let first = tree.packets.len();
-            tree.packets.extend(tris.chunks(LANES).map(Tri4::new));
-            leaf_ref(0, first, tree.packets.len() - first)
-        };
-        let sphere_leaf = |tree: &mut Bvh8| {
-            let first = tree.spheres.len();
-            tree.spheres.extend_from_slice(spheres);
-            leaf_ref(LEAF_SPHERES, first, spheres.len())
-        };
-        match (tris.is_empty(), spheres.is_empty()) {
-            (false, true) => tri_leaf(self),
-            (true, false) => sphere_leaf(self),
-            _ => {
-                let mut both = Node8::EMPTY;
-                let tris_ref = tri_leaf(self);
-                let spheres_ref = sphere_leaf(self);
-                // Both halves under the binary leaf's box: exact enough for a rare case.
-                both.set_child(0, node.aabb(), tris_ref);
-                both.set_child(1, node.aabb(), spheres_ref);
-                self.nodes.push(both);
-                self.mixed_leaves = true;
-                (self.nodes.len() - 1) as ChildRef
-            }
-        }
-    }
-
     /// The shape of primitive `prim` (the caller's index), from where the tree stores it.
     #[inline]
     pub fn shape(&self, prim: u32) -> Shape {
@@ -569,6 +511,149 @@ impl Bvh8 {
     }
 }
 
+impl Part {
+    /// The wide subtree of inner binary node `root` (or, at the tree's root, of a leaf),
+    /// whose wide node sits at `depth`; with `stop`, its inner children at that depth are
+    /// left in [`Part::deferred`] instead of built.
+    fn widen(source: &Source, root: usize, depth: usize, stop: Option<usize>) -> Part {
+        let bvh2 = source.bvh2;
+        let mut part = Part {
+            nodes: vec![Node8::EMPTY],
+            stack_need: 4,
+            ..Part::default()
+        };
+        // Buffers reused by every leaf: allocating them per leaf was most of this pass.
+        let mut scratch = LeafScratch::default();
+        if source.is_leaf(root) {
+            let leaf = part.leaf(source, root, &mut scratch);
+            part.nodes[0].set_child(0, bvh2.nodes[root].aabb(), leaf);
+            return part;
+        }
+        // (binary node, wide node it becomes, depth of the wide node)
+        let mut work = vec![(root, 0usize, depth)];
+        while let Some((binary, wide, depth)) = work.pop() {
+            // Each level pushes at most seven children (eight, less the one popped).
+            part.stack_need = part.stack_need.max((WIDTH - 1) * (depth + 1) + 1);
+            let first = bvh2.nodes[binary].first_index as usize;
+            let mut slots = [0usize; WIDTH];
+            (slots[0], slots[1]) = (first, first + 1);
+            let mut count = 2;
+            // Open the largest inner child until eight children or only leaves remain.
+            while count < WIDTH {
+                let largest = slots[..count]
+                    .iter()
+                    .enumerate()
+                    .filter(|&(_, &c)| !source.is_leaf(c))
+                    .max_by(|a, b| {
+                        let area = |c: usize| bvh2.nodes[c].aabb().half_area();
+                        area(*a.1).total_cmp(&area(*b.1))
+                    })
+                    .map(|(slot, _)| slot);
+                let Some(slot) = largest else { break };
+                // Out with the opened child (the last takes its place), in with its two.
+                let first = bvh2.nodes[slots[slot]].first_index as usize;
+                slots[slot] = slots[count - 1];
+                (slots[count - 1], slots[count]) = (first, first + 1);
+                count += 1;
+            }
+            for (slot, &child) in slots[..count].iter().enumerate() {
+                let reference = if source.is_leaf(child) {
+                    part.leaf(source, child, &mut scratch)
+                } else if stop == Some(depth + 1) {
+                    part.deferred.push((child, wide, slot, depth + 1));
+                    NO_CHILD
+                } else {
+                    part.nodes.push(Node8::EMPTY);
+                    let index = part.nodes.len() - 1;
+                    work.push((child, index, depth + 1));
+                    index as ChildRef
+                };
+                part.nodes[wide].set_child(slot, bvh2.nodes[child].aabb(), reference);
+            }
+        }
+        part
+    }
+
+    /// The leaf for binary subtree `binary`: its triangles in packets, or its spheres; a
+    /// leaf holding both becomes a node with one leaf of each.
+    fn leaf(&mut self, source: &Source, binary: usize, scratch: &mut LeafScratch) -> ChildRef {
+        let node = &source.bvh2.nodes[binary];
+        let LeafScratch {
+            prims,
+            stack,
+            tris,
+            spheres,
+        } = scratch;
+        prims.clear();
+        tris.clear();
+        spheres.clear();
+        subtree_prims(source.bvh2, binary, prims, stack);
+        for &prim in prims.iter() {
+            match source.shapes[prim as usize] {
+                Shape::Triangle(t) => tris.push((t, prim)),
+                Shape::Sphere(s) => spheres.push((s, prim)),
+            }
+        }
+        let (tris, spheres) = (&*tris, &*spheres);
+        let tri_leaf = |part: &mut Part| {
+            let first = part.packets.len();
+            part.packets.extend(tris.chunks(LANES).map(Tri4::new));
+            leaf_ref(0, first, part.packets.len() - first)
+        };
+        let sphere_leaf = |part: &mut Part| {
+            let first = part.spheres.len();
+            part.spheres.extend_from_slice(spheres);
+            leaf_ref(LEAF_SPHERES, first, spheres.len())
+        };
+        match (tris.is_empty(), spheres.is_empty()) {
+            (false, true) => tri_leaf(self),
+            (true, false) => sphere_leaf(self),
+            _ => {
+                let mut both = Node8::EMPTY;
+                let tris_ref = tri_leaf(self);
+                let spheres_ref = sphere_leaf(self);
+                // Both halves under the binary leaf's box: exact enough for a rare case.
+                both.set_child(0, node.aabb(), tris_ref);
+                both.set_child(1, node.aabb(), spheres_ref);
+                self.nodes.push(both);
+                self.mixed_leaves = true;
+                (self.nodes.len() - 1) as ChildRef
+            }
+        }
+    }
+
+    /// Appends `other` (whose root becomes node `self.nodes.len()`), moving its
+    /// references past what `self` already holds.
+    fn append(&mut self, other: Part) {
+        let (nodes, packets, spheres) = (self.nodes.len(), self.packets.len(), self.spheres.len());
+        let moved = |child: ChildRef| {
+            let offset = if child == NO_CHILD {
+                return child;
+            } else if child & LEAF == 0 {
+                nodes
+            } else if child & LEAF_SPHERES == 0 {
+                packets
+            } else {
+                spheres
+            };
+            let index = (child & INDEX_MASK) as usize + offset;
+            assert!(
+                index <= INDEX_MASK as usize,
+                "a BVH of more than 2^27 nodes or packets"
+            );
+            (child & !INDEX_MASK) | index as ChildRef
+        };
+        self.nodes.extend(other.nodes.into_iter().map(|mut node| {
+            node.children = node.children.map(moved);
+            node
+        }));
+        self.packets.extend(other.packets);
+        self.spheres.extend(other.spheres);
+        self.stack_need = self.stack_need.max(other.stack_need);
+        self.mixed_leaves |= other.mixed_leaves;
+    }
+}
+
 /// Per binary node, the triangles under it if they are few enough for one leaf (and no
 /// sphere is among them), else [`NOT_A_PACKET`]. A subtree of at most
 /// [`LEAF_MAX_TRIANGLES`] triangles is always a leaf: one packet test costs about what one
@@ -576,43 +661,97 @@ impl Bvh8 {
 /// tests below (SAH, MacDonald and Booth 1990, with a packet's cost independent of how many
 /// lanes it fills).
 fn packet_sizes(bvh2: &Bvh2, shapes: &[Shape]) -> Vec<u32> {
-    let nodes = &bvh2.nodes;
-    let leaf_size = |n: usize| {
-        let node = &nodes[n];
+    // Without spheres every leaf is all triangles; looking each primitive up was a cache
+    // miss per leaf.
+    let has_spheres = shapes.iter().any(|s| matches!(s, Shape::Sphere(_)));
+    let sizes: Vec<AtomicU32> = (0..bvh2.nodes.len())
+        .map(|_| AtomicU32::new(NOT_A_PACKET))
+        .collect();
+    let pass = SizePass {
+        bvh2,
+        shapes,
+        has_spheres,
+        sizes: &sizes,
+    };
+    pass.subtree(0, 0);
+    sizes.into_iter().map(AtomicU32::into_inner).collect()
+}
+
+/// The post-order pass of [`packet_sizes`]: its top binary levels fork onto rayon, each
+/// subtree below them runs over an explicit stack. Every node's size is written once, by
+/// the task that owns its subtree (relaxed atomics: plain stores on x86).
+struct SizePass<'a> {
+    bvh2: &'a Bvh2,
+    shapes: &'a [Shape],
+    has_spheres: bool,
+    sizes: &'a [AtomicU32],
+}
+
+impl SizePass<'_> {
+    /// The size of binary node `n` at binary depth `depth`, its subtree's written.
+    fn subtree(&self, n: usize, depth: usize) -> u32 {
+        let node = &self.bvh2.nodes[n];
+        if depth >= PARALLEL_BINARY_LEVELS || node.is_leaf() {
+            return self.sequential(n);
+        }
+        let first = node.first_index as usize;
+        let (a, b) = rayon::join(
+            || self.subtree(first, depth + 1),
+            || self.subtree(first + 1, depth + 1),
+        );
+        self.set(n, inner_size(a, b))
+    }
+
+    /// The size of `n`, its subtree's written, in one thread. Post-order over an explicit
+    /// stack of (node, children done): no allocation per leaf (one per leaf made this pass
+    /// 0.31 s of a 1.1M-triangle mesh's 1.0 s build).
+    fn sequential(&self, n: usize) -> u32 {
+        let nodes = &self.bvh2.nodes;
+        let mut stack = vec![(n, false)];
+        while let Some((m, done)) = stack.pop() {
+            let node = &nodes[m];
+            if node.is_leaf() {
+                self.set(m, self.leaf_size(m));
+            } else if done {
+                let first = node.first_index as usize;
+                let get = |c: usize| self.sizes[c].load(Ordering::Relaxed);
+                self.set(m, inner_size(get(first), get(first + 1)));
+            } else {
+                let first = node.first_index as usize;
+                stack.extend([(m, true), (first, false), (first + 1, false)]);
+            }
+        }
+        self.sizes[n].load(Ordering::Relaxed)
+    }
+
+    fn set(&self, n: usize, size: u32) -> u32 {
+        self.sizes[n].store(size, Ordering::Relaxed);
+        size
+    }
+
+    /// A binary leaf's size: its triangle count if it holds only triangles and fits a packet.
+    fn leaf_size(&self, n: usize) -> u32 {
+        let node = &self.bvh2.nodes[n];
         let range = node.first_index as usize..(node.first_index + node.prim_count) as usize;
-        let all_triangles = bvh2.primitive_indices[range]
-            .iter()
-            .all(|&p| matches!(shapes[p as usize], Shape::Triangle(_)));
+        let all_triangles = !self.has_spheres
+            || self.bvh2.primitive_indices[range]
+                .iter()
+                .all(|&p| matches!(self.shapes[p as usize], Shape::Triangle(_)));
         if all_triangles && node.prim_count as usize <= LANES {
             node.prim_count
         } else {
             NOT_A_PACKET
         }
-    };
-    let inner_size = |sizes: &[u32], n: usize| {
-        let first = nodes[n].first_index as usize;
-        let (a, b) = (sizes[first], sizes[first + 1]);
-        if a != NOT_A_PACKET && b != NOT_A_PACKET && a + b <= LEAF_MAX_TRIANGLES {
-            a + b
-        } else {
-            NOT_A_PACKET
-        }
-    };
-    let mut sizes = vec![NOT_A_PACKET; nodes.len()];
-    // Post-order over an explicit stack: (node, children done). No allocation per leaf:
-    // one per leaf made this pass 0.31 s of a 1.1M-triangle mesh's 1.0 s build (now 0.13 s).
-    let mut stack = vec![(0usize, false)];
-    while let Some((n, done)) = stack.pop() {
-        if nodes[n].is_leaf() {
-            sizes[n] = leaf_size(n);
-        } else if done {
-            sizes[n] = inner_size(&sizes, n);
-        } else {
-            let first = nodes[n].first_index as usize;
-            stack.extend([(n, true), (first, false), (first + 1, false)]);
-        }
     }
-    sizes
+}
+
+/// An inner node's size from its children's: their sum while it fits one leaf.
+fn inner_size(a: u32, b: u32) -> u32 {
+    if a != NOT_A_PACKET && b != NOT_A_PACKET && a + b <= LEAF_MAX_TRIANGLES {
+        a + b
+    } else {
+        NOT_A_PACKET
+    }
 }
 
 /// The primitives (the caller's indices) in the leaves under binary node `n`, appended
