@@ -250,7 +250,7 @@ impl Scene {
             lights,
             emitters,
             background: desc.background,
-            media: desc.media.iter().map(|m| m.medium).collect(),
+            media: desc.media.iter().map(|m| m.medium.clone()).collect(),
             medium: desc.medium,
             has_media: desc.uses_media(),
             accel,

@@ -937,3 +937,49 @@ fn mutated_objs_in_scenes_fail_cleanly() {
         },
     );
 }
+
+/// `.vol` density grids: a valid grid with bytes overwritten (header fields included,
+/// with extreme values) and cut short. Every outcome is a grid whose size matches its
+/// voxel counts, or an input error naming the file.
+#[test]
+fn mutated_vol_files_fail_cleanly() {
+    use caustic_core::formats::vol::{parse_vol, write_vol};
+    use caustic_core::geometry::Bounds;
+    let bounds = Bounds {
+        min: glam::Vec3A::ZERO,
+        max: glam::Vec3A::ONE,
+    };
+    let seed = write_vol([3, 2, 2], bounds, &[0.5; 12]);
+    let extremes = prop_oneof![
+        any::<u32>(),
+        Just(0u32),
+        Just(u32::MAX),
+        Just(1 << 31),
+        Just(f32::NAN.to_bits()),
+        Just(f32::INFINITY.to_bits()),
+        Just((-1.0f32).to_bits()),
+    ];
+    let strategy = (
+        prop::collection::vec((0usize..seed.len(), extremes), 1..4),
+        prop::option::of(0usize..seed.len() + 8),
+    );
+    fuzz("mutated .vol files", strategy, |(writes, cut)| {
+        let mut bytes = seed.clone();
+        for (at, word) in writes {
+            let at = at.min(bytes.len() - 4);
+            bytes[at..at + 4].copy_from_slice(&word.to_le_bytes());
+        }
+        if let Some(cut) = cut {
+            bytes.resize(cut, 7);
+        }
+        let path = Path::new("grid.vol");
+        match timed(&bytes, || parse_vol(&bytes, path))? {
+            Ok(grid) => {
+                prop_assert_eq!(grid.values.len(), grid.res.iter().product::<usize>());
+                prop_assert!(grid.values.iter().all(|v| v.is_finite() && *v >= 0.0));
+                Ok(())
+            }
+            Err(e) => check_error(e, &[path], &bytes),
+        }
+    });
+}

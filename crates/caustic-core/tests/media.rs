@@ -861,3 +861,216 @@ fn a_surface_in_absorbing_fog_is_lit_through_it() {
     let est = estimate(&scene, &path, 40_000, 41, |_| ray);
     assert_matches("floor in absorbing fog, path tracer", est, expected, 0.02);
 }
+
+// ---------------------------------------------------------------- a density grid
+
+/// A 12 x 9 x 7 grid over [-1, 1] x [0, 2] x [-1, 1] whose densities vary from voxel to
+/// voxel, with an empty corner region (a majorant cell of zeros) and a dense blob.
+fn density_grid() -> std::sync::Arc<caustic_core::medium::DensityGrid> {
+    let res = [12usize, 9, 7];
+    let mut values = Vec::new();
+    for k in 0..res[2] {
+        for j in 0..res[1] {
+            for i in 0..res[0] {
+                let hash =
+                    (mix64((i * 131 + j * 17 + k * 7) as u64) >> 40) as f32 / (1 << 24) as f32;
+                let empty = i < 5 && j < 4;
+                let blob = (i as f32 - 8.0).hypot(j as f32 - 5.0) < 2.5;
+                values.push(if empty {
+                    0.0
+                } else if blob {
+                    2.0 + hash
+                } else {
+                    hash * 0.6
+                });
+            }
+        }
+    }
+    let bounds = caustic_core::geometry::Bounds {
+        min: Vec3A::new(-1.0, 0.0, -1.0),
+        max: Vec3A::new(1.0, 2.0, 1.0),
+    };
+    std::sync::Arc::new(caustic_core::medium::DensityGrid::new(bounds, res, values))
+}
+
+fn grid_medium(sigma_a: [f32; 3], sigma_s: [f32; 3]) -> Medium {
+    Medium::Grid(caustic_core::medium::Grid {
+        sigma_a: sigma_a.into(),
+        sigma_s: sigma_s.into(),
+        phase: caustic_core::medium::HenyeyGreenstein { g: 0.3 },
+        density: density_grid(),
+    })
+}
+
+/// The optical depth of unit density along `origin + s d` (unit `d`) over `[0, s]`, by
+/// the midpoint rule on the interpolated density.
+fn grid_depth(origin: Vec3A, d: Vec3A, s: f64) -> f64 {
+    let grid = density_grid();
+    let steps = 20_000;
+    let h = s / steps as f64;
+    (0..steps)
+        .map(|i| grid.density(origin + d * ((i as f64 + 0.5) * h) as f32) as f64 * h)
+        .sum()
+}
+
+/// Rays through the grid: one crossing the dense blob, one starting inside and leaving
+/// through the empty corner, one entirely outside, one grazing along a face.
+fn grid_rays() -> [(Vec3A, Vec3A, f32); 4] {
+    [
+        (
+            Vec3A::new(-2.0, 1.2, 0.1),
+            Vec3A::new(1.0, 0.05, -0.02).normalize(),
+            5.0,
+        ),
+        (
+            Vec3A::new(0.3, 1.5, 0.2),
+            Vec3A::new(-0.8, -0.9, 0.1).normalize(),
+            3.0,
+        ),
+        (Vec3A::new(-2.0, 3.0, 0.0), Vec3A::X, 4.0),
+        (Vec3A::new(-1.5, 1.0, 1.0), Vec3A::X, 3.0),
+    ]
+}
+
+#[test]
+fn ratio_tracking_estimates_the_transmittance_of_a_density_grid() {
+    let (sa, ss) = ([0.3f32, 0.1, 0.6], [0.2f32, 0.9, 0.3]);
+    let m = grid_medium(sa, ss);
+    for (i, (origin, d, s)) in grid_rays().into_iter().enumerate() {
+        // A direction of length 2: parameters are half lengths.
+        let ray = Ray::new(origin, d * 2.0);
+        let depth = grid_depth(origin, d, s as f64);
+        let want = [0, 1, 2].map(|c| (-((sa[c] + ss[c]) as f64) * depth).exp());
+        let mut u = rng(200 + i as u64);
+        let est = mean_of(60_000, || m.transmittance(&ray, s / 2.0, &mut u));
+        assert_matches(&format!("grid ratio tracking, ray {i}"), est, want, 0.01);
+    }
+}
+
+#[test]
+fn delta_tracking_follows_the_density_grid() {
+    // Grey and purely scattering: analog delta tracking; collision distances have the CDF
+    // 1 - exp(-sigma_s tau(s)).
+    let m = grid_medium([0.0; 3], [0.9; 3]);
+    let (origin, d, s_max) = grid_rays()[0];
+    let ray = Ray::new(origin, d);
+    // Collisions can only be inside the box: bins over the ray's chord through it.
+    let inv = Vec3A::ONE / d;
+    let (t0, t1) = (
+        (Vec3A::new(-1.0, 0.0, -1.0) - origin) * inv,
+        (Vec3A::new(1.0, 2.0, 1.0) - origin) * inv,
+    );
+    let (s_in, s_out) = (
+        t0.min(t1).max_element() as f64,
+        t0.max(t1).min_element() as f64,
+    );
+    assert!(0.0 < s_in && s_out < s_max as f64);
+    let (bins, n) = (30usize, 200_000usize);
+    let mut observed = vec![0.0; bins + 1];
+    let mut u = rng(210);
+    for _ in 0..n {
+        match m.sample_free_flight(&ray, s_max, &mut u) {
+            FreeFlight::Scatter { t, weight } => {
+                assert!(weight.to_array().iter().all(|w| (w - 1.0).abs() < 1e-6));
+                let x = (t as f64 - s_in) / (s_out - s_in);
+                assert!(
+                    (-1e-4..1.0 + 1e-4).contains(&x),
+                    "a collision outside the grid at {t}"
+                );
+                observed[((x * bins as f64) as usize).min(bins - 1)] += 1.0;
+            }
+            FreeFlight::Pass { weight } => {
+                assert!(weight.to_array().iter().all(|w| (w - 1.0).abs() < 1e-6));
+                observed[bins] += 1.0;
+            }
+        }
+    }
+    let edges: Vec<f64> = (0..=bins)
+        .map(|i| s_in + (s_out - s_in) * i as f64 / bins as f64)
+        .collect();
+    let depths: Vec<f64> = edges.iter().map(|&s| grid_depth(origin, d, s)).collect();
+    let expected = |scale: f64| {
+        let cdf = |tau: f64| 1.0 - (-0.9 * scale * tau).exp();
+        let mut e: Vec<f64> = (0..bins)
+            .map(|i| (cdf(depths[i + 1]) - cdf(depths[i])) * n as f64)
+            .collect();
+        e.push((1.0 - cdf(depths[bins])) * n as f64);
+        e
+    };
+    let p = chi_square_p(&observed, &expected(1.0));
+    assert!(
+        p > 1e-5,
+        "delta tracking distances do not fit the grid (p = {p:e})"
+    );
+    // The test can fail: a medium 10 % denser is rejected.
+    let p = chi_square_p(&observed, &expected(1.1));
+    assert!(
+        p < 1e-5,
+        "the chi-square test accepted a denser medium (p = {p:e})"
+    );
+}
+
+#[test]
+fn spectral_tracking_weights_are_unbiased_in_a_density_grid() {
+    let (sa, ss) = ([0.4f32, 0.0, 0.2], [0.3f32, 1.2, 0.1]);
+    let m = grid_medium(sa, ss);
+    let (origin, d, s_max) = grid_rays()[1];
+    let ray = Ray::new(origin, d);
+    let st = [0, 1, 2].map(|c| (sa[c] + ss[c]) as f64);
+    let steps = 4000;
+    let h = s_max as f64 / steps as f64;
+    let grid = density_grid();
+    let (mut tau, mut want_scatter) = (0.0f64, [0.0f64; 3]);
+    for i in 0..steps {
+        let s = (i as f64 + 0.5) * h;
+        let rho = grid.density(origin + d * s as f32) as f64;
+        let tau_mid = tau + rho * h / 2.0;
+        for c in 0..3 {
+            want_scatter[c] += ss[c] as f64 * rho * (-st[c] * tau_mid).exp() * h;
+        }
+        tau += rho * h;
+    }
+    let want_pass = st.map(|x| (-x * tau).exp());
+    let mut u = rng(220);
+    let mut pass = Vec::new();
+    let est_scatter = mean_of(200_000, || {
+        match m.sample_free_flight(&ray, s_max, &mut u) {
+            FreeFlight::Scatter { weight, .. } => {
+                pass.push(Color::ZERO);
+                weight
+            }
+            FreeFlight::Pass { weight } => {
+                pass.push(weight);
+                Color::ZERO
+            }
+        }
+    });
+    let mut it = pass.into_iter();
+    let est_pass = mean_of(200_000, || it.next().unwrap());
+    assert_matches(
+        "grid spectral tracking, collisions",
+        est_scatter,
+        want_scatter,
+        0.02,
+    );
+    assert_matches("grid spectral tracking, passes", est_pass, want_pass, 0.02);
+}
+
+#[test]
+fn a_density_grid_of_albedo_one_vanishes_in_the_white_furnace() {
+    let furnace = |cloud: Medium| SceneDesc {
+        materials: vec![Material::boundary("cloud", 0)],
+        objects: boxed([-1.0, 0.0, -1.0], [1.0, 2.0, 1.0], 0),
+        media: vec![named("cloud", cloud)],
+        background: Color::ONE,
+        ..Default::default()
+    };
+    let scattering = furnace(grid_medium([0.0; 3], [0.5, 1.0, 1.5]));
+    assert_matches("grid box", furnace_estimate(scattering, 17), [1.0; 3], 0.01);
+    // The rays do enter the grid: with absorption the furnace darkens.
+    let (mean, _) = furnace_estimate(furnace(grid_medium([1.0; 3], [0.5, 1.0, 1.5])), 17);
+    assert!(
+        mean.iter().all(|&m| m < 0.9),
+        "an absorbing grid kept {mean:?}"
+    );
+}

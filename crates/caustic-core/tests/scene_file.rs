@@ -1757,3 +1757,116 @@ sigma_s = 2
     let plain = ok(&format!("{CAMERA}{WHITE}"));
     assert!(plain.media.is_empty() && plain.medium.is_none() && !plain.uses_media());
 }
+
+#[test]
+fn a_grid_medium_reads_its_densities_from_a_vol_file() {
+    use caustic_core::formats::vol::write_vol;
+    use caustic_core::geometry::Bounds;
+    use caustic_core::medium::Medium;
+    let dir = temp_dir("vol");
+    let file_box = Bounds {
+        min: glam::Vec3A::new(-1.0, 0.0, -1.0),
+        max: glam::Vec3A::new(1.0, 2.0, 1.0),
+    };
+    let values: Vec<f32> = (0..2 * 3 * 4).map(|i| i as f32 / 8.0).collect();
+    std::fs::write(
+        dir.join("smoke.vol"),
+        write_vol([2, 3, 4], file_box, &values),
+    )
+    .unwrap();
+    let scene = |extra: &str| {
+        format!(
+            "{CAMERA}
+[render]
+integrator = \"path\"
+medium = \"smoke\"
+
+[media.smoke]
+type = \"grid\"
+density = \"smoke.vol\"
+sigma_a = 0.1
+sigma_s = [0.5, 0.6, 0.7]
+g = 0.2
+{extra}"
+        )
+    };
+    let in_dir = |text: &str| formats::parse_scene_str(text, &dir.join("scene.toml"));
+    let text = scene("");
+    let s = in_dir(&text).unwrap_or_else(|e| panic!("{e}"));
+    let Medium::Grid(grid) = &s.media[0].medium else {
+        panic!("{:?}", s.media[0].medium)
+    };
+    assert_eq!(
+        (grid.sigma_a, grid.sigma_s),
+        (Color::splat(0.1), Color::new(0.5, 0.6, 0.7))
+    );
+    assert_eq!(grid.phase.g, 0.2);
+    assert_eq!(grid.density.bounds(), file_box);
+    // Voxel centres carry the file's values: the last voxel is 23 / 8.
+    assert_eq!(
+        grid.density.density(glam::Vec3A::new(0.5, 1.75, 0.75)),
+        23.0 / 8.0
+    );
+    assert_eq!(grid.density.max_density(), 23.0 / 8.0);
+
+    // `bounds` and `density_scale` override and scale.
+    let text = scene("bounds = [[0, 0, 0], [4, 4, 4]]\ndensity_scale = 2\n");
+    let s = in_dir(&text).unwrap_or_else(|e| panic!("{e}"));
+    let Medium::Grid(grid) = &s.media[0].medium else {
+        panic!()
+    };
+    assert_eq!(grid.density.bounds().max, glam::Vec3A::splat(4.0));
+    assert_eq!(grid.density.max_density(), 23.0 / 4.0);
+
+    // Errors are located at the key, or name the file and the byte.
+    for (extra, needle, message) in [
+        (
+            "bounds = [[0, 0, 0], [0, 4, 4]]\n",
+            "bounds = |[[0, 0, 0], [0, 4, 4]]",
+            "positive, finite size",
+        ),
+        (
+            "bounds = [[0, 0, 0]]\n",
+            "bounds = |[[0, 0, 0]]",
+            "two corners",
+        ),
+        (
+            "density_scale = -1\n",
+            "density_scale = |-1",
+            "density_scale must be from 0",
+        ),
+    ] {
+        let text = scene(extra);
+        let d = diagnostic(in_dir(&text), &text);
+        assert!(d.message.contains(message), "{}", d.message);
+        assert_eq!(
+            (d.line, d.column),
+            position_of(&text, needle),
+            "{}",
+            d.message
+        );
+    }
+    let text = scene("").replace("smoke.vol", "missing.vol");
+    let d = diagnostic(in_dir(&text), &text);
+    assert!(
+        d.message
+            .contains("cannot read the density grid \"missing.vol\""),
+        "{}",
+        d.message
+    );
+    assert_eq!(
+        (d.line, d.column),
+        position_of(&text, "density = |\"missing.vol\"")
+    );
+    let mut bytes = write_vol([2, 3, 4], file_box, &values);
+    bytes.truncate(60);
+    std::fs::write(dir.join("smoke.vol"), bytes).unwrap();
+    let text = scene("");
+    let d = diagnostic(in_dir(&text), &text);
+    assert!(
+        d.message.contains("need a file of 144 bytes; it has 60"),
+        "{}",
+        d.message
+    );
+    assert!(d.file.ends_with("smoke.vol"), "{}", d.file.display());
+}

@@ -23,3 +23,5 @@ pub const MAX_PHOTON_DEPTH: u32 = 1000;
 /// The largest medium coefficient (sigma_a, sigma_s, 1 / mean_free_path) per unit length:
 /// their sum must stay finite in `f32`.
 pub const MAX_SIGMA: f32 = 1e30;
+/// The most voxels a density grid may have (2^28: 1 GiB of 32-bit densities).
+pub const MAX_VOXELS: usize = 1 << 28;

@@ -9,6 +9,7 @@ pub mod load;
 pub mod model;
 pub mod obj;
 pub mod scene_file;
+pub mod vol;
 
 pub use load::{load_model, load_model_scene};
 pub use model::{Model, is_model_file};

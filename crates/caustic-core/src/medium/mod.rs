@@ -6,15 +6,17 @@
 //! integrators' loops; each variant answers three questions along a ray segment: where a
 //! free flight ends ([`Medium::sample_free_flight`]), how much light gets through
 //! ([`Medium::transmittance`]) and how it scatters ([`Medium::phase`]). Heterogeneous
-//! media ([`Gradient`] now, a density grid next) sample their flights by delta tracking
-//! against a majorant (Woodcock et al. 1965) and estimate transmittance by ratio tracking
-//! (Novák et al. 2014) behind the same three calls.
+//! media ([`Grid`], a density grid, and the procedural [`Gradient`]) sample their flights by
+//! delta tracking against a majorant (Woodcock et al. 1965) and estimate transmittance by
+//! ratio tracking (Novák et al. 2014) behind the same three calls.
 
 pub mod gradient;
+pub mod grid;
 pub mod homogeneous;
 pub mod phase;
 
 pub use gradient::Gradient;
+pub use grid::{DensityGrid, Grid};
 pub use homogeneous::Homogeneous;
 pub use phase::{HenyeyGreenstein, PhaseSample};
 
@@ -40,13 +42,15 @@ pub enum FreeFlight {
 }
 
 /// A participating medium.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Medium {
     /// Constant coefficients.
     Homogeneous(Homogeneous),
     /// A procedural heterogeneous medium (a linear density), built in code: no scene file
     /// names it yet. It is tracked as a density grid would be.
     Gradient(Gradient),
+    /// Densities from a grid of voxels.
+    Grid(Grid),
 }
 
 impl Medium {
@@ -66,6 +70,7 @@ impl Medium {
                 h.sample_free_flight(ray, t_max, u_channel, u)
             }
             Medium::Gradient(g) => g.sample_free_flight(ray, t_max, rng),
+            Medium::Grid(g) => g.sample_free_flight(ray, t_max, rng),
         }
     }
 
@@ -76,6 +81,7 @@ impl Medium {
         match self {
             Medium::Homogeneous(h) => h.transmittance(ray, t_max),
             Medium::Gradient(g) => g.transmittance(ray, t_max, rng),
+            Medium::Grid(g) => g.transmittance(ray, t_max, rng),
         }
     }
 
@@ -85,6 +91,7 @@ impl Medium {
         match self {
             Medium::Homogeneous(h) => h.phase,
             Medium::Gradient(g) => g.phase,
+            Medium::Grid(g) => g.phase,
         }
     }
 
@@ -94,6 +101,7 @@ impl Medium {
         match self {
             Medium::Homogeneous(h) => h.sigma_t(),
             Medium::Gradient(g) => g.sigma_a + g.sigma_s,
+            Medium::Grid(g) => g.majorant(),
         }
     }
 }

@@ -142,13 +142,30 @@ pub(super) struct BoundaryIn {
 }
 
 /// Medium types, as written after `type =`.
-pub(super) const MEDIUM_TYPES: [&str; 1] = ["homogeneous"];
+pub(super) const MEDIUM_TYPES: [&str; 2] = ["homogeneous", "grid"];
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct HomogeneousIn {
     #[serde(rename = "type")]
     _type: IgnoredAny,
+    pub(super) sigma_a: Option<Spanned<Rgb>>,
+    pub(super) sigma_s: Option<Spanned<Rgb>>,
+    pub(super) albedo: Option<Spanned<Rgb>>,
+    pub(super) mean_free_path: Option<Spanned<Rgb>>,
+    pub(super) g: Option<Spanned<Num>>,
+}
+
+/// A `type = "grid"` medium: the homogeneous medium's coefficients (at density 1) times a
+/// density grid from a file.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct GridIn {
+    #[serde(rename = "type")]
+    _type: IgnoredAny,
+    pub(super) density: Spanned<String>,
+    pub(super) bounds: Option<Spanned<Vec<V3>>>,
+    pub(super) density_scale: Option<Spanned<Num>>,
     pub(super) sigma_a: Option<Spanned<Rgb>>,
     pub(super) sigma_s: Option<Spanned<Rgb>>,
     pub(super) albedo: Option<Spanned<Rgb>>,
