@@ -513,6 +513,10 @@ fn gltf_materials_map_onto_caustic_materials() {
         r#"{"pbrMetallicRoughness": {"metallicFactor": 0, "roughnessFactor": 0}, "extensions": {"KHR_materials_transmission": {"transmissionFactor": 1}, "KHR_materials_ior": {"ior": 1.33}}}"#,
         // 5: emitter, double-sided
         r#"{"emissiveFactor": [1, 0.5, 0.25], "doubleSided": true, "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 4}}, "pbrMetallicRoughness": {"baseColorFactor": [0, 0, 0, 1], "metallicFactor": 0}}"#,
+        // 6: tinted glass with a volume: -ln(c) / 2 per channel
+        r#"{"pbrMetallicRoughness": {"metallicFactor": 0, "roughnessFactor": 0}, "extensions": {"KHR_materials_transmission": {"transmissionFactor": 1}, "KHR_materials_volume": {"thicknessFactor": 0.1, "attenuationDistance": 2, "attenuationColor": [1, 0.5, 0.25]}}}"#,
+        // 7: a thin-walled volume (thickness 0) absorbs nothing
+        r#"{"pbrMetallicRoughness": {"metallicFactor": 0, "roughnessFactor": 0}, "extensions": {"KHR_materials_transmission": {"transmissionFactor": 1}, "KHR_materials_volume": {"attenuationDistance": 2, "attenuationColor": [1, 0.5, 0.25]}}}"#,
     ];
     let prims: Vec<String> = (0..mats.len())
         .map(|m| {
@@ -520,7 +524,7 @@ fn gltf_materials_map_onto_caustic_materials() {
         })
         .collect();
     let rest = format!(
-        r#""extensionsUsed": ["KHR_materials_transmission", "KHR_materials_ior", "KHR_materials_emissive_strength"],
+        r#""extensionsUsed": ["KHR_materials_transmission", "KHR_materials_ior", "KHR_materials_emissive_strength", "KHR_materials_volume"],
          "materials": [{}],
          "meshes": [{{"primitives": [{}, {{"attributes": {{"POSITION": {pos}}}}}]}}],
          "nodes": [{{"mesh": 0}}]"#,
@@ -572,9 +576,20 @@ fn gltf_materials_map_onto_caustic_materials() {
     assert_eq!(mat(5).emission, Color::new(4.0, 2.0, 1.0));
     assert!(mat(5).two_sided_emission);
     assert!(mat(5).is_emissive());
+    let Bsdf::Transmissive { absorption, .. } = mat(6).bsdf else {
+        panic!("{:?}", mat(6).bsdf)
+    };
+    let want = Color::new(0.0, 2f32.ln() / 2.0, 4f32.ln() / 2.0);
+    assert!(
+        (absorption - want).abs().max_element() < 1e-6,
+        "{absorption}"
+    );
+    assert!(
+        matches!(mat(7).bsdf, Bsdf::Transmissive { absorption, .. } if absorption == Color::ZERO)
+    );
     // A primitive without a material gets the grey fallback.
     assert_eq!(
-        mat(6).bsdf,
+        mat(8).bsdf,
         Bsdf::Diffuse {
             albedo: Color::splat(0.8)
         }

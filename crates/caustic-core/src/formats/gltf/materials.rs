@@ -131,7 +131,7 @@ impl Importer<'_> {
             Bsdf::Transmissive {
                 ior,
                 exponent: (!smooth).then_some(exponent),
-                absorption: Color::ZERO,
+                absorption: volume_absorption(m),
             }
         } else if exponent < 1.0 {
             Bsdf::Diffuse { albedo: rgb }
@@ -184,4 +184,21 @@ impl Importer<'_> {
             boundary: false,
         })
     }
+}
+
+/// The Beer's-law absorption inside a transmissive material with KHR_materials_volume:
+/// sigma = -ln(attenuationColor) / attenuationDistance per channel (the extension's
+/// definition, natural log; the distance is in world space, as caustic's coefficients are).
+/// A thin-walled material (`thicknessFactor` 0, the default) has no volume, and an infinite
+/// distance (the default) absorbs nothing. Colour channels are clamped to [1e-30, 1].
+fn volume_absorption(m: &gltf::Material) -> Color {
+    let Some(volume) = m.volume() else {
+        return Color::ZERO;
+    };
+    let distance = volume.attenuation_distance();
+    if !(volume.thickness_factor() > 0.0 && distance.is_finite() && distance > 0.0) {
+        return Color::ZERO;
+    }
+    let c = volume.attenuation_color().map(|c| c.clamp(1e-30, 1.0));
+    Color::from(c.map(|c| (-c.ln() / distance).min(crate::desc::limits::MAX_SIGMA)))
 }
