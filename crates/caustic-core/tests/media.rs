@@ -40,7 +40,7 @@ use caustic_core::medium::{FreeFlight, Homogeneous, Medium};
 use caustic_core::sampling::{Sampler, mix64};
 use caustic_core::world::Scene;
 use common::{diffuse, object, quad};
-use glam::{Vec3, Vec3A};
+use glam::{Vec2, Vec3, Vec3A};
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
 const K_SIGMA: f64 = 4.5;
@@ -1072,5 +1072,50 @@ fn a_density_grid_of_albedo_one_vanishes_in_the_white_furnace() {
     assert!(
         mean.iter().all(|&m| m < 0.9),
         "an absorbing grid kept {mean:?}"
+    );
+}
+
+/// A closed box whose walls emit `e` and reflect diffusely with albedo `a` holds the
+/// uniform radiance e / (1 - a) everywhere; a medium that scatters without absorbing leaves
+/// a uniform, isotropic field as it is. So every path from inside the box has the expected
+/// radiance 1 (e = a = 1/2), with or without fog, through every strategy that meets the
+/// walls as lights: next-event estimation from walls and from fog points through the fog,
+/// emission found by BSDF and phase samples, and their MIS weights.
+#[test]
+fn an_emissive_furnace_filled_with_fog_keeps_its_uniform_radiance() {
+    let mut wall = diffuse("wall", [0.5; 3]);
+    wall.emission = Color::splat(0.5);
+    wall.two_sided_emission = true;
+    let with = |medium: Option<Medium>| {
+        let desc = SceneDesc {
+            materials: vec![wall.clone()],
+            objects: boxed([-1.0; 3], [1.0; 3], 0),
+            media: medium.into_iter().map(|m| named("fog", m)).collect(),
+            ..Default::default()
+        };
+        let mut desc = desc;
+        desc.medium = (!desc.media.is_empty()).then_some(0);
+        let scene = Scene::build(&desc);
+        let path = Integrator::new(&scene, IntegratorKind::Path).unwrap();
+        estimate(&scene, &path, 40_000, 23, |i| {
+            let h = mix64(i as u64 ^ 0xf00d);
+            let u = Vec2::new(
+                (h >> 40) as f32 / (1 << 24) as f32,
+                (h & 0xff_ffff) as f32 / (1 << 24) as f32,
+            );
+            let origin = Vec3A::new(0.3, -0.2, 0.1);
+            Ray::new(origin, caustic_core::sampling::uniform_sphere(u))
+        })
+    };
+    assert_matches("emissive furnace", with(None), [1.0; 3], 0.01);
+    let fog = homogeneous([0.0; 3], [0.4, 0.9, 1.7], 0.3);
+    // Hero-wavelength sampling of the chromatic fog makes its blue channel the noisiest.
+    assert_matches("emissive furnace in fog", with(Some(fog)), [1.0; 3], 0.03);
+    let cloud = grid_medium([0.0; 3], [0.4, 0.9, 1.7]);
+    assert_matches(
+        "emissive furnace in a grid",
+        with(Some(cloud)),
+        [1.0; 3],
+        0.03,
     );
 }
