@@ -3,7 +3,9 @@
 //! (`caustic merge`), and to refuse files that do not belong together.
 //!
 //! Layout: the line `caustic-render-state 1`, a line with the byte length of the header,
-//! the header as TOML ([`StateHeader`]), then the film as [`Film::write_raw`] writes it.
+//! the header as TOML ([`StateHeader`]), then the film as [`Film::write_raw`] writes it
+//! (for the `sppm` integrator with its per-pixel [`crate::film::PhotonPixel`]s, which
+//! resume and merge need; `samples_done` and `spp` then count SPPM passes).
 
 use crate::desc::SceneDesc;
 use crate::desc::limits::MAX_IMAGE_SIDE;
@@ -290,17 +292,42 @@ pub fn read_state(path: &Path) -> Result<RenderState> {
         "exposure",
         format!("its exposure {} is not a finite number", h.exposure),
     )?;
-    let film = Film::read_raw(header.width, header.height, data).ok_or_else(|| {
-        bad(&format!(
-            "it is truncated or has extra bytes ({} bytes of pixels for {}x{}, which take {})",
-            data.len(),
-            header.width,
-            header.height,
-            Film::raw_len(header.width, header.height)
+    // A progressive photon mapping render stores its per-pixel statistics after the film.
+    let progressive = header.integrator == crate::desc::IntegratorKind::Sppm.name();
+    let expected = if progressive {
+        Film::raw_len_with_photon_pixels(header.width, header.height)
+    } else {
+        Film::raw_len(header.width, header.height)
+    };
+    let film = Film::read_raw(header.width, header.height, data)
+        .filter(|_| data.len() as u64 == expected)
+        .ok_or_else(|| {
+            bad(&format!(
+                "it is truncated or has extra bytes ({} bytes of pixels for {}x{}{}, which take \
+                 {expected})",
+                data.len(),
+                header.width,
+                header.height,
+                if progressive {
+                    " with progressive photon statistics"
+                } else {
+                    ""
+                },
+            ))
+        })?;
+    if let Some(i) = film
+        .photon_pixels()
+        .and_then(|pp| pp.iter().position(|p| !p.is_valid()))
+    {
+        let (x, y) = (i % header.width as usize, i / header.width as usize);
+        return Err(bad(&format!(
+            "pixel ({x}, {y}) holds progressive photon statistics that are not finite, \
+             non-negative numbers"
         ))
-    })?;
+        .into());
+    }
     // Each pixel is 3 f64 sums and a u64 count; its mean must be a finite, non-negative f32.
-    let pixel_data = &data[..data.len() - 8];
+    let pixel_data = &data[..Film::raw_len(header.width, header.height) as usize - 8];
     for (i, p) in pixel_data.chunks_exact(32).enumerate() {
         let word = |k: usize| u64::from_le_bytes(p[k * 8..k * 8 + 8].try_into().unwrap_or([0; 8]));
         let count = word(3).max(1) as f64;

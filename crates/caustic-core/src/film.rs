@@ -77,6 +77,37 @@ impl PixelSum {
     }
 }
 
+/// One pixel's statistics of stochastic progressive photon mapping (Hachisuka & Jensen
+/// 2009; pbrt-v3 sec. 16.2 names them N, R and tau): what carries a pixel from one pass to
+/// the next. The film's sums then hold the pixel's image ([`Film::set_pixel_sum`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PhotonPixel {
+    /// Sum over the passes of the light that needs no photons: emission seen along the
+    /// camera path and direct light at its visible point.
+    pub direct: [f64; 3],
+    /// tau: the flux gathered so far, rescaled to the current radius at every update.
+    pub tau: [f64; 3],
+    /// R: the current search radius; 0 before the pixel's first update (the integrator's
+    /// initial radius then holds).
+    pub radius: f64,
+    /// N: the photon count accumulated at the current radius.
+    pub photons: f64,
+}
+
+impl PhotonPixel {
+    /// The eight numbers in storage order.
+    fn words(&self) -> [f64; 8] {
+        let [d0, d1, d2] = self.direct;
+        let [t0, t1, t2] = self.tau;
+        [d0, d1, d2, t0, t1, t2, self.radius, self.photons]
+    }
+
+    /// True when every number is finite and not negative (what a stored state must hold).
+    pub fn is_valid(&self) -> bool {
+        self.words().iter().all(|w| w.is_finite() && *w >= 0.0)
+    }
+}
+
 /// Whether a radiance sample may be accumulated: every component finite and not negative.
 #[inline]
 pub fn is_valid_sample(l: Color) -> bool {
@@ -91,6 +122,8 @@ pub fn is_valid_sample(l: Color) -> bool {
 pub struct Film {
     /// The whole image as one tile at (0, 0): films and tiles accumulate alike.
     whole: FilmTile,
+    /// Per-pixel progressive photon mapping statistics, for a film that SPPM renders.
+    photon_pixels: Option<Vec<PhotonPixel>>,
 }
 
 impl Film {
@@ -98,7 +131,32 @@ impl Film {
     pub fn new(width: u32, height: u32) -> Film {
         Film {
             whole: FilmTile::new(0, 0, width, height),
+            photon_pixels: None,
         }
+    }
+
+    /// The progressive photon mapping statistics, row-major, if this film has them.
+    pub fn photon_pixels(&self) -> Option<&[PhotonPixel]> {
+        self.photon_pixels.as_deref()
+    }
+
+    /// The progressive photon mapping statistics, row-major, created (all zero) when the
+    /// film has none yet.
+    pub fn photon_pixels_mut(&mut self) -> &mut [PhotonPixel] {
+        let n = self.whole.pixels.len();
+        self.photon_pixels
+            .get_or_insert_with(|| vec![PhotonPixel::default(); n])
+    }
+
+    /// Replaces pixel `(x, y)`'s sum and sample count (a progressive integrator that keeps
+    /// its own statistics writes its image this way).
+    ///
+    /// # Panics
+    ///
+    /// If `(x, y)` is outside the film.
+    pub fn set_pixel_sum(&mut self, x: u32, y: u32, sum: [f64; 3], count: u64) {
+        let i = self.whole.index(x, y);
+        self.whole.pixels[i] = PixelSum { sum, count };
     }
 
     /// Width in pixels.
@@ -273,6 +331,9 @@ impl Film {
             let start = (y * self.whole.width + x0) as usize;
             let end = start + w as usize;
             self.whole.pixels[start..end].copy_from_slice(&other.whole.pixels[start..end]);
+            if let Some(src) = &other.photon_pixels {
+                self.photon_pixels_mut()[start..end].copy_from_slice(&src[start..end]);
+            }
         }
     }
 
@@ -281,8 +342,9 @@ impl Film {
         self.whole.dropped = dropped;
     }
 
-    /// Writes the raw accumulators (sums and counts of every pixel, then the dropped count),
-    /// little-endian, for checkpoints. [`Film::read_raw`] reads them back bit for bit.
+    /// Writes the raw accumulators (sums and counts of every pixel, then the dropped count,
+    /// then, for a film with [`PhotonPixel`]s, their eight numbers per pixel), little-endian,
+    /// for checkpoints. [`Film::read_raw`] reads them back bit for bit.
     pub fn write_raw(&self, w: &mut impl std::io::Write) -> std::io::Result<()> {
         let mut buf = Vec::with_capacity(self.whole.pixels.len() * 32 + 8);
         for p in &self.whole.pixels {
@@ -292,19 +354,55 @@ impl Film {
             buf.extend_from_slice(&p.count.to_le_bytes());
         }
         buf.extend_from_slice(&self.whole.dropped.to_le_bytes());
-        w.write_all(&buf)
+        w.write_all(&buf)?;
+        if let Some(pp) = &self.photon_pixels {
+            let mut buf = Vec::with_capacity(pp.len() * 64);
+            for p in pp {
+                for word in p.words() {
+                    buf.extend_from_slice(&word.to_le_bytes());
+                }
+            }
+            w.write_all(&buf)?;
+        }
+        Ok(())
     }
 
-    /// Number of bytes [`Film::write_raw`] writes for a film of this size.
+    /// Number of bytes [`Film::write_raw`] writes for a film of this size without
+    /// [`PhotonPixel`]s.
     pub fn raw_len(width: u32, height: u32) -> u64 {
         width as u64 * height as u64 * 32 + 8
     }
 
-    /// Reads a film written by [`Film::write_raw`]; `None` if `bytes` has the wrong length.
+    /// Number of bytes [`Film::write_raw`] writes for a film of this size with
+    /// [`PhotonPixel`]s.
+    pub fn raw_len_with_photon_pixels(width: u32, height: u32) -> u64 {
+        Film::raw_len(width, height) + width as u64 * height as u64 * 64
+    }
+
+    /// Reads a film written by [`Film::write_raw`], with [`PhotonPixel`]s when `bytes` is
+    /// as long as [`Film::raw_len_with_photon_pixels`]; `None` if it has neither length.
     pub fn read_raw(width: u32, height: u32, bytes: &[u8]) -> Option<Film> {
-        if bytes.len() as u64 != Film::raw_len(width, height) {
+        let base = Film::raw_len(width, height);
+        let len = bytes.len() as u64;
+        let photon_pixels = if len == Film::raw_len_with_photon_pixels(width, height) {
+            let words = &bytes[base as usize..];
+            let f = |i: usize| f64::from_le_bytes(words[i * 8..i * 8 + 8].try_into().unwrap());
+            let n = width as usize * height as usize;
+            Some(
+                (0..n)
+                    .map(|i| PhotonPixel {
+                        direct: [f(8 * i), f(8 * i + 1), f(8 * i + 2)],
+                        tau: [f(8 * i + 3), f(8 * i + 4), f(8 * i + 5)],
+                        radius: f(8 * i + 6),
+                        photons: f(8 * i + 7),
+                    })
+                    .collect(),
+            )
+        } else if len == base {
+            None
+        } else {
             return None;
-        }
+        };
         let word = |i: usize| u64::from_le_bytes(bytes[i * 8..i * 8 + 8].try_into().unwrap());
         let n = width as usize * height as usize;
         let pixels = (0..n)
@@ -326,6 +424,7 @@ impl Film {
                 pixels,
                 dropped: word(4 * n),
             },
+            photon_pixels,
         })
     }
 
@@ -342,6 +441,12 @@ impl Film {
                  the same size",
                 other.whole.width, other.whole.height, self.whole.width, self.whole.height
             ))));
+        }
+        if self.photon_pixels.is_some() || other.photon_pixels.is_some() {
+            return Err(Error::from(Diagnostic::command_line(
+                "cannot add progressive photon mapping films: their radii shrink pass by \
+                 pass, so their statistics do not add",
+            )));
         }
         for (dst, src) in self.whole.pixels.iter_mut().zip(&other.whole.pixels) {
             dst.add_sum(src);

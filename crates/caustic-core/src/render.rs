@@ -49,6 +49,13 @@ impl Part {
 /// samples, doubling up to a size that keeps a pass near 2^21 samples.
 pub fn pass_schedule(spp: u32, pixels: u64) -> PassSchedule {
     let cap = (SAMPLES_PER_PASS / pixels.max(1)).clamp(1, 256) as u32;
+    pass_schedule_capped(spp, cap)
+}
+
+/// [`pass_schedule`] with passes of at most `cap` samples (rounded down to a power of two;
+/// at least 1).
+pub fn pass_schedule_capped(spp: u32, cap: u32) -> PassSchedule {
+    let cap = cap.max(1);
     PassSchedule {
         spp,
         start: 0,
@@ -136,7 +143,7 @@ pub fn render(
     let pixels = film.width() as u64 * film.height() as u64;
     let mut report = RenderReport::default();
     let never = AtomicBool::new(false);
-    for pass in pass_schedule(request.spp, pixels) {
+    for pass in integrator.passes(request.spp, pixels) {
         let samples = pass.start.max(request.samples.start)..pass.end.min(request.samples.end);
         if samples.is_empty() {
             continue;
@@ -179,7 +186,8 @@ pub struct PassJob {
     pub part: Part,
 }
 
-/// Renders one pass into `film`. When `stop` becomes true the pass is abandoned: `film` is
+/// Renders one pass into `film` (for SPPM, passes `job.samples` of
+/// [`crate::integrator::sppm::Sppm::render_pass`]). When `stop` becomes true the pass is abandoned: `film` is
 /// left as it was and `Ok(None)` is returned. `progress` gets the samples done in the pass.
 pub fn render_pass(
     pool: &rayon::ThreadPool,
@@ -190,6 +198,9 @@ pub fn render_pass(
     stop: &AtomicBool,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Option<RenderReport>> {
+    if let Integrator::Sppm(sppm) = integrator {
+        return sppm.render_pass(pool, scene, job, film, stop, progress);
+    }
     let start = Instant::now();
     let dropped_before = film.dropped_samples();
     let tiles: Vec<FilmTile> = film

@@ -19,6 +19,8 @@ pub enum IntegratorKind {
     Path,
     /// Photon mapping with final gathering.
     Photon,
+    /// Stochastic progressive photon mapping (Hachisuka & Jensen 2009).
+    Sppm,
 }
 
 impl IntegratorKind {
@@ -28,6 +30,7 @@ impl IntegratorKind {
             IntegratorKind::Whitted => "whitted",
             IntegratorKind::Path => "path",
             IntegratorKind::Photon => "photon",
+            IntegratorKind::Sppm => "sppm",
         }
     }
 
@@ -37,12 +40,13 @@ impl IntegratorKind {
             "whitted" => Some(IntegratorKind::Whitted),
             "path" => Some(IntegratorKind::Path),
             "photon" => Some(IntegratorKind::Photon),
+            "sppm" => Some(IntegratorKind::Sppm),
             _ => None,
         }
     }
 
     /// Every integrator name, for error messages.
-    pub const NAMES: [&'static str; 3] = ["whitted", "path", "photon"];
+    pub const NAMES: [&'static str; 4] = ["whitted", "path", "photon", "sppm"];
 }
 
 /// Why the photon mapper refuses a scene with participating media: it would ignore them
@@ -51,6 +55,37 @@ impl IntegratorKind {
 pub const PHOTON_MEDIA_UNSUPPORTED: &str = "the photon integrator does not support \
      participating media yet (volume photon maps, Jensen & Christensen 1998, are future \
      work); render this scene with the path or whitted integrator";
+
+/// Why stochastic progressive photon mapping refuses a scene with participating media: its
+/// photons and visible points live on surfaces only (volumetric SPPM is future work).
+pub const SPPM_MEDIA_UNSUPPORTED: &str = "the sppm integrator does not support \
+     participating media yet (its photons and visible points lie on surfaces only); render \
+     this scene with the path or whitted integrator";
+
+/// Settings of stochastic progressive photon mapping (`[sppm]`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SppmSettings {
+    /// Photons emitted per pass; `None` is one per pixel of the image (pbrt's default).
+    pub photons_per_pass: Option<u32>,
+    /// Search radius of every pixel before its first pass; `None` is 1/100 of the scene's
+    /// bounding-box diagonal.
+    pub initial_radius: Option<f32>,
+    /// Fraction of the new photons kept per pass (Hachisuka & Jensen's alpha), in (0, 1).
+    pub alpha: f32,
+    /// Bounces of a camera path (through specular surfaces) and of a photon path.
+    pub max_depth: u32,
+}
+
+impl Default for SppmSettings {
+    fn default() -> Self {
+        SppmSettings {
+            photons_per_pass: None,
+            initial_radius: None,
+            alpha: 2.0 / 3.0,
+            max_depth: 16,
+        }
+    }
+}
 
 /// Settings of the Whitted integrator.
 #[derive(Debug, Clone, PartialEq)]
@@ -189,6 +224,8 @@ pub struct RenderSettings {
     pub path: PathSettings,
     /// Photon mapper settings.
     pub photon: PhotonSettings,
+    /// Stochastic progressive photon mapping settings.
+    pub sppm: SppmSettings,
 }
 
 impl Default for RenderSettings {
@@ -200,6 +237,7 @@ impl Default for RenderSettings {
             whitted: WhittedSettings::default(),
             path: PathSettings::default(),
             photon: PhotonSettings::default(),
+            sppm: SppmSettings::default(),
         }
     }
 }

@@ -30,7 +30,8 @@ use toml::de::{DeTable, DeValue, ValueDeserializer};
 use crate::desc::limits::*;
 use crate::desc::{
     CameraDesc, IntegratorKind, PHOTON_MEDIA_UNSUPPORTED, PathSettings, PhotonFilter,
-    PhotonSettings, RenderSettings, SceneDesc, WhittedSettings,
+    PhotonSettings, RenderSettings, SPPM_MEDIA_UNSUPPORTED, SceneDesc, SppmSettings,
+    WhittedSettings,
 };
 use crate::files::read_input_file;
 use crate::{Color, Diagnostic, Error, Result, Vec3};
@@ -267,11 +268,17 @@ impl<'a> Parser<'a> {
             }
         }
         if let Some(name) = &settings.render.integrator
-            && scene.render.integrator == IntegratorKind::Photon
             && scene.uses_media()
         {
-            let msg = format!("render.integrator: {PHOTON_MEDIA_UNSUPPORTED}");
-            return Err(self.error(&name.span(), msg));
+            let why = match scene.render.integrator {
+                IntegratorKind::Photon => Some(PHOTON_MEDIA_UNSUPPORTED),
+                IntegratorKind::Sppm => Some(SPPM_MEDIA_UNSUPPORTED),
+                _ => None,
+            };
+            if let Some(why) = why {
+                let msg = format!("render.integrator: {why}");
+                return Err(self.error(&name.span(), msg));
+            }
         }
         Ok(scene)
     }
@@ -522,7 +529,35 @@ impl<'a> Parser<'a> {
         }
         out.path = path;
         out.photon = self.photon(&s.photon)?;
+        out.sppm = self.sppm(&s.sppm)?;
         Ok((out, background))
+    }
+
+    fn sppm(&self, p: &tables::SppmIn) -> Result<SppmSettings> {
+        let mut out = SppmSettings::default();
+        if let Some(n) = &p.photons_per_pass {
+            out.photons_per_pass = Some(self.u32(n, "sppm.photons_per_pass", 1, MAX_PHOTONS)?);
+        }
+        if let Some(r) = &p.initial_radius {
+            let v = r.get_ref().0;
+            if !(v > 0.0 && v.is_finite()) {
+                let msg = format!("sppm.initial_radius must be a finite number > 0, found {v}");
+                return Err(self.error(&r.span(), msg));
+            }
+            out.initial_radius = Some(v);
+        }
+        if let Some(a) = &p.alpha {
+            let v = a.get_ref().0;
+            if !(v > 0.0 && v < 1.0) {
+                let msg = format!("sppm.alpha must be > 0 and < 1, found {v}");
+                return Err(self.error(&a.span(), msg));
+            }
+            out.alpha = v;
+        }
+        if let Some(d) = &p.max_depth {
+            out.max_depth = self.u32(d, "sppm.max_depth", 0, MAX_PHOTON_DEPTH)?;
+        }
+        Ok(out)
     }
 
     fn photon(&self, p: &tables::PhotonIn) -> Result<PhotonSettings> {

@@ -4,6 +4,7 @@
 pub mod direct;
 pub mod path;
 pub mod photon;
+pub mod sppm;
 mod volpath;
 pub mod whitted;
 
@@ -31,6 +32,9 @@ pub enum Integrator {
     Path(path::PathTracer),
     /// Photon mapping with final gathering (the maps are built by [`Integrator::new`]).
     Photon(photon::PhotonMapper),
+    /// Stochastic progressive photon mapping: renders by whole passes
+    /// ([`crate::render::render_pass`] dispatches to [`sppm::Sppm::render_pass`]).
+    Sppm(sppm::Sppm),
 }
 
 impl Integrator {
@@ -64,10 +68,28 @@ impl Integrator {
                         .map(Integrator::Photon),
                 )
             }
+            IntegratorKind::Sppm if scene.has_media() => {
+                Err(crate::Diagnostic::command_line(crate::desc::SPPM_MEDIA_UNSUPPORTED).into())
+            }
+            IntegratorKind::Sppm => Ok(Some(Integrator::Sppm(sppm::Sppm::new(
+                scene,
+                &scene.render.sppm,
+            )))),
         }
     }
 
-    /// Radiance arriving at the camera along `ray`.
+    /// The passes of a render of `spp` samples per pixel over `pixels` pixels: the render
+    /// loop's [`crate::render::pass_schedule`], or one pass per SPPM pass (each takes one
+    /// sample per pixel, and its photons).
+    pub fn passes(&self, spp: u32, pixels: u64) -> crate::render::PassSchedule {
+        match self {
+            Integrator::Sppm(_) => crate::render::pass_schedule_capped(spp, 1),
+            _ => crate::render::pass_schedule(spp, pixels),
+        }
+    }
+
+    /// Radiance arriving at the camera along `ray`; for SPPM only the part that needs no
+    /// photons ([`sppm::Sppm::li`]).
     #[inline]
     pub fn li(
         &self,
@@ -80,6 +102,7 @@ impl Integrator {
             Integrator::Whitted(w) => w.li(scene, ray, sampler, stats),
             Integrator::Path(p) => p.li(scene, ray, sampler, stats),
             Integrator::Photon(p) => p.li(scene, ray, sampler, stats),
+            Integrator::Sppm(s) => s.li(scene, ray, sampler, stats),
         }
     }
 }

@@ -11,6 +11,7 @@ use caustic_core::formats::builtin;
 use caustic_core::image_io::PngOptions;
 use caustic_core::integrator::Integrator;
 use caustic_core::integrator::photon::PhotonMaps;
+use caustic_core::integrator::sppm::Sppm;
 use caustic_core::render::{Part, PassJob, RenderReport, pass_schedule, render_pass, thread_pool};
 use caustic_core::world::Scene;
 use caustic_core::{Diagnostic, Result};
@@ -38,7 +39,7 @@ pub struct RenderArgs {
     /// (the render state, for --resume and merge). May be repeated. Default caustic.png.
     #[arg(short, long = "output")]
     output: Vec<PathBuf>,
-    /// Integrator: whitted, path or photon.
+    /// Integrator: whitted, path, photon or sppm (for sppm, --spp counts passes).
     #[arg(long)]
     integrator: Option<String>,
     /// Samples per pixel.
@@ -257,6 +258,12 @@ fn check_resources(desc: &SceneDesc) -> Result<()> {
         let film = desc.camera.width as u64 * desc.camera.height as u64 * film_per_pixel;
         check_photon_memory(&desc.render.photon, film)?;
     }
+    if desc.render.integrator == IntegratorKind::Sppm {
+        // The per-pixel statistics in the film and their copy in a checkpoint, and a pass's
+        // visible points, grid and sums.
+        let per_pixel = film_per_pixel + 2 * 64 + Sppm::bytes_per_pixel();
+        check_memory(desc.camera.width, desc.camera.height, per_pixel)?;
+    }
     Ok(())
 }
 
@@ -410,8 +417,12 @@ pub fn run(args: &RenderArgs) -> Result<u8> {
         .film
         .clone()
         .unwrap_or_else(|| Film::new(width, height));
-    let passes =
-        pass_schedule(spp, width as u64 * height as u64).filter(|p| p.end > plan.samples_done);
+    let pixels = width as u64 * height as u64;
+    let schedule = match &integrator {
+        Some(integrator) => integrator.passes(spp, pixels),
+        None => pass_schedule(spp, pixels),
+    };
+    let passes = schedule.filter(|p| p.end > plan.samples_done);
     let part_pixels = part_pixel_count(&film, plan.part);
     let remaining = part_pixels * (spp - plan.samples_done) as u64;
     // A time-limited render shows time against its limit; otherwise samples.

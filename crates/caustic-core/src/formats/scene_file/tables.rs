@@ -21,6 +21,8 @@ pub(super) struct SettingsIn {
     pub(super) path: PathIn,
     #[serde(default)]
     pub(super) photon: PhotonIn,
+    #[serde(default)]
+    pub(super) sppm: SppmIn,
     #[serde(rename = "materials")]
     _materials: Option<IgnoredAny>,
     #[serde(rename = "objects")]
@@ -81,6 +83,15 @@ pub(super) struct PhotonIn {
     pub(super) filter: Option<Spanned<String>>,
     pub(super) shadow_rays: Option<Spanned<Int>>,
     pub(super) shadow_photons: Option<bool>,
+    pub(super) max_depth: Option<Spanned<Int>>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub(super) struct SppmIn {
+    pub(super) photons_per_pass: Option<Spanned<Int>>,
+    pub(super) initial_radius: Option<Spanned<Num>>,
+    pub(super) alpha: Option<Spanned<Num>>,
     pub(super) max_depth: Option<Spanned<Int>>,
 }
 

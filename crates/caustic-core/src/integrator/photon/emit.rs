@@ -278,8 +278,14 @@ pub fn emit_until(
                 return (global, visibility);
             }
             for i in c * CHUNK..((c + 1) * CHUNK).min(total) {
-                let (l, ray, power, mut sampler) =
-                    global_photon(scene, env.as_ref(), seed, &prefix, &global_emitted, i);
+                let (l, ray, power, mut sampler) = global_photon(
+                    scene,
+                    env.as_ref(),
+                    seed ^ GLOBAL_KEY,
+                    &prefix,
+                    &global_emitted,
+                    i,
+                );
                 let first = if l < lights.len() {
                     FirstHit::Direct { shadow }
                 } else {
@@ -358,25 +364,62 @@ pub fn emission(scene: &Scene, seed: u64, n: u64) -> Vec<(usize, Ray, Color)> {
     (0..total)
         .into_par_iter()
         .map(|i| {
-            let (l, ray, power, _) = global_photon(scene, env.as_ref(), seed, &prefix, &counts, i);
+            let key = seed ^ GLOBAL_KEY;
+            let (l, ray, power, _) = global_photon(scene, env.as_ref(), key, &prefix, &counts, i);
             (l, ray, power)
         })
         .collect()
 }
 
+/// The photons of one emission, shared among the lights and the environment by power: what
+/// stochastic progressive photon mapping emits at every pass (`integrator::sppm`).
+#[derive(Debug, Clone)]
+pub struct EmissionPlan {
+    env: Option<Environment>,
+    counts: Vec<u64>,
+    prefix: Vec<u64>,
+}
+
+impl EmissionPlan {
+    /// About `n` photons (every emitter with power gets at least one), as [`emit`] shares
+    /// its global photons.
+    pub fn new(scene: &Scene, n: u64) -> EmissionPlan {
+        let env = Environment::of(scene);
+        let counts = allocate(&emitter_weights(scene, env.as_ref()), n);
+        let prefix = prefix_sums(&counts);
+        EmissionPlan {
+            env,
+            counts,
+            prefix,
+        }
+    }
+
+    /// Photons emitted in all.
+    pub fn total(&self) -> u64 {
+        *self.prefix.last().unwrap_or(&0)
+    }
+
+    /// Photon `i` (below [`Self::total`]) of the stream keyed by `key`: its emitter (a
+    /// light's index, or `scene.lights.len()` for the environment), ray, power (the
+    /// emitter's power over its photon count) and the sampler for its bounces.
+    pub fn photon(&self, scene: &Scene, key: u64, i: u64) -> (usize, Ray, Color, Sampler) {
+        global_photon(scene, self.env.as_ref(), key, &self.prefix, &self.counts, i)
+    }
+}
+
 /// Global photon number `i`: its emitter (light, or the environment after the lights), ray,
-/// power and the sampler for its bounces.
+/// power and the sampler for its bounces, from the stream `key`.
 fn global_photon(
     scene: &Scene,
     env: Option<&Environment>,
-    seed: u64,
+    key: u64,
     prefix: &[u64],
     counts: &[u64],
     i: u64,
 ) -> (usize, Ray, Color, Sampler) {
     let (l, j) = locate(prefix, i);
     let n = counts[l];
-    let mut sampler = photon_sampler(seed ^ GLOBAL_KEY, l, j, n);
+    let mut sampler = photon_sampler(key, l, j, n);
     let [ua, ub, uc, ud] = sampler.next_4d();
     let Some(light) = scene.lights.get(l) else {
         let env = env.expect("an emitter after the lights is the environment");
@@ -416,7 +459,7 @@ fn emission_ray(light: &Light, e: &crate::light::EmissionSample) -> Ray {
 /// Samples the BSDF for a photon arriving along `dir`: the new direction and the factor
 /// its power is multiplied by after Russian roulette, or `None` when it is absorbed.
 #[inline]
-fn scatter(
+pub(crate) fn scatter(
     bsdf: &Bsdf,
     hit: &crate::world::SurfaceHit,
     dir: Vec3A,
