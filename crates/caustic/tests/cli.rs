@@ -245,7 +245,7 @@ fn photons_draws_the_photon_maps() {
 }
 
 #[test]
-fn the_photon_mapper_refuses_a_scene_with_media_and_the_others_render_it() {
+fn the_photon_mappers_refuse_a_scene_with_media_and_the_others_render_it() {
     let dir = temp_dir("cli-media");
     let scene = scenes_dir().join("fog-cornell.toml");
     let scene = scene.to_str().unwrap();
@@ -256,15 +256,19 @@ fn the_photon_mapper_refuses_a_scene_with_media_and_the_others_render_it() {
         let o = caustic(&dir, &args);
         assert!(o.status.success(), "{integrator}: {}", stderr(&o));
     }
-    let mut args = vec!["render", scene, "--integrator", "photon", "-o", "fog.png"];
-    args.extend(small);
-    let o = caustic(&dir, &args);
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains("does not support participating media"),
-        "{}",
-        stderr(&o)
-    );
+    for integrator in ["photon", "sppm"] {
+        let mut args = vec!["render", scene, "--integrator", integrator, "-o", "fog.png"];
+        args.extend(small);
+        let o = caustic(&dir, &args);
+        assert_eq!(o.status.code(), Some(2), "{integrator}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains(&format!(
+                "the {integrator} integrator does not support participating media"
+            )),
+            "{}",
+            stderr(&o)
+        );
+    }
     let o = caustic(&dir, &["photons", scene, "-o", "photons.png"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let o = caustic(&dir, &["check", scene]);

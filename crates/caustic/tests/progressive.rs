@@ -240,6 +240,87 @@ fn parts_merged_equal_the_whole_render() {
     assert!(!dir.join("x.exr.tmp").exists());
 }
 
+#[test]
+fn sppm_resumed_and_merged_equal_the_whole_render_bit_for_bit() {
+    let dir = temp_dir("prog-sppm");
+    let sppm = |extra: &[&str]| -> Vec<String> {
+        let mut v: Vec<String> = ["render", "--width", "24", "--height", "20"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        v.extend(["--integrator", "sppm", "--spp", "7"].map(String::from));
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    };
+    let run = |args: Vec<String>| {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = caustic(&dir, &args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        o
+    };
+    run(sppm(&["-o", "whole.cstate", "-o", "whole.pfm"]));
+    // Stopped after its first pass, then resumed.
+    let cut = run(sppm(&[
+        "--time-limit",
+        "1ms",
+        "-o",
+        "cut.pfm",
+        "--checkpoint",
+        "cut.cstate",
+    ]));
+    assert!(stderr(&cut).contains("resume with"), "{}", stderr(&cut));
+    assert_eq!(
+        read_state(&dir.join("cut.cstate"))
+            .unwrap()
+            .header
+            .samples_done,
+        1
+    );
+    run(vec![
+        "render".into(),
+        "--resume".into(),
+        "cut.cstate".into(),
+    ]);
+    let whole_bits = film_bits(&dir.join("whole.cstate"));
+    assert!(
+        read_state(&dir.join("whole.cstate"))
+            .unwrap()
+            .film
+            .photon_pixels()
+            .is_some()
+    );
+    assert_eq!(film_bits(&dir.join("cut.cstate")), whole_bits);
+    assert_eq!(
+        std::fs::read(dir.join("cut.pfm")).unwrap(),
+        std::fs::read(dir.join("whole.pfm")).unwrap()
+    );
+    // Two parts, each tracing every photon but keeping its own pixels, then merged.
+    for i in 1..=2 {
+        run(sppm(&[
+            "--part",
+            &format!("{i}/2"),
+            "-o",
+            &format!("p{i}.cstate"),
+        ]));
+    }
+    run([
+        "merge",
+        "p2.cstate",
+        "p1.cstate",
+        "-o",
+        "m.cstate",
+        "-o",
+        "m.pfm",
+    ]
+    .map(String::from)
+    .to_vec());
+    assert_eq!(film_bits(&dir.join("m.cstate")), whole_bits);
+    assert_eq!(
+        std::fs::read(dir.join("m.pfm")).unwrap(),
+        std::fs::read(dir.join("whole.pfm")).unwrap()
+    );
+}
+
 /// Waits until `path` exists (the render has finished at least one pass).
 fn wait_for(path: &Path, limit: Duration) {
     let start = Instant::now();
