@@ -1757,3 +1757,40 @@ sigma_s = 2
     let plain = ok(&format!("{CAMERA}{WHITE}"));
     assert!(plain.media.is_empty() && plain.medium.is_none() && !plain.uses_media());
 }
+
+#[test]
+fn sppm_settings() {
+    let d = parse(&format!(
+        "{CAMERA}[render]\nintegrator = \"sppm\"\n[sppm]\nphotons_per_pass = 5000\n\
+         initial_radius = 0.02\nalpha = 0.7\nmax_depth = 5\n"
+    ))
+    .unwrap();
+    assert_eq!(d.render.integrator, IntegratorKind::Sppm);
+    let s = &d.render.sppm;
+    assert_eq!(s.photons_per_pass, Some(5000));
+    assert_eq!(s.initial_radius, Some(0.02));
+    assert_eq!((s.alpha, s.max_depth), (0.7, 5));
+    let defaults = parse(CAMERA).unwrap().render.sppm;
+    assert_eq!(defaults, caustic_core::desc::SppmSettings::default());
+    assert_eq!(defaults.alpha, 2.0 / 3.0);
+    fails_at(
+        &format!("{CAMERA}[sppm]\nalpha = 1\n"),
+        "alpha = |1",
+        "sppm.alpha must be > 0 and < 1, found 1",
+    );
+    fails_at(
+        &format!("{CAMERA}[sppm]\ninitial_radius = 0\n"),
+        "initial_radius = |0",
+        "sppm.initial_radius must be a finite number > 0",
+    );
+    fails_at(
+        &format!("{CAMERA}[sppm]\nphotons_per_pass = 0\n"),
+        "photons_per_pass = |0",
+        "sppm.photons_per_pass",
+    );
+    fails_at(
+        &format!("{CAMERA}[sppm]\nradius = 1\n"),
+        "radius",
+        "sppm: unknown field `radius`, expected one of `photons_per_pass`",
+    );
+}

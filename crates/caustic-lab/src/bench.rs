@@ -289,6 +289,7 @@ fn integrator_figure(
     if size == Size::Quick {
         desc.render.photon.global_photons = 1_000;
         desc.render.photon.caustic_photons = 1_000;
+        desc.render.sppm.photons_per_pass = Some(1_000);
     }
     let scene = Scene::build(&desc);
     // The photon pass is not timed here (photon/cornell-spheres/pass is).
@@ -337,6 +338,7 @@ pub fn run(size: Size, threads: usize) -> caustic_core::Result<BenchReport> {
             IntegratorKind::Whitted,
             IntegratorKind::Path,
             IntegratorKind::Photon,
+            IntegratorKind::Sppm,
         ] {
             integrator_figure(name, desc, kind, size, threads, &mut figures)?;
         }

@@ -111,7 +111,7 @@ fn every_link_of_the_page_names_a_file_in_the_directory() {
     ] {
         assert!(links.iter().any(|l| l == name), "{name} not linked");
     }
-    for method in ["whitted", "path", "photon"] {
+    for method in ["whitted", "path", "photon", "sppm"] {
         for suffix in [".png", ".exr", "-error.png"] {
             let name = format!("{method}{suffix}");
             assert!(links.contains(&name), "{name} not linked");
@@ -132,7 +132,7 @@ fn every_link_of_the_page_names_a_file_in_the_directory() {
     // Every number is there: a curve per method ending at the final image.
     let r = results(&dir);
     let methods = r["methods"].as_array().unwrap();
-    assert_eq!(methods.len(), 3);
+    assert_eq!(methods.len(), 4);
     for m in methods {
         assert_eq!(m["spp"], 2);
         let curve = m["curve"].as_array().unwrap();

@@ -26,7 +26,7 @@ use caustic_core::desc::IntegratorKind;
 use caustic_core::film::Film;
 use caustic_core::image_io::{PngOptions, read_image, write_image, write_srgb8_png};
 use caustic_core::integrator::Integrator;
-use caustic_core::render::{PassJob, pass_schedule, render_pass};
+use caustic_core::render::{PassJob, render_pass};
 use caustic_core::world::Scene;
 use caustic_core::{Diagnostic, Result};
 use metrics::{Errors, Region};
@@ -162,7 +162,7 @@ pub fn render_method(
             errors: metrics::errors(&Image::from_film(film), t.reference, t.region),
         })
     };
-    for pass in pass_schedule(spp, width as u64 * height as u64) {
+    for pass in integrator.passes(spp, width as u64 * height as u64) {
         let job = PassJob {
             spp,
             seed,

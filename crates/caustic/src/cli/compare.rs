@@ -32,8 +32,12 @@ pub struct CompareArgs {
     /// Output directory (created if missing); index.html in it shows everything.
     #[arg(short, long = "output")]
     output: PathBuf,
-    /// Methods to compare, comma-separated: whitted, path, photon.
-    #[arg(long, value_delimiter = ',', default_value = "whitted,path,photon")]
+    /// Methods to compare, comma-separated: whitted, path, photon, sppm.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "whitted,path,photon,sppm"
+    )]
     methods: Vec<String>,
     /// Equal samples: every method takes this many per pixel (default 16).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..), conflicts_with = "time")]
@@ -165,7 +169,11 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     // The film and its tiles (64 bytes a pixel), linear images of the reference, every
     // method and a snapshot (12 each), error maps (4 each) and 8-bit pictures.
     let images = methods.len() as u64 + 2;
-    let per_pixel = 64 + 12 * images + 4 * images + 3 * (images + 2);
+    let mut per_pixel = 64 + 12 * images + 4 * images + 3 * (images + 2);
+    if methods.contains(&IntegratorKind::Sppm) {
+        // Its per-pixel statistics and a pass's visible points, grid and sums.
+        per_pixel += 64 + caustic_core::integrator::sppm::Sppm::bytes_per_pixel();
+    }
     check_memory(width, height, per_pixel)?;
     if methods.contains(&IntegratorKind::Photon) {
         let images = width as u64 * height as u64 * per_pixel;
