@@ -8,6 +8,8 @@
 //!   only the region's pixels and is kept in `target/caustic_region/` for later runs.
 //! - `--path-spp A,B,..` (default 64,256,1024,4096) and `--photon-spp A,B,..` (default
 //!   2,4,8,16,32,64,128): the budgets measured.
+//! - `--sppm-spp A,B,..` (default none): SPPM pass counts to measure too, with the scene's
+//!   `[sppm]` settings (the whole image; each count is a render of its own).
 //! - `--runs R` (default 3): each time is the median of R runs (the images are identical).
 //! - `--region-only`: render only the region's pixels (the photon pass is still the whole
 //!   scene's), a quick check while tuning; the default renders the whole image, as a user
@@ -50,6 +52,7 @@ struct Options {
     reference_spp: u32,
     path_spp: Vec<u32>,
     photon_spp: Vec<u32>,
+    sppm_spp: Vec<u32>,
     runs: usize,
     region_only: bool,
     settings: Vec<(String, String)>,
@@ -72,6 +75,7 @@ fn options() -> Options {
         reference_spp: 262_144,
         path_spp: vec![64, 256, 1024, 4096],
         photon_spp: vec![2, 4, 8, 16, 32, 64, 128],
+        sppm_spp: Vec::new(),
         runs: 3,
         region_only: false,
         settings: Vec::new(),
@@ -88,6 +92,7 @@ fn options() -> Options {
             "--reference-spp" => o.reference_spp = parse_list(&value())[0].max(1),
             "--path-spp" => o.path_spp = parse_list(&value()),
             "--photon-spp" => o.photon_spp = parse_list(&value()),
+            "--sppm-spp" => o.sppm_spp = parse_list(&value()),
             "--runs" => o.runs = parse_list(&value())[0].max(1) as usize,
             "--region-only" => o.region_only = true,
             "--scene" => o.scene = value().into(),
@@ -413,6 +418,26 @@ fn main() {
         println!(
             "photon {spp:5} spp: {:8.3} s wall ({pass:.3} s photon pass), {:8.3} s cpu, error \
              {:.4}; path needs {}{tw:.2} s wall / {}{tc:.2} s cpu: {:.1}x / {:.1}x",
+            p.wall,
+            p.cpu,
+            p.error,
+            mark(xw),
+            mark(xc),
+            tw / p.wall,
+            tc / p.cpu.max(1e-9)
+        );
+    }
+    for &passes in &o.sppm_spp {
+        let (p, _) = measure(o.runs, || {
+            let sppm = Integrator::new(&scene, IntegratorKind::Sppm).unwrap();
+            (error(&render_image(&scene, &sppm, passes, false), &r), 0.0)
+        });
+        let (tw, xw) = path_time(&path, p.error, |p| p.wall);
+        let (tc, xc) = path_time(&path, p.error, |p| p.cpu);
+        let mark = |x: bool| if x { "~" } else { "" };
+        println!(
+            "sppm   {passes:5} passes: {:8.3} s wall, {:8.3} s cpu, error {:.4}; path needs \
+             {}{tw:.2} s wall / {}{tc:.2} s cpu: {:.1}x / {:.1}x",
             p.wall,
             p.cpu,
             p.error,

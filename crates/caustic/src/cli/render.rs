@@ -519,6 +519,12 @@ pub fn run(args: &RenderArgs) -> Result<u8> {
         if let Some(Integrator::Photon(mapper)) = &integrator {
             eprintln!("{}", photon_pass_line(mapper.maps()));
         }
+        if let Some(Integrator::Sppm(sppm)) = &integrator {
+            eprintln!(
+                "sppm: passes of {} photons, initial radius {}, alpha {:.4}",
+                sppm.photons_per_pass, sppm.initial_radius, sppm.alpha
+            );
+        }
         if !checkpoint_note.is_empty() {
             eprintln!(
                 "stopped after {samples_done} of {} spp{checkpoint_note}",

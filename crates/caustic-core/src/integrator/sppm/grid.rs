@@ -15,6 +15,9 @@ struct Entry {
     cell: [i32; 3],
 }
 
+/// Bytes of one grid entry.
+pub const ENTRY_BYTES: usize = std::mem::size_of::<Entry>();
+
 /// The grid of one pass.
 #[derive(Debug, Clone)]
 pub struct Grid {

@@ -218,13 +218,11 @@ impl Sppm {
 
         // ---- 2. photons into the visible points
         let stats = film.photon_pixels_mut();
-        let mut owners = Vec::new(); // pixel of each visible point
         let mut points = Vec::new();
         let mut balls = Vec::new();
         for (pixel, _, vp) in &pixels {
             if let Some(vp) = vp {
                 let r = radius_of(&stats[*pixel as usize], self.initial_radius) as f32;
-                owners.push(*pixel);
                 points.push(*vp);
                 balls.push((vp.p, r));
             }
@@ -304,7 +302,6 @@ impl Sppm {
             if let Some(vp) = vp {
                 let k = next_point;
                 next_point += 1;
-                debug_assert_eq!(owners[k], *pixel);
                 let m = count[k] as f64;
                 if m > 0.0 {
                     let n_new = s.photons + self.alpha * m;
@@ -337,9 +334,13 @@ impl Sppm {
         Some((pixels.len() as u64, rays))
     }
 
-    /// Bytes one pass holds per pixel of its part (visible point, grid entries, sums).
+    /// Bytes one pass holds per pixel of its part, at most: the camera paths' results
+    /// (twice, while they are gathered), the visible point and its ball, at most eight grid
+    /// entries (twice, while they are sorted) and the photon sums.
     pub fn bytes_per_pixel() -> u64 {
-        (std::mem::size_of::<VisiblePoint>() + 8 * 12 + 24 + 8 + 8 + 4 + 32) as u64
+        let result = std::mem::size_of::<(u64, Color, Option<VisiblePoint>)>();
+        let point = std::mem::size_of::<VisiblePoint>() + 16 + 4;
+        (2 * result + point + 2 * 8 * grid::ENTRY_BYTES + 24 + 8) as u64
     }
 }
 
