@@ -61,18 +61,24 @@ fn raw(film: &Film) -> Vec<u8> {
 /// different seeds, their mean image, and per pixel the variance of that mean.
 fn reference() -> &'static (Vec<[f64; 3]>, Vec<f64>) {
     static REF: OnceLock<(Vec<[f64; 3]>, Vec<f64>)> = OnceLock::new();
-    REF.get_or_init(|| {
-        let mut desc = common::cornell(true, 16, 16);
+    REF.get_or_init(|| path_reference(common::cornell(true, 16, 16), 4096))
+}
+
+/// Four path-traced renders of `desc` at `spp` with different seeds: their mean image and
+/// per pixel the variance of that mean.
+fn path_reference(mut desc: SceneDesc, spp: u32) -> (Vec<[f64; 3]>, Vec<f64>) {
+    {
         desc.render.integrator = IntegratorKind::Path;
+        let (w, h) = (desc.camera.width, desc.camera.height);
         let images: Vec<Vec<[f64; 3]>> = (0..4)
             .map(|seed| {
                 desc.render.seed = 1000 + seed;
                 let scene = Scene::build(&desc);
                 let integrator = Integrator::new(&scene, IntegratorKind::Path).unwrap();
-                let mut film = Film::new(16, 16);
+                let mut film = Film::new(w, h);
                 let request = RenderRequest {
-                    spp: 4096,
-                    samples: 0..4096,
+                    spp,
+                    samples: 0..spp,
                     seed: desc.render.seed,
                     threads: None,
                 };
@@ -100,7 +106,7 @@ fn reference() -> &'static (Vec<[f64; 3]>, Vec<f64>) {
             })
             .collect();
         (mean, var)
-    })
+    }
 }
 
 fn pixels_f64(film: &Film) -> Vec<[f64; 3]> {
@@ -123,10 +129,10 @@ fn image_mean(pixels: &[[f64; 3]]) -> f64 {
 
 #[test]
 fn the_image_mean_converges_to_the_path_tracers() {
-    let (ref_pixels, ref_var) = reference();
+    let (ref_pixels, _) = reference();
     let ref_mean = image_mean(ref_pixels);
     // The standard error of the reference's mean: pixels are independent.
-    let se_ref = (ref_var.iter().sum::<f64>()).sqrt() / ref_var.len() as f64;
+    let se_ref = standard_error(reference());
     assert!(
         3.0 * se_ref < 0.003 * ref_mean,
         "the reference is too noisy to test 0.5 % ({se_ref})"
@@ -149,6 +155,73 @@ fn the_image_mean_converges_to_the_path_tracers() {
     assert!(
         rel.abs() < 0.005,
         "SPPM mean {mean} against the path tracer's {ref_mean} +- {se_ref}: {:.3} %",
+        rel * 100.0
+    );
+}
+
+/// The standard error of the mean of a reference's image: its pixels are independent.
+fn standard_error((_, var): &(Vec<[f64; 3]>, Vec<f64>)) -> f64 {
+    var.iter().sum::<f64>().sqrt() / var.len() as f64
+}
+
+#[test]
+fn every_kind_of_light_converges_to_the_path_tracers_mean() {
+    use caustic_core::desc::{DirectionalLightDesc, SpotLightDesc};
+    use caustic_core::material::Bsdf;
+    use caustic_core::{Color, Vec3};
+    // The Cornell box without its spheres, a plastic red wall, a point, a spot and a
+    // directional light (through the open front) and a background that is not black.
+    // (Smooth mirrors and glass lit by point-like lights make caustics that the path tracer
+    // cannot find: light, delta, diffuse, eye paths have no light sample and no chance of
+    // hitting the light. With cornell-spheres and a point light, SPPM and the photon mapper
+    // agreed on +4.7 % and +5.0 % over the path tracer; without the spheres all three
+    // agree.)
+    let scene_of = |w, h| {
+        let mut d = common::cornell(false, w, h);
+        d.materials[1].bsdf = Bsdf::Plastic {
+            kd: Color::new(0.5, 0.1, 0.1),
+            ks: Color::splat(0.3),
+            exponent: 30.0,
+        };
+        d.point_lights
+            .push(common::point_light([0.5, 1.5, 0.3], [0.6, 0.6, 0.6]));
+        d.spot_lights.push(SpotLightDesc {
+            position: Vec3::new(-0.6, 1.8, 0.5),
+            direction: Vec3::new(0.3, -1.0, -0.2),
+            intensity: Color::new(1.0, 1.5, 2.0),
+            inner_angle: 0.3,
+            outer_angle: 0.5,
+        });
+        d.directional_lights.push(DirectionalLightDesc {
+            direction: Vec3::new(0.2, -0.4, -1.0),
+            irradiance: Color::new(0.5, 0.4, 0.3),
+        });
+        d.background = Color::new(0.1, 0.15, 0.2);
+        d
+    };
+    let reference = path_reference(scene_of(16, 16), 2048);
+    let ref_mean = image_mean(&reference.0);
+    let se = standard_error(&reference);
+    let mut desc = scene_of(48, 48);
+    desc.render.integrator = IntegratorKind::Sppm;
+    desc.render.sppm.photons_per_pass = Some(4096);
+    let scene = Scene::build(&desc);
+    let integrator = Integrator::new(&scene, IntegratorKind::Sppm).unwrap();
+    let mut film = Film::new(48, 48);
+    sppm_passes(&scene, &integrator, 256, 0..256, Part::WHOLE, 2, &mut film);
+    let mean = image_mean(&pixels_f64(&film));
+    let rel = mean / ref_mean - 1.0;
+    eprintln!(
+        "every light: SPPM mean {mean}, path tracer {ref_mean} +- {se}: {:+.3} %",
+        rel * 100.0
+    );
+    assert!(
+        3.0 * se < 0.004 * ref_mean,
+        "the reference is too noisy ({se})"
+    );
+    assert!(
+        rel.abs() < 0.01,
+        "SPPM mean {mean} against the path tracer's {ref_mean} +- {se}: {:.3} %",
         rel * 100.0
     );
 }

@@ -85,7 +85,9 @@ fn trace(
             let flux = stored_power(power, wi, &hit);
             g.grid.for_each_candidate(hit.p, |k| {
                 let vp = &g.points[k as usize];
-                if vp.p.distance_squared(hit.p) <= g.radius2[k as usize] && vp.accepts(hit.n) {
+                if vp.p.distance_squared(hit.p) <= g.radius2[k as usize]
+                    && vp.accepts(hit.material, hit.n)
+                {
                     let gift = flux * vp.f(wi);
                     if gift != Color::ZERO && gift.is_finite() {
                         records.push(Record {

@@ -1,9 +1,15 @@
 //! The camera half of an SPPM pass (Hachisuka & Jensen 2009, sec. 4; pbrt-v3 sec.
 //! 16.2.2): a camera path follows delta (mirror, smooth glass) bounces to the first surface
-//! that is not a delta one and leaves a *visible point* there. The light that needs no
-//! photons is added on the way: emission seen directly or through delta bounces, and
-//! direct light at the visible point by light sampling and BSDF sampling, weighted by
-//! multiple importance sampling as the path tracer weighs them.
+//! that is not a delta one and leaves a *visible point* there, glossy ones included. The
+//! light that needs no photons is added on the way: emission seen directly or through
+//! delta bounces, and direct light at the visible point by light sampling and BSDF
+//! sampling, weighted by multiple importance sampling as the path tracer weighs them.
+//!
+//! pbrt-v3 samples its way through purely glossy surfaces to a diffuse one instead (a sharp
+//! lobe gathers photons noisily). Built that way here, rough glass lit by a point light
+//! came out 1.4 to 1.8 % brighter than the path tracer, not falling with the passes (1024),
+//! where a visible point on the glass itself agrees (-0.01 %); so the simpler rule stays
+//! until that is understood (bench/sppm.md).
 
 use super::super::TraceStats;
 use super::super::path::PathTracer;
@@ -31,16 +37,23 @@ pub struct VisiblePoint {
     pub bsdf: Bsdf,
     /// The camera path's throughput up to the point.
     pub beta: Color,
+    /// The material index of the surface.
+    pub material: u32,
 }
 
 impl VisiblePoint {
-    /// Whether a photon that landed on a surface of geometric normal `n` (on its side of
-    /// arrival) is counted: the two surfaces must face alike (within 60 degrees; both ways
-    /// for glass, which is lit through), so that light does not leak through thin walls or
-    /// around corners. As the radius shrinks only the point's own surface is left, so the
-    /// test removes bias and adds none.
+    /// Whether a photon that landed on a surface of material `material` and geometric
+    /// normal `n` (on its side of arrival) is counted: the material must be the point's and
+    /// the two surfaces must face alike (within 60 degrees; both ways for glass, which is
+    /// lit through), so that light does not leak through thin walls, around corners or from
+    /// another object within the radius (a photon inside a glass ball resting on a floor
+    /// would light the floor before it gets there). As the radius shrinks only the point's
+    /// own surface is left, so the test removes bias and adds none.
     #[inline]
-    pub fn accepts(&self, n: Vec3A) -> bool {
+    pub fn accepts(&self, material: u32, n: Vec3A) -> bool {
+        if material != self.material {
+            return false;
+        }
         let cos = self.n.dot(n);
         match self.bsdf {
             Bsdf::Transmissive { .. } => cos.abs() > 0.5,
@@ -113,6 +126,7 @@ pub fn camera_path(
                 wo,
                 bsdf,
                 beta,
+                material: hit.material,
             };
             return (l, Some(point));
         }
