@@ -9,7 +9,7 @@
 //! lobe gathers photons noisily). Built that way here, rough glass lit by a point light
 //! came out 1.4 to 1.8 % brighter than the path tracer, not falling with the passes (1024),
 //! where a visible point on the glass itself agrees (-0.01 %); so the simpler rule stays
-//! until that is understood (bench/sppm.md).
+//! until that is understood (bench/sppm.md, which also records rough glass's own gap).
 
 use super::super::TraceStats;
 use super::super::path::PathTracer;
