@@ -20,9 +20,10 @@ pub fn load_model(path: &Path) -> Result<Model> {
     match ModelFormat::from_path(path) {
         Some(ModelFormat::Gltf) => gltf::load_gltf(path),
         Some(ModelFormat::Obj) => load_obj_model(path),
+        Some(ModelFormat::Ply) => load_ply_model(path),
         None => Err(Diagnostic::whole_file(
             path,
-            "not a model file: expected a .gltf, .glb or .obj extension",
+            "not a model file: expected a .gltf, .glb, .obj or .ply extension",
         )
         .into()),
     }
@@ -55,6 +56,24 @@ fn load_obj_model(path: &Path) -> Result<Model> {
         });
     }
     Ok(model)
+}
+
+/// A PLY file as a model: one mesh of grey diffuse ([`fallback_material`]).
+fn load_ply_model(path: &Path) -> Result<Model> {
+    let data = super::ply::load_ply(path)?;
+    let name = path
+        .file_stem()
+        .map_or_else(|| "ply".to_string(), |s| s.to_string_lossy().into_owned());
+    Ok(Model {
+        materials: vec![fallback_material()],
+        objects: vec![ObjectDesc {
+            name,
+            shape: ShapeDesc::Mesh(data.mesh),
+            material: 0,
+        }],
+        warnings: data.warnings,
+        ..Default::default()
+    })
 }
 
 /// Radiance of the default environment (background) when a model has no lights.

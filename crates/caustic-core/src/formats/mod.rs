@@ -8,6 +8,7 @@ pub mod gltf;
 pub mod load;
 pub mod model;
 pub mod obj;
+pub mod ply;
 pub mod scene_file;
 
 pub use load::{load_model, load_model_scene};

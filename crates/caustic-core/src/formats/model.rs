@@ -1,4 +1,4 @@
-//! What a model file (glTF 2.0 `.gltf`/`.glb`, Wavefront `.obj`) holds once read: a
+//! What a model file (glTF 2.0 `.gltf`/`.glb`, Wavefront `.obj`, PLY `.ply`) holds once read: a
 //! [`Model`], which the readers in [`gltf`](super::gltf) and [`obj`](super::obj) produce
 //! and [`load`](super::load) turns into a scene.
 
@@ -35,6 +35,8 @@ pub enum ModelFormat {
     Obj,
     /// glTF 2.0, JSON or binary.
     Gltf,
+    /// Stanford PLY (ASCII or binary): geometry only.
+    Ply,
 }
 
 impl ModelFormat {
@@ -44,12 +46,13 @@ impl ModelFormat {
         match ext.as_str() {
             "obj" => Some(ModelFormat::Obj),
             "gltf" | "glb" => Some(ModelFormat::Gltf),
+            "ply" => Some(ModelFormat::Ply),
             _ => None,
         }
     }
 }
 
-/// True if `path` names a model file (`.obj`, `.gltf`, `.glb`) rather than a scene file.
+/// True if `path` names a model file (`.obj`, `.gltf`, `.glb`, `.ply`) rather than a scene file.
 pub fn is_model_file(path: &Path) -> bool {
     ModelFormat::from_path(path).is_some()
 }

@@ -12,7 +12,7 @@ use super::tables::{LIGHT_TYPES, MeshIn, OBJECT_TYPES, PointLightIn, PolygonIn, 
 use super::values::show;
 use super::{MAX_COORDINATE, Parser};
 use crate::desc::{MeshDesc, ObjectDesc, PointLightDesc, SceneDesc, ShapeDesc};
-use crate::formats::{gltf, obj};
+use crate::formats::{gltf, obj, ply};
 use crate::{Diagnostic, Error, Result, Vec3};
 
 impl<'a> Parser<'a> {
@@ -153,10 +153,10 @@ impl<'a> Parser<'a> {
         let ext = Path::new(file)
             .extension()
             .map(|e| e.to_string_lossy().to_ascii_lowercase());
-        if !matches!(ext.as_deref(), Some("obj" | "gltf" | "glb")) {
+        if !matches!(ext.as_deref(), Some("obj" | "gltf" | "glb" | "ply")) {
             let msg = format!(
-                "{p}.file: only Wavefront OBJ (.obj) and glTF 2.0 (.gltf, .glb) models are \
-                 supported, found \"{file}\""
+                "{p}.file: only Wavefront OBJ (.obj), glTF 2.0 (.gltf, .glb) and PLY (.ply) \
+                 models are supported, found \"{file}\""
             );
             return Err(self.error(&file_span, msg));
         }
@@ -241,6 +241,31 @@ impl<'a> Parser<'a> {
             }
         };
 
+        if ext.as_deref() == Some("ply") {
+            let Some(material) = material else {
+                let msg = format!(
+                    "{p}: a PLY mesh has no materials of its own; give the object a `material`"
+                );
+                return Err(self.error(&file_span, msg));
+            };
+            unused_overrides()?;
+            let data = ply::parse_ply(&bytes, &resolved).map_err(note)?;
+            scene.warnings.extend(data.warnings);
+            let mut mesh = data.mesh;
+            if !smooth {
+                mesh.normals.clear();
+            }
+            transform.apply(&mut mesh);
+            if let Some(e) = out_of_range(&mesh) {
+                return Err(e);
+            }
+            scene.objects.push(ObjectDesc {
+                name: base,
+                shape: ShapeDesc::Mesh(mesh),
+                material,
+            });
+            return Ok(());
+        }
         if ext.as_deref() != Some("obj") {
             let model = gltf::parse_gltf(&bytes, &resolved).map_err(note)?;
             for w in &model.warnings {
