@@ -1,16 +1,18 @@
 //! Files that describe scenes, read into a [`SceneDesc`](crate::desc::SceneDesc): the TOML
-//! scene format ([`scene_file`]), model files ([`gltf`], [`obj`], gathered into a
-//! [`Model`] and made scenes by [`load`]) and the scenes compiled in ([`builtin`]).
+//! scene format ([`scene_file`]), Mitsuba 3 scene files ([`mitsuba`]), model files ([`gltf`],
+//! [`obj`], [`ply`], gathered into a [`Model`] and made scenes by [`load`]) and the scenes compiled in ([`builtin`]).
 //! Nothing here is needed to render: the world is built from the description alone.
 
 pub mod builtin;
 pub mod gltf;
 pub mod load;
+pub mod mitsuba;
 pub mod model;
 pub mod obj;
 pub mod ply;
 pub mod scene_file;
 
 pub use load::{load_model, load_model_scene};
+pub use mitsuba::{is_mitsuba_file, load_mitsuba_scene};
 pub use model::{Model, is_model_file};
 pub use scene_file::{load_scene_file, parse_scene_str};

@@ -1,0 +1,33 @@
+<?xml version="1.0" encoding="utf-8"?>
+<!-- The materials of cornell.md (scenes/cornell-spheres.toml), included by cornell-spheres.xml. -->
+<scene version="3.0.0">
+    <bsdf type="twosided" id="white">
+        <bsdf type="diffuse">
+            <rgb name="reflectance" value="0.725, 0.725, 0.725"/>
+        </bsdf>
+    </bsdf>
+    <bsdf type="twosided" id="red">
+        <bsdf type="diffuse">
+            <rgb name="reflectance" value="0.63, 0.065, 0.05"/>
+        </bsdf>
+    </bsdf>
+    <bsdf type="twosided" id="green">
+        <bsdf type="diffuse">
+            <rgb name="reflectance" value="0.14, 0.45, 0.091"/>
+        </bsdf>
+    </bsdf>
+    <!-- Black: Mitsuba gives an emitter without a BSDF a 0.5 grey diffuse one. -->
+    <bsdf type="diffuse" id="black">
+        <rgb name="reflectance" value="0"/>
+    </bsdf>
+    <!-- material "none": eta 0, k 1, a perfect mirror at every angle. -->
+    <bsdf type="twosided" id="mirror">
+        <bsdf type="conductor">
+            <string name="material" value="none"/>
+        </bsdf>
+    </bsdf>
+    <bsdf type="dielectric" id="glass">
+        <float name="int_ior" value="1.5"/>
+        <float name="ext_ior" value="1.0"/>
+    </bsdf>
+</scene>
