@@ -182,7 +182,10 @@ fn header(bytes: &[u8], path: &Path) -> Result<(Encoding, Vec<Element>, usize)> 
     let text = std::str::from_utf8(&bytes[..end]).map_err(|e| {
         Diagnostic::whole_file(
             path,
-            format!("the PLY header is not ASCII text (byte {})", e.valid_up_to()),
+            format!(
+                "the PLY header is not ASCII text (byte {})",
+                e.valid_up_to()
+            ),
         )
     })?;
     let err = |offset: usize, msg: String| Diagnostic::at_offset(path, text, offset, msg);
@@ -381,7 +384,10 @@ impl Body<'_> {
             Err(body.error(msg))
         };
         if start == self.bytes.len() {
-            return bad(self, "the file ends before the values the header declares".into());
+            return bad(
+                self,
+                "the file ends before the values the header declares".into(),
+            );
         }
         let value: f64 = match word.parse() {
             Ok(v) => v,
@@ -436,7 +442,11 @@ fn vertices(body: &mut Body, element: &Element, mesh: &mut MeshDesc) -> Result<(
         slot(&["u", "s", "texture_u", "texture_s"]),
         slot(&["v", "t", "texture_v", "texture_t"]),
     );
-    let color = (slot(&["red", "r"]), slot(&["green", "g"]), slot(&["blue", "b"]));
+    let color = (
+        slot(&["red", "r"]),
+        slot(&["green", "g"]),
+        slot(&["blue", "b"]),
+    );
     let unit = |i: usize| match element.properties[i].kind {
         Kind::Scalar(s) => s.unit(),
         Kind::List { .. } => 1.0,
@@ -476,7 +486,11 @@ fn vertices(body: &mut Body, element: &Element, mesh: &mut MeshDesc) -> Result<(
         }
     }
     // Zero or non-finite normals: none at all, the faces' own are used.
-    if mesh.normals.iter().any(|n| *n == Vec3::ZERO || !n.is_finite()) {
+    if mesh
+        .normals
+        .iter()
+        .any(|n| *n == Vec3::ZERO || !n.is_finite())
+    {
         mesh.normals.clear();
     }
     if !mesh.uvs.iter().all(|t| t.is_finite()) {
@@ -486,7 +500,12 @@ fn vertices(body: &mut Body, element: &Element, mesh: &mut MeshDesc) -> Result<(
 }
 
 /// Reads the face element: each polygon's corners, cut into a fan of triangles.
-fn faces(body: &mut Body, element: &Element, vertex_count: usize, data: &mut PlyData) -> Result<()> {
+fn faces(
+    body: &mut Body,
+    element: &Element,
+    vertex_count: usize,
+    data: &mut PlyData,
+) -> Result<()> {
     let list = element.properties.iter().position(|p| {
         matches!(p.name.as_str(), "vertex_indices" | "vertex_index")
             && matches!(p.kind, Kind::List { .. })

@@ -126,12 +126,6 @@ const ONE_SIDED: [&str; 6] = [
 pub fn map_bsdf(ctx: &Ctx, node: &Node, in_twosided: bool) -> Result<Surface> {
     let p = Plugin::new(ctx, node)?;
     let mut textures = MaterialTextures::default();
-    if !in_twosided && ONE_SIDED.contains(&p.ty) {
-        p.warn(
-            "Mitsuba's BSDF is black seen from behind (not inside a `twosided`); caustic's \
-             materials reflect on both sides",
-        );
-    }
     let bsdf = match p.ty {
         "diffuse" => {
             let (albedo, tex) = reflectance(ctx, &p, "reflectance", Color::splat(0.5))?;
@@ -273,6 +267,12 @@ pub fn map_bsdf(ctx: &Ctx, node: &Node, in_twosided: bool) -> Result<Surface> {
             return Ok(default_surface());
         }
     };
+    if !in_twosided && ONE_SIDED.contains(&p.ty) && !bsdf.is_black() {
+        p.warn(
+            "Mitsuba's BSDF is black seen from behind (not inside a `twosided`); caustic's \
+             materials reflect on both sides",
+        );
+    }
     p.finish();
     Ok(Surface { bsdf, textures })
 }

@@ -73,7 +73,7 @@ pub fn map_emitter(ctx: &Ctx, node: &Node, scene: &mut SceneDesc) -> Result<()> 
             let _ = p.string("filter_type")?;
             let mean = match p.string("filename")? {
                 Some(name) => {
-                    let path = p.dir().join(name);
+                    let path = p.path(name);
                     let (w, h, rgb) = read_image(&path).map_err(|e| p.located(e))?;
                     equirect_mean(w, h, &rgb) * scale
                 }

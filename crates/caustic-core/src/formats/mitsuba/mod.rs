@@ -181,12 +181,7 @@ impl<'a> Builder<'_, 'a> {
                 if radiance.is_some() {
                     ep.warn("a shape has one area emitter; the first is used");
                 } else {
-                    radiance = Some(emitters::spectrum(
-                        ctx,
-                        &ep,
-                        "radiance",
-                        crate::Color::ONE,
-                    )?);
+                    radiance = Some(emitters::spectrum(ctx, &ep, "radiance", crate::Color::ONE)?);
                 }
             } else {
                 ep.warn("only area emitters can sit in a shape; ignored");
@@ -220,9 +215,10 @@ impl<'a> Builder<'_, 'a> {
                 i
             }
         };
-        let name = node
-            .attr("id")
-            .map_or_else(|| format!("shape@{}", ctx.sources.at(node.loc)), str::to_string);
+        let name = node.attr("id").map_or_else(
+            || format!("shape@{}", ctx.sources.at(node.loc)),
+            str::to_string,
+        );
         p.finish();
         scene.objects.push(ObjectDesc {
             name,

@@ -28,7 +28,12 @@ pub struct Ctx<'a> {
 impl<'a> Ctx<'a> {
     /// Adds a warning about `node`, located and naming it.
     pub fn warn(&self, node: &Node, msg: impl AsRef<str>) {
-        let w = format!("{}: {}: {}", self.sources.at(node.loc), describe(node), msg.as_ref());
+        let w = format!(
+            "{}: {}: {}",
+            self.sources.at(node.loc),
+            describe(node),
+            msg.as_ref()
+        );
         self.warnings.borrow_mut().push(w);
     }
 
@@ -66,8 +71,7 @@ pub fn describe(node: &Node) -> String {
 
 /// The tags of objects (plugins) that nest in others.
 pub const OBJECT_TAGS: [&str; 10] = [
-    "bsdf", "texture", "emitter", "shape", "sensor", "film", "sampler", "rfilter", "medium",
-    "ref",
+    "bsdf", "texture", "emitter", "shape", "sensor", "film", "sampler", "rfilter", "medium", "ref",
 ];
 
 /// A colour that may be a texture.
@@ -160,9 +164,9 @@ impl<'a> Plugin<'a> {
         }
     }
 
-    /// The directory the element's relative file names are resolved against.
-    pub fn dir(&self) -> std::path::PathBuf {
-        self.ctx.sources.dir_of(self.node.loc)
+    /// The path of a file name the element gives (see [`Sources::resolve`]).
+    pub fn path(&self, name: &str) -> std::path::PathBuf {
+        self.ctx.sources.resolve(self.node.loc, name)
     }
 
     /// The shared context.
@@ -417,7 +421,10 @@ pub fn vec3_of(ctx: &Ctx, node: &Node, missing: f32) -> Result<Vec3> {
     for (i, key) in ["x", "y", "z"].into_iter().enumerate() {
         if let Some(v) = node.attr(key) {
             out[i] = parse_float(v).ok_or_else(|| {
-                let msg = format!("{}: expected a number for `{key}`, found `{v}`", describe(node));
+                let msg = format!(
+                    "{}: expected a number for `{key}`, found `{v}`",
+                    describe(node)
+                );
                 ctx.error(node.attr_loc(key), msg)
             })?;
         }

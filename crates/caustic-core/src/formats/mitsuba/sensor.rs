@@ -92,9 +92,8 @@ pub fn map_sensor(
         Some(fov) => {
             let axis = p.string("fov_axis")?.unwrap_or("x");
             horizontal_fov(fov, axis, width, height).ok_or_else(|| {
-                let msg = format!(
-                    "fov_axis must be x, y, diagonal, smaller or larger, found \"{axis}\""
-                );
+                let msg =
+                    format!("fov_axis must be x, y, diagonal, smaller or larger, found \"{axis}\"");
                 p.error(msg)
             })?
         }
@@ -133,7 +132,9 @@ pub fn map_sensor(
         if let Some(v) = p.float(name)? {
             let default = if name == "near_clip" { 0.01 } else { 10000.0 };
             if v != default {
-                p.warn(format!("{name} {v} is not supported: caustic does not clip"));
+                p.warn(format!(
+                    "{name} {v} is not supported: caustic does not clip"
+                ));
             }
         }
     }

@@ -195,7 +195,7 @@ fn file_mesh(p: &Plugin) -> Result<MeshDesc> {
     let Some(filename) = p.string("filename")? else {
         return Err(p.error(format!("<shape type=\"{}\"> needs a `filename`", p.ty)));
     };
-    let path = p.dir().join(filename);
+    let path = p.path(filename);
     let located = |e: crate::Error| p.located(e);
     if p.ty == "ply" {
         let data = ply::load_ply(&path).map_err(located)?;
@@ -221,12 +221,13 @@ fn file_mesh(p: &Plugin) -> Result<MeshDesc> {
             out.normals.extend_from_slice(&m.mesh.normals);
         }
         if all_uvs {
-            out.uvs.extend(
-                m.mesh
-                    .uvs
-                    .iter()
-                    .map(|t| if flip_v { *t } else { Vec2::new(t.x, 1.0 - t.y) }),
-            );
+            out.uvs.extend(m.mesh.uvs.iter().map(|t| {
+                if flip_v {
+                    *t
+                } else {
+                    Vec2::new(t.x, 1.0 - t.y)
+                }
+            }));
         }
         out.indices
             .extend(m.mesh.indices.iter().map(|t| t.map(|i| i + offset)));

@@ -63,7 +63,9 @@ fn constant(p: &Plugin, name: &str, default: f32) -> Result<Color> {
     Ok(match p.color(name)? {
         Some(Value::Const(c)) => c,
         Some(Value::Texture(_)) => {
-            p.warn(format!("a texture for `{name}` is not supported; {default} used"));
+            p.warn(format!(
+                "a texture for `{name}` is not supported; {default} used"
+            ));
             Color::splat(default)
         }
         None => Color::splat(default),
@@ -87,7 +89,7 @@ fn bitmap(ctx: &Ctx, p: &Plugin) -> Result<Tex> {
     if p.string("filter_type")? == Some("nearest") {
         p.warn("nearest-neighbour lookups are not supported; bilinear used");
     }
-    let path = ctx.sources.dir_of(p.node.loc).join(filename);
+    let path = p.path(filename);
     let ext = Path::new(filename)
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase())

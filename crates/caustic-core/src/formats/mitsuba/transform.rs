@@ -32,9 +32,9 @@ pub fn parse(ctx: &Ctx, node: &Node) -> Result<Mat4> {
                 match n.as_deref() {
                     // Row-major, as written.
                     Some(n) if n.len() == 16 => Mat4::from_cols_slice(n).transpose(),
-                    Some(n) if n.len() == 9 => Mat4::from_mat3(
-                        glam::Mat3::from_cols_slice(n).transpose(),
-                    ),
+                    Some(n) if n.len() == 9 => {
+                        Mat4::from_mat3(glam::Mat3::from_cols_slice(n).transpose())
+                    }
                     _ => {
                         let msg = format!(
                             "<matrix value>: expected 16 (or 9) numbers, row by row, found `{v}`"
@@ -90,7 +90,10 @@ pub fn look_at(origin: Vec3, target: Vec3, up: Vec3) -> Option<Mat4> {
 fn number(ctx: &Ctx, op: &Node, key: &str) -> Result<f32> {
     let v = op.attr(key).unwrap_or("");
     super::props::parse_float(v).ok_or_else(|| {
-        let msg = format!("{}: expected a number for `{key}`, found `{v}`", describe(op));
+        let msg = format!(
+            "{}: expected a number for `{key}`, found `{v}`",
+            describe(op)
+        );
         ctx.error(op.attr_loc(key), msg)
     })
 }

@@ -90,13 +90,25 @@ impl Sources {
         }
     }
 
-    /// The directory relative file names of the file of `loc` are resolved against.
+    /// The directory of the file of `loc`.
     pub fn dir_of(&self, loc: Loc) -> PathBuf {
         self.files
             .get(loc.file)
             .and_then(|(p, _)| p.parent())
             .unwrap_or(Path::new(""))
             .to_path_buf()
+    }
+
+    /// A file name written at `loc`: relative to the file it is written in, else (when
+    /// nothing is there) to the scene file's directory, where Mitsuba's file resolver
+    /// looks.
+    pub fn resolve(&self, loc: Loc, name: &str) -> PathBuf {
+        let here = self.dir_of(loc).join(name);
+        if here.exists() || loc.file == 0 {
+            return here;
+        }
+        let scene = self.dir_of(Loc::default()).join(name);
+        if scene.exists() { scene } else { here }
     }
 }
 
@@ -135,7 +147,10 @@ impl Reader<'_> {
             return Err(whole(self.sources, msg));
         }
         let bytes = read_input_file(path).map_err(|e| {
-            whole(self.sources, format!("cannot read \"{}\": {e}", path.display()))
+            whole(
+                self.sources,
+                format!("cannot read \"{}\": {e}", path.display()),
+            )
         })?;
         let text = String::from_utf8(bytes).map_err(|e| {
             let at = e.utf8_error().valid_up_to();
@@ -209,7 +224,7 @@ impl Reader<'_> {
                         let msg = "<include> needs a `filename` attribute";
                         return Err(self.sources.error(child.loc, msg));
                     };
-                    let path = self.sources.dir_of(child.loc).join(name);
+                    let path = self.sources.resolve(child.loc, name);
                     let included = self.file(&path, Some(child.attr_loc("filename")), depth + 1)?;
                     node.children.extend(included.children);
                 }
@@ -282,7 +297,12 @@ fn offset_of(text: &str, row: usize, col: usize) -> usize {
 
 /// An owned copy of `node` and its element children; `Err` with the offset of an element
 /// nested deeper than [`MAX_DEPTH`].
-fn copy(node: roxmltree::Node, file: usize, uid: &mut usize, depth: usize) -> std::result::Result<Node, usize> {
+fn copy(
+    node: roxmltree::Node,
+    file: usize,
+    uid: &mut usize,
+    depth: usize,
+) -> std::result::Result<Node, usize> {
     if depth > MAX_DEPTH {
         return Err(node.range().start);
     }
