@@ -937,3 +937,372 @@ fn mutated_objs_in_scenes_fail_cleanly() {
         },
     );
 }
+
+// ---------------------------------------------------------------------------------------
+// Mitsuba 3 scene files and PLY meshes: the corpus (tests/corpus/mitsuba, tests/corpus/plys,
+// each with an expect.txt) read through the library, and mutated seeds.
+
+#[path = "common/corpus.rs"]
+#[allow(dead_code)]
+mod corpus;
+
+use caustic_core::formats::{load_mitsuba_scene, ply};
+
+/// `NAME LINE:COLUMN fragment` lines of a corpus folder's expect.txt.
+fn manifest(dir: &Path) -> Vec<(PathBuf, corpus::Expectation)> {
+    let text = std::fs::read_to_string(dir.join("expect.txt")).unwrap();
+    text.lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .map(|l| {
+            let (name, expect) = l.split_once(' ').unwrap();
+            (dir.join(name), corpus::parse_expectation(expect))
+        })
+        .collect()
+}
+
+#[test]
+fn corpus_of_bad_mitsuba_scenes_and_plys() {
+    for (sub, ext) in [("mitsuba", "xml"), ("plys", "ply")] {
+        let dir = corpus::corpus(sub);
+        let cases = manifest(&dir);
+        assert_eq!(
+            cases.len(),
+            corpus::files_with_extension(&dir, ext).len(),
+            "every {sub} file is listed in expect.txt"
+        );
+        for (file, e) in cases {
+            let result = if ext == "xml" {
+                load_mitsuba_scene(&file).map(|_| ())
+            } else {
+                ply::load_ply(&file).map(|_| ())
+            };
+            match result {
+                Err(Error::Input(d)) => {
+                    assert_eq!(d.file, file, "{d}");
+                    assert_eq!((d.line, d.column), (e.line, e.column), "{d}");
+                    assert!(d.message.contains(&e.fragment), "{}: {d}", file.display());
+                }
+                other => panic!("{}: expected Error::Input, got {other:?}", file.display()),
+            }
+        }
+    }
+}
+
+const SEED_XML: &str = r#"<?xml version="1.0" encoding="utf-8"?>
+<scene version="3.0.0">
+    <default name="spp" value="4"/>
+    <default name="mat" value="white"/>
+    <include filename="seed-include.xml"/>
+    <integrator type="path">
+        <integer name="max_depth" value="8"/>
+        <integer name="rr_depth" value="3"/>
+    </integrator>
+    <sensor type="thinlens">
+        <float name="fov" value="40"/>
+        <string name="fov_axis" value="smaller"/>
+        <float name="aperture_radius" value="0.01"/>
+        <float name="focus_distance" value="3"/>
+        <transform name="to_world">
+            <lookat origin="0, 1, 3.4" target="0, 1, 0" up="0, 1, 0"/>
+        </transform>
+        <sampler type="independent">
+            <integer name="sample_count" value="$spp"/>
+        </sampler>
+        <film type="hdrfilm">
+            <integer name="width" value="16"/>
+            <integer name="height" value="12"/>
+            <rfilter type="box"/>
+        </film>
+    </sensor>
+    <bsdf type="roughconductor" id="metal">
+        <float name="alpha" value="0.2"/>
+        <string name="material" value="Au"/>
+    </bsdf>
+    <shape type="rectangle">
+        <transform name="to_world">
+            <scale x="2" y="2"/>
+            <rotate x="1" angle="-90"/>
+            <translate y="0"/>
+        </transform>
+        <ref id="$mat"/>
+    </shape>
+    <shape type="cube">
+        <transform name="to_world">
+            <scale value="0.3"/>
+            <matrix value="1 0 0 0.5  0 1 0 0.3  0 0 1 0  0 0 0 1"/>
+        </transform>
+        <bsdf type="plastic">
+            <rgb name="diffuse_reflectance" value="0.2, 0.4, 0.6"/>
+        </bsdf>
+    </shape>
+    <shape type="disk">
+        <transform name="to_world"><translate z="-1"/></transform>
+        <bsdf type="dielectric"><float name="int_ior" value="1.5"/></bsdf>
+    </shape>
+    <shape type="sphere">
+        <point name="center" x="-0.4" y="0.4" z="0"/>
+        <float name="radius" value="0.4"/>
+        <ref id="metal"/>
+    </shape>
+    <shape type="ply">
+        <string name="filename" value="seed.ply"/>
+        <bsdf type="twosided"><bsdf type="diffuse"/></bsdf>
+    </shape>
+    <shape type="rectangle">
+        <transform name="to_world">
+            <scale x="0.25" y="0.25"/>
+            <rotate x="1" angle="90"/>
+            <translate y="1.99"/>
+        </transform>
+        <bsdf type="diffuse"><rgb name="reflectance" value="0"/></bsdf>
+        <emitter type="area"><rgb name="radiance" value="17, 12, 4"/></emitter>
+    </shape>
+    <emitter type="point"><point name="position" x="0" y="1.5" z="1"/><rgb name="intensity" value="1"/></emitter>
+    <emitter type="spot"><transform name="to_world"><lookat origin="0, 1.9, 0" target="0, 0, 0" up="0, 0, 1"/></transform></emitter>
+    <emitter type="directional"><vector name="direction" x="0" y="-1" z="0"/></emitter>
+    <emitter type="constant"><spectrum name="radiance" value="0.05"/></emitter>
+</scene>
+"#;
+
+const SEED_XML_INCLUDE: &str = r#"<scene version="3.0.0">
+    <bsdf type="twosided" id="white">
+        <bsdf type="diffuse"><rgb name="reflectance" value="0.725, 0.725, 0.725"/></bsdf>
+    </bsdf>
+</scene>
+"#;
+
+const SEED_PLY: &str = "ply\nformat ascii 1.0\ncomment a quad and a triangle\nelement vertex 5\n\
+property float x\nproperty float y\nproperty float z\nproperty float nx\nproperty float ny\n\
+property float nz\nproperty float u\nproperty float v\nelement face 2\n\
+property list uchar int vertex_indices\nend_header\n\
+0 0 0 0 0 1 0 0\n1 0 0 0 0 1 1 0\n1 1 0 0 0 1 1 1\n0 1 0 0 0 1 0 1\n0.5 2 0 0 0 1 0.5 0.5\n\
+4 0 1 2 3\n3 3 2 4\n";
+
+const XML_TOKENS: &[&str] = &[
+    "nan",
+    "inf",
+    "-1",
+    "0",
+    "1e38",
+    "-1e38",
+    "1e-45",
+    "2.5",
+    "4294967296",
+    "\"",
+    "'",
+    "<",
+    ">",
+    "/>",
+    "</shape>",
+    "<shape type=\"cube\">",
+    "<bsdf type=\"mask\">",
+    "<ref id=\"metal\"/>",
+    "<ref id=\"nothing\"/>",
+    "$spp",
+    "$nope",
+    "$",
+    "&amp;",
+    "&bogus;",
+    "<!--",
+    "-->",
+    "<include filename=\"seed.xml\"/>",
+    "<include filename=\"missing.xml\"/>",
+    "<float name=\"radius\" value=\"0\"/>",
+    "type=\"sphere\"",
+    "type=\"bogus\"",
+    "name=\"\"",
+    "value=\"1, 2\"",
+    "value=\"\"",
+    "id=\"white\"",
+    "<transform name=\"to_world\">",
+    "<scale value=\"0\"/>",
+    "<rotate angle=\"90\"/>",
+    "<lookat origin=\"0,0,0\" target=\"0,0,0\"/>",
+    "<texture type=\"bitmap\"><string name=\"filename\" value=\"seed.ply\"/></texture>",
+    "<integer name=\"width\" value=\"100000\"/>",
+    "<string name=\"filename\" value=\"seed.xml\"/>",
+    "\u{0}",
+    "é",
+    " ",
+    "\n",
+];
+
+const PLY_TOKENS: &[&str] = &[
+    "nan",
+    "inf",
+    "-1",
+    "0",
+    "1e38",
+    "1e30",
+    "255",
+    "4294967295",
+    "4294967296",
+    "1.5",
+    "x",
+    "ply",
+    "format",
+    "binary_little_endian",
+    "binary_big_endian",
+    "ascii",
+    "element",
+    "vertex",
+    "face",
+    "property",
+    "list",
+    "uchar",
+    "int",
+    "float",
+    "double",
+    "char",
+    "end_header",
+    "vertex_indices",
+    "\u{0}",
+    " ",
+    "\n",
+];
+
+fn xml_case(xml: &[u8], include: &[u8], ply_bytes: &[u8]) -> Result<(), TestCaseError> {
+    let dir = seed_dir().join("mutated-xml");
+    std::fs::create_dir_all(&dir).unwrap();
+    let (file, inc, mesh) = (
+        dir.join("seed.xml"),
+        dir.join("seed-include.xml"),
+        dir.join("seed.ply"),
+    );
+    std::fs::write(&file, xml).unwrap();
+    std::fs::write(&inc, include).unwrap();
+    std::fs::write(&mesh, ply_bytes).unwrap();
+    let mut input = xml.to_vec();
+    input.extend_from_slice(b"\n--- include ---\n");
+    input.extend_from_slice(include);
+    match timed(&input, || load_mitsuba_scene(&file))? {
+        Ok(desc) => {
+            check_scene(&desc)?;
+            timed(&input, || build(&desc, &input))?
+        }
+        Err(e) => check_error(e, &[&file, &inc, &mesh], &input),
+    }
+}
+
+fn ply_case(bytes: &[u8]) -> Result<(), TestCaseError> {
+    let file = seed_dir().join("mutated.ply");
+    std::fs::write(&file, bytes).unwrap();
+    match timed(bytes, || ply::load_ply(&file))? {
+        Ok(data) => {
+            let m = &data.mesh;
+            let n = m.positions.len();
+            prop_assert!(!m.indices.is_empty());
+            prop_assert!(m.positions.iter().all(|p| p.is_finite()));
+            prop_assert!(m.indices.iter().flatten().all(|&i| (i as usize) < n));
+            prop_assert!(m.normals.is_empty() || m.normals.len() == n);
+            prop_assert!(m.uvs.is_empty() || m.uvs.len() == n);
+            Ok(())
+        }
+        Err(e) => check_error(e, &[&file], bytes),
+    }
+}
+
+/// The seed PLY in binary (little or big endian): same mesh, float vertices.
+fn binary_ply(big: bool) -> Vec<u8> {
+    let data = ply::parse_ply(SEED_PLY.as_bytes(), Path::new("seed.ply")).unwrap();
+    let m = data.mesh;
+    let name = if big {
+        "binary_big_endian"
+    } else {
+        "binary_little_endian"
+    };
+    let mut out = format!(
+        "ply\nformat {name} 1.0\nelement vertex {}\nproperty float x\nproperty float y\n\
+         property float z\nelement face {}\nproperty list uchar uint vertex_indices\nend_header\n",
+        m.positions.len(),
+        m.indices.len()
+    )
+    .into_bytes();
+    for p in &m.positions {
+        for v in p.to_array() {
+            out.extend(if big {
+                v.to_be_bytes()
+            } else {
+                v.to_le_bytes()
+            });
+        }
+    }
+    for t in &m.indices {
+        out.push(3);
+        for i in t {
+            out.extend(if big {
+                i.to_be_bytes()
+            } else {
+                i.to_le_bytes()
+            });
+        }
+    }
+    out
+}
+
+#[test]
+fn the_mitsuba_and_ply_seeds_are_valid() {
+    xml_case(
+        SEED_XML.as_bytes(),
+        SEED_XML_INCLUDE.as_bytes(),
+        SEED_PLY.as_bytes(),
+    )
+    .unwrap();
+    let dir = seed_dir().join("mutated-xml");
+    let desc = load_mitsuba_scene(&dir.join("seed.xml")).unwrap();
+    assert_eq!(desc.objects.len(), 6);
+    for big in [false, true] {
+        ply_case(&binary_ply(big)).unwrap();
+    }
+    ply_case(SEED_PLY.as_bytes()).unwrap();
+}
+
+#[test]
+fn mutated_mitsuba_scenes_fail_cleanly() {
+    let strategy = (
+        edits(XML_TOKENS),
+        prop::collection::vec(edit(XML_TOKENS), 0..2),
+    );
+    fuzz(
+        "mutated Mitsuba scenes",
+        strategy,
+        |(edits, include_edits)| {
+            let xml = apply(SEED_XML, &edits);
+            let include = apply(SEED_XML_INCLUDE, &include_edits);
+            xml_case(&xml, &include, SEED_PLY.as_bytes())
+        },
+    );
+}
+
+#[test]
+fn mutated_plys_fail_cleanly() {
+    fuzz("mutated PLYs", edits(PLY_TOKENS), |edits| {
+        ply_case(&apply(SEED_PLY, &edits))
+    });
+    // Binary bodies: bytes replaced, ranges cut out, the file truncated.
+    let strategy = (
+        any::<bool>(),
+        prop::collection::vec((any::<Index>(), any::<u8>()), 0..6),
+        prop::option::of(any::<Index>()),
+        prop::option::of((any::<Index>(), 1usize..16)),
+    );
+    fuzz(
+        "mutated binary PLYs",
+        strategy,
+        |(big, bytes, cut, hole)| {
+            let mut b = binary_ply(big);
+            for (i, v) in bytes {
+                let at = i.index(b.len());
+                b[at] = v;
+            }
+            if let Some((i, n)) = hole {
+                let at = i.index(b.len());
+                b.drain(at..(at + n).min(b.len()));
+            }
+            if let Some(i) = cut {
+                b.truncate(i.index(b.len() + 1));
+            }
+            ply_case(&b)
+        },
+    );
+}

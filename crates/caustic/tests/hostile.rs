@@ -310,6 +310,26 @@ impl Cases {
         }
     }
 
+    fn mitsuba_corpus(&mut self) {
+        let dir = corpus("mitsuba");
+        for (name, e) in manifest(&dir, &["xml"]) {
+            let file = dir.join(&name);
+            let want = located(file.clone(), e.line, e.column);
+            let case = format!("mitsuba/{name}");
+            self.check("Mitsuba scene (corpus)", &case, &file, want, &e.fragment);
+        }
+    }
+
+    fn ply_corpus(&mut self) {
+        let dir = corpus("plys");
+        for (name, e) in manifest(&dir, &["ply"]) {
+            let file = dir.join(&name);
+            let want = located(file.clone(), e.line, e.column);
+            let case = format!("plys/{name}");
+            self.check("PLY mesh (corpus)", &case, &file, want, &e.fragment);
+        }
+    }
+
     fn model_corpus(&mut self) {
         let dir = corpus("models");
         for (name, e) in manifest(&dir, &["gltf", "glb"]) {
@@ -1004,6 +1024,8 @@ fn hostile_inputs_exit_2_with_a_located_diagnostic() {
     cases.obj_corpus();
     cases.state_corpus();
     cases.model_corpus();
+    cases.mitsuba_corpus();
+    cases.ply_corpus();
     cases.generated_scenes();
     cases.generated_objs();
     cases.generated_states();

@@ -316,7 +316,7 @@ impl Body<'_> {
             }
             Encoding::Binary { .. } => Diagnostic::whole_file(
                 self.path,
-                format!("at byte {} of the binary body: {msg}", self.pos),
+                format!("at byte {} (in the binary body): {msg}", self.pos),
             )
             .into(),
         }

@@ -90,6 +90,10 @@ pub fn map_sensor(
     camera.up = up;
     let fov_x = match p.float("fov")? {
         Some(fov) => {
+            if !(fov > 0.0 && fov < 180.0) {
+                let msg = format!("fov must lie in (0, 180) degrees, found {fov}");
+                return Err(p.error(msg));
+            }
             let axis = p.string("fov_axis")?.unwrap_or("x");
             horizontal_fov(fov, axis, width, height).ok_or_else(|| {
                 let msg =

@@ -1,0 +1,8 @@
+<scene version="3.0.0">
+    <sensor type="perspective">
+        <float name="fov" value="40"/>
+        <film type="hdrfilm"><integer name="width" value="32"/><integer name="height" value="32"/><rfilter type="box"/></film>
+    </sensor>
+    <integrator type="path"><integer name="max_depth" value="2.5"/></integrator>
+<shape type="cube"><bsdf type="twosided"><bsdf type="diffuse"/></bsdf></shape>
+</scene>

@@ -1,0 +1,7 @@
+<scene version="3.0.0">
+    <sensor type="perspective">
+        <float name="fov" value="40"/><transform name="to_world"><lookat origin="1, 1, 1" target="1, 1, 1"/></transform>
+        <film type="hdrfilm"><integer name="width" value="32"/><integer name="height" value="32"/><rfilter type="box"/></film>
+    </sensor>
+<shape type="cube"><bsdf type="twosided"><bsdf type="diffuse"/></bsdf></shape>
+</scene>
