@@ -21,7 +21,7 @@ enum Command {
     Render(Box<cli::render::RenderArgs>),
     /// Validate a scene (or model file) and print what it holds.
     Check {
-        /// The scene file, or a model (.obj, .gltf, .glb).
+        /// The scene file (TOML or Mitsuba 3 .xml), or a model (.obj, .gltf, .glb, .ply).
         scene: PathBuf,
     },
     /// Draw the stored photons over the scene (as figure 15 of docs/report.md).

@@ -30,4 +30,18 @@
         <float name="int_ior" value="1.5"/>
         <float name="ext_ior" value="1.0"/>
     </bsdf>
+    <!-- Approximate mappings, for the second comparison (sphere_a=rough, sphere_b=plastic):
+         caustic turns them into a Phong glossy reflector and a Phong plastic, warned. -->
+    <bsdf type="twosided" id="rough">
+        <bsdf type="roughconductor">
+            <string name="material" value="Al"/>
+            <float name="alpha" value="0.2"/>
+        </bsdf>
+    </bsdf>
+    <bsdf type="twosided" id="plastic">
+        <bsdf type="roughplastic">
+            <rgb name="diffuse_reflectance" value="0.1, 0.3, 0.6"/>
+            <float name="alpha" value="0.1"/>
+        </bsdf>
+    </bsdf>
 </scene>

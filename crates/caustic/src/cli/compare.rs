@@ -27,7 +27,7 @@ const DEFAULT_REFERENCE_SPP: u32 = 1024;
 /// Arguments of `caustic compare`.
 #[derive(Args)]
 pub struct CompareArgs {
-    /// Scene file (TOML) or model (.obj, .gltf, .glb).
+    /// Scene file (TOML or Mitsuba 3 .xml) or model (.obj, .gltf, .glb, .ply).
     scene: PathBuf,
     /// Output directory (created if missing); index.html in it shows everything.
     #[arg(short, long = "output")]

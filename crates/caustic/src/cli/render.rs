@@ -31,8 +31,8 @@ const EXIT_SIGTERM: u8 = 143;
 /// Arguments of `caustic render`.
 #[derive(Args)]
 pub struct RenderArgs {
-    /// Scene file (TOML) or model (.obj, .gltf, .glb). Without one, renders the built-in
-    /// cornell-spheres scene.
+    /// Scene file (TOML or Mitsuba 3 .xml) or model (.obj, .gltf, .glb, .ply). Without one,
+    /// renders the built-in cornell-spheres scene.
     scene: Option<PathBuf>,
     /// Output file; the extension picks the format: .png, .exr, .hdr, .pfm, or .cstate
     /// (the render state, for --resume and merge). May be repeated. Default caustic.png.
