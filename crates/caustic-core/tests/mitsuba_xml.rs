@@ -672,6 +672,26 @@ fn obj_and_ply_shapes_are_read_and_placed() {
     let q = mesh(&d, 1);
     assert_eq!(q.indices.len(), 2);
     close(face_normal(q, 0), -Vec3::Z);
+    // Under a mirroring to_world, Mitsuba's front follows the vertex normals when there
+    // are any (it stays +z here), else the transformed winding (it turns to -z).
+    write(
+        &dir,
+        "normals.ply",
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n\
+         property float nx\nproperty float ny\nproperty float nz\nelement face 1\n\
+         property list uchar int vertex_indices\nend_header\n-1 -1 0 0 0 1\n1 -1 0 0 0 1\n0 1 0 0 0 1\n3 0 1 2\n",
+    );
+    let mirrored = |file: &str| {
+        format!(
+            r#"<shape type="ply"><string name="filename" value="{file}"/>
+  <transform name="to_world"><scale x="-1"/></transform>{DIFFUSE}</shape>"#
+        )
+    };
+    let body = mirrored("normals.ply") + &mirrored("quad.ply");
+    let path = write(&dir, "mirrored.xml", scene(&body));
+    let d = load_mitsuba_scene(&path).unwrap();
+    close(face_normal(mesh(&d, 0), 0), Vec3::Z);
+    close(face_normal(mesh(&d, 1), 0), -Vec3::Z);
     // A missing mesh is an error at the shape.
     let path = write(
         &dir,

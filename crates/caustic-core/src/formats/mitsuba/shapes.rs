@@ -31,6 +31,15 @@ pub fn map_shape(p: &Plugin) -> Result<Option<ShapeDesc>> {
                 mesh.normals.clear();
             }
             transform_mesh(&mut mesh, &m);
+            // Mitsuba's front (the side an area emitter lights) follows the vertex normals
+            // when a mesh has them, else the winding of the transformed triangles (checked
+            // with Mitsuba 3.9.1 under a mirroring to_world): caustic's front is the
+            // winding, so it turns only where normals must lead.
+            if m.determinant() < 0.0 && !mesh.normals.is_empty() {
+                for t in &mut mesh.indices {
+                    t.swap(1, 2);
+                }
+            }
             mesh
         }
         "serialized" => {
