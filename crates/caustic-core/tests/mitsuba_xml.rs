@@ -483,8 +483,9 @@ fn each_bsdf_mapping() {
             exponent: Some(phong_exponent(0.1))
         }
     );
-    assert!((phong_exponent(0.1) - 198.0).abs() < 1e-3);
-    assert!(warned(&d, "Phong exponent 19"), "{:?}", d.warnings);
+    // Walter's 198 about the half vector, a quarter of it about the mirror direction.
+    assert!((phong_exponent(0.1) - 49.5).abs() < 1e-3);
+    assert!(warned(&d, "Phong exponent 49.5"), "{:?}", d.warnings);
 
     let (b, d) = mapped(
         "plastic",
@@ -501,7 +502,7 @@ fn each_bsdf_mapping() {
         "roughplastic",
         r#"<bsdf type="roughplastic"><float name="alpha" value="0.5"/></bsdf>"#,
     );
-    assert!(matches!(b, Bsdf::Plastic { exponent: 6.0, .. }), "{b:?}");
+    assert!(matches!(b, Bsdf::Plastic { exponent: 1.5, .. }), "{b:?}");
 
     let (b, d) = mapped(
         "bump",

@@ -29,14 +29,18 @@ pub const MAX_EXPONENT: f32 = 10000.0;
 /// Mitsuba's default roughness (`alpha`) of the rough BSDFs.
 pub const DEFAULT_ALPHA: f32 = 0.1;
 
-/// The Phong exponent of a Beckmann/GGX roughness alpha: n = 2 / alpha^2 - 2 (Walter et
-/// al., "Microfacet Models for Refraction through Rough Surfaces", EGSR 2007, sec. 5.2),
-/// clamped to [0, [`MAX_EXPONENT`]] -- the same relation the glTF importer uses.
+/// The exponent of caustic's Phong lobe for a Beckmann/GGX roughness alpha. Walter et al.
+/// ("Microfacet Models for Refraction through Rough Surfaces", EGSR 2007, sec. 5.2) relate
+/// alpha to a Blinn-Phong exponent about the half vector, n_h = 2 / alpha^2 - 2; caustic's
+/// lobe is cos^n about the mirror direction, whose angle from the reflected ray is about
+/// twice the half vector's from the normal (cos^n_h(t) ~ exp(-n_h t^2 / 2) with t about
+/// half the mirror angle), so n = n_h / 4. Clamped to [0, [`MAX_EXPONENT`]]. (The glTF
+/// importer uses n_h itself.)
 pub fn phong_exponent(alpha: f32) -> f32 {
     if alpha <= 0.0 {
         return MAX_EXPONENT;
     }
-    (2.0 / (alpha * alpha) - 2.0).clamp(0.0, MAX_EXPONENT)
+    ((2.0 / (alpha * alpha) - 2.0) / 4.0).clamp(0.0, MAX_EXPONENT)
 }
 
 /// Mitsuba 3's named indices of refraction (docs, `dielectric`, "Table of IOR values").
@@ -146,8 +150,8 @@ pub fn map_bsdf(ctx: &Ctx, node: &Node, in_twosided: bool) -> Result<Surface> {
                 _ => {
                     let alpha = alpha(&p)?;
                     p.warn(format!(
-                        "approximated by caustic's glossy glass: Phong exponent {} from alpha \
-                         {alpha} (n = 2 / alpha^2 - 2)",
+                        "approximated by caustic's glossy glass: Phong exponent {:.1} from alpha \
+                         {alpha} (n = (2 / alpha^2 - 2) / 4)",
                         phong_exponent(alpha)
                     ));
                     Bsdf::Transmissive {
@@ -166,8 +170,9 @@ pub fn map_bsdf(ctx: &Ctx, node: &Node, in_twosided: bool) -> Result<Surface> {
             let exponent = if p.ty == "roughconductor" {
                 let alpha = alpha(&p)?;
                 p.warn(format!(
-                    "approximated by caustic's glossy reflector: Phong exponent {} from alpha \
-                     {alpha}, tint = the Fresnel reflectance at normal incidence",
+                    "approximated by caustic's glossy reflector: Phong exponent {:.1} from alpha \
+                     {alpha}, tint = the Fresnel reflectance at normal incidence (darker at \
+                     oblique angles than Mitsuba's microfacet model)",
                     phong_exponent(alpha)
                 ));
                 Some(phong_exponent(alpha))
@@ -202,7 +207,7 @@ pub fn map_bsdf(ctx: &Ctx, node: &Node, in_twosided: bool) -> Result<Surface> {
             }
             p.warn(format!(
                 "approximated by caustic's Phong plastic: kd = diffuse_reflectance x (1 - F0), \
-                 ks = F0 = {f0:.4} (eta {eta:.4}), exponent {exponent}"
+                 ks = F0 = {f0:.4} (eta {eta:.4}), exponent {exponent:.1}"
             ));
             Bsdf::Plastic { kd, ks, exponent }
         }
