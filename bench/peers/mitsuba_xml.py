@@ -61,7 +61,7 @@ def main():
     c_path = os.path.join(OUT, f"{tag}.caustic.exr")
     t0 = time.perf_counter()
     r = subprocess.run([exe, "render", scene_path, "--spp", str(args.spp), "-o", c_path,
-                        "-o", f"/tmp/mitsuba_xml_caustic.png", "--quiet"],
+                        "-o", "/tmp/mitsuba_xml_caustic.png"],
                        capture_output=True, text=True)
     c_time = time.perf_counter() - t0
     if scene_path != args.scene:

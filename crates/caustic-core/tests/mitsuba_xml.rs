@@ -722,3 +722,90 @@ fn the_cornell_box_of_the_peer_comparison_loads() {
     let xs: Vec<f32> = m.positions.iter().map(|p| p.x).collect();
     assert!((xs.iter().cloned().fold(f32::MIN, f32::max) - 0.25).abs() < 1e-6);
 }
+
+/// A Mitsuba serialized file (version 4) holding `meshes`: (positions, triangles).
+fn serialized(meshes: &[(Vec<[f32; 3]>, Vec<[u32; 3]>)]) -> Vec<u8> {
+    let mut out = Vec::new();
+    let mut offsets = Vec::new();
+    for (k, (positions, triangles)) in meshes.iter().enumerate() {
+        offsets.push(out.len() as u64);
+        out.extend(0x041Cu16.to_le_bytes());
+        out.extend(4u16.to_le_bytes());
+        let mut raw = Vec::new();
+        raw.extend(0x1000u32.to_le_bytes()); // single precision, positions only
+        raw.extend(format!("mesh{k}\0").as_bytes());
+        raw.extend((positions.len() as u64).to_le_bytes());
+        raw.extend((triangles.len() as u64).to_le_bytes());
+        for v in positions.iter().flatten() {
+            raw.extend(v.to_le_bytes());
+        }
+        for i in triangles.iter().flatten() {
+            raw.extend(i.to_le_bytes());
+        }
+        out.extend(miniz_oxide::deflate::compress_to_vec_zlib(&raw, 6));
+    }
+    for o in &offsets {
+        out.extend(o.to_le_bytes());
+    }
+    out.extend((meshes.len() as u32).to_le_bytes());
+    out
+}
+
+#[test]
+fn serialized_meshes() {
+    let dir = temp_dir("serialized");
+    let tri = (
+        vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        vec![[0, 1, 2]],
+    );
+    let quad = (
+        vec![
+            [0.0, 0.0, 1.0],
+            [2.0, 0.0, 1.0],
+            [2.0, 2.0, 1.0],
+            [0.0, 2.0, 1.0],
+        ],
+        vec![[0, 1, 2], [0, 2, 3]],
+    );
+    let bytes = serialized(&[tri, quad]);
+    std::fs::write(dir.join("m.serialized"), &bytes).unwrap();
+    let body = format!(
+        r#"<shape type="serialized"><string name="filename" value="m.serialized"/>{DIFFUSE}</shape>
+<shape type="serialized"><string name="filename" value="m.serialized"/><integer name="shape_index" value="1"/>
+  <transform name="to_world"><translate x="1"/></transform>{DIFFUSE}</shape>"#
+    );
+    let path = write(&dir, "scene.xml", scene(&body));
+    let d = load_mitsuba_scene(&path).unwrap();
+    assert_eq!(mesh(&d, 0).indices.len(), 1);
+    let q = mesh(&d, 1);
+    assert_eq!(q.indices, vec![[0, 1, 2], [0, 2, 3]]);
+    close(q.positions[2], Vec3::new(3.0, 2.0, 1.0));
+    // A truncated file, a count beyond the data, a shape_index beyond the meshes: errors.
+    use caustic_core::formats::mitsuba::serialized::parse_serialized;
+    let p = Path::new("m.serialized");
+    for (bad, fragment) in [
+        (bytes[..bytes.len() - 3].to_vec(), "dictionary"),
+        (bytes[..20].to_vec(), ""),
+        (vec![0x1c, 0x04, 9, 0], "version 9"),
+    ] {
+        let Err(Error::Input(e)) = parse_serialized(&bad, 0, p) else {
+            panic!("accepted")
+        };
+        assert!(e.message.contains(fragment), "{e}");
+    }
+    let Err(Error::Input(e)) = parse_serialized(&bytes, 2, p) else {
+        panic!("accepted")
+    };
+    assert!(e.message.contains("holds 2 meshes"), "{e}");
+    let big = serialized(&[(vec![[0.0; 3]; 3], vec![[0, 1, 2]; 1])]);
+    let mut raw = miniz_oxide::inflate::decompress_to_vec_zlib(&big[4..big.len() - 12]).unwrap();
+    raw[10..18].copy_from_slice(&u64::MAX.to_le_bytes());
+    let mut forged = big[..4].to_vec();
+    forged.extend(miniz_oxide::deflate::compress_to_vec_zlib(&raw, 6));
+    forged.extend(0u64.to_le_bytes());
+    forged.extend(1u32.to_le_bytes());
+    let Err(Error::Input(e)) = parse_serialized(&forged, 0, p) else {
+        panic!("accepted")
+    };
+    assert!(e.message.contains("do not fit"), "{e}");
+}

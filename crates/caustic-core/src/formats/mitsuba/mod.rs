@@ -14,6 +14,7 @@ pub mod bsdf;
 pub mod emitters;
 pub mod props;
 pub mod sensor;
+pub mod serialized;
 pub mod shapes;
 pub mod textures;
 pub mod transform;

@@ -1,12 +1,13 @@
-//! Mitsuba 3 shapes as caustic geometry (Mitsuba 3 docs, "Shapes"): `obj` and `ply` meshes,
-//! `rectangle` ([-1, 1]^2 in the z = 0 plane, facing +z), `cube` ([-1, 1]^3, facing out),
-//! `disk` (the unit disk in z = 0, facing +z; 256 triangles here), `sphere` (`center`,
-//! `radius`), each placed by its `to_world`. `serialized` and the other shapes are warned
-//! about and skipped.
+//! Mitsuba 3 shapes as caustic geometry (Mitsuba 3 docs, "Shapes"): `obj`, `ply` and
+//! `serialized` meshes, `rectangle` ([-1, 1]^2 in the z = 0 plane, facing +z), `cube`
+//! ([-1, 1]^3, facing out), `disk` (the unit disk in z = 0, facing +z; 256 triangles here),
+//! `sphere` (`center`, `radius`), each placed by its `to_world`. The other shapes are
+//! warned about and skipped.
 
 use glam::Mat4;
 
 use super::props::Plugin;
+use super::serialized;
 use super::transform::{apply_normal, apply_point};
 use crate::desc::limits::MAX_COORDINATE;
 use crate::desc::{MeshDesc, ShapeDesc};
@@ -25,7 +26,7 @@ pub fn map_shape(p: &Plugin) -> Result<Option<ShapeDesc>> {
         "rectangle" => analytic(rectangle(), &m),
         "cube" => analytic(cube(), &m),
         "disk" => analytic(disk(), &m),
-        "obj" | "ply" => {
+        "obj" | "ply" | "serialized" => {
             let mut mesh = file_mesh(p)?;
             if p.bool_or("face_normals", false)? {
                 mesh.normals.clear();
@@ -41,10 +42,6 @@ pub fn map_shape(p: &Plugin) -> Result<Option<ShapeDesc>> {
                 }
             }
             mesh
-        }
-        "serialized" => {
-            p.warn("Mitsuba's serialized (zlib-compressed) meshes are not read; shape skipped");
-            return Ok(None);
         }
         other => {
             p.warn(format!(
@@ -206,6 +203,12 @@ fn file_mesh(p: &Plugin) -> Result<MeshDesc> {
     };
     let path = p.path(filename);
     let located = |e: crate::Error| p.located(e);
+    if p.ty == "serialized" {
+        let index = p.int("shape_index")?.unwrap_or(0);
+        let index = usize::try_from(index)
+            .map_err(|_| p.error(format!("shape_index must be >= 0, found {index}")))?;
+        return serialized::load_serialized(&path, index).map_err(located);
+    }
     if p.ty == "ply" {
         let data = ply::load_ply(&path).map_err(located)?;
         for w in data.warnings {
