@@ -723,8 +723,11 @@ fn the_cornell_box_of_the_peer_comparison_loads() {
     assert!((xs.iter().cloned().fold(f32::MIN, f32::max) - 0.25).abs() < 1e-6);
 }
 
-/// A Mitsuba serialized file (version 4) holding `meshes`: (positions, triangles).
-fn serialized(meshes: &[(Vec<[f32; 3]>, Vec<[u32; 3]>)]) -> Vec<u8> {
+/// A mesh to serialize: positions and triangles.
+type RawMesh = (Vec<[f32; 3]>, Vec<[u32; 3]>);
+
+/// A Mitsuba serialized file (version 4) holding `meshes`.
+fn serialized(meshes: &[RawMesh]) -> Vec<u8> {
     let mut out = Vec::new();
     let mut offsets = Vec::new();
     for (k, (positions, triangles)) in meshes.iter().enumerate() {

@@ -200,7 +200,7 @@ fn decode(data: &[u8], version: u16) -> std::result::Result<MeshDesc, String> {
             .into_iter()
             .map(|n| n.normalize_or_zero())
             .collect();
-        if mesh.normals.iter().any(|n| *n == Vec3::ZERO) || flags & 0x10 != 0 {
+        if mesh.normals.contains(&Vec3::ZERO) || flags & 0x10 != 0 {
             mesh.normals.clear();
         }
     }
