@@ -812,3 +812,19 @@ fn serialized_meshes() {
     };
     assert!(e.message.contains("do not fit"), "{e}");
 }
+
+#[test]
+fn old_scenes_have_their_names_upgraded() {
+    use caustic_core::formats::mitsuba::props::snake_case;
+    assert_eq!(snake_case("fovAxis"), "fov_axis");
+    assert_eq!(snake_case("intIOR"), "int_ior");
+    assert_eq!(snake_case("toWorld"), "to_world");
+    assert_eq!(snake_case("sampleCount"), "sample_count");
+    let text = scene(
+        r#"<shape type="sphere"><bsdf type="dielectric"><float name="intIOR" value="2"/><float name="extIOR" value="1"/></bsdf></shape>"#,
+    )
+    .replace("version=\"3.0.0\"", "version=\"0.6.0\"");
+    let d = load("old", &text);
+    assert!(matches!(d.materials[0].bsdf, Bsdf::Transmissive { ior: 2.0, .. }));
+    assert!(warned(&d, "version 0.6.0"), "{:?}", d.warnings);
+}

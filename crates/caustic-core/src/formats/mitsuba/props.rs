@@ -446,18 +446,18 @@ pub fn parse_numbers(v: &str) -> Option<Vec<f32>> {
         .collect()
 }
 
-/// `fovAxis` -> `fov_axis` (Mitsuba 3's upgrade of version 0.x/1.x scenes).
+/// `fovAxis` -> `fov_axis`, `intIOR` -> `int_ior`: an underscore before each capital that
+/// follows a lower-case letter or digit, then lower case: how Mitsuba 3 renames the
+/// properties of version 0.x/1.x scenes.
 pub fn snake_case(name: &str) -> String {
     let mut s = String::with_capacity(name.len() + 4);
+    let mut prev_lower = false;
     for c in name.chars() {
-        if c.is_ascii_uppercase() {
-            if !s.is_empty() {
-                s.push('_');
-            }
-            s.push(c.to_ascii_lowercase());
-        } else {
-            s.push(c);
+        if c.is_ascii_uppercase() && prev_lower {
+            s.push('_');
         }
+        prev_lower = c.is_ascii_lowercase() || c.is_ascii_digit();
+        s.push(c.to_ascii_lowercase());
     }
     s
 }
