@@ -1096,9 +1096,9 @@ fn object_values() {
         "objects[0].facing must not be the zero vector",
     );
     fails_at(
-        &o("type = \"mesh\"\nfile = \"bunny.ply\"\nmaterial = \"white\""),
-        "\"bunny.ply\"",
-        "only Wavefront OBJ (.obj) and glTF 2.0 (.gltf, .glb) models are supported",
+        &o("type = \"mesh\"\nfile = \"bunny.stl\"\nmaterial = \"white\""),
+        "\"bunny.stl\"",
+        "only Wavefront OBJ (.obj), glTF 2.0 (.gltf, .glb) and PLY (.ply) models are supported",
     );
     fails_at(
         &o("type = \"mesh\"\nfile = \"nowhere/bunny.obj\"\nmaterial = \"white\""),
