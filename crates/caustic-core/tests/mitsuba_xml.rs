@@ -825,6 +825,9 @@ fn old_scenes_have_their_names_upgraded() {
     )
     .replace("version=\"3.0.0\"", "version=\"0.6.0\"");
     let d = load("old", &text);
-    assert!(matches!(d.materials[0].bsdf, Bsdf::Transmissive { ior: 2.0, .. }));
+    assert!(matches!(
+        d.materials[0].bsdf,
+        Bsdf::Transmissive { ior: 2.0, .. }
+    ));
     assert!(warned(&d, "version 0.6.0"), "{:?}", d.warnings);
 }
