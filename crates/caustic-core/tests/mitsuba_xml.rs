@@ -831,3 +831,115 @@ fn old_scenes_have_their_names_upgraded() {
     ));
     assert!(warned(&d, "version 0.6.0"), "{:?}", d.warnings);
 }
+
+/// Media: the sensor's medium fills the scene, a `null` cube's heterogeneous interior
+/// (a `.vol` grid placed by its `to_world`) becomes a boundary holding a grid medium, and a
+/// dielectric's interior its glass's medium; coefficients follow Mitsuba's sigma_t x scale
+/// and albedo.
+#[test]
+fn media_map_onto_caustic_media() {
+    use caustic_core::formats::vol::write_vol;
+    use caustic_core::geometry::Bounds;
+    use caustic_core::medium::Medium;
+    let dir = temp_dir("media");
+    let unit = Bounds {
+        min: glam::Vec3A::ZERO,
+        max: glam::Vec3A::ONE,
+    };
+    let values: Vec<f32> = (0..8).map(|i| i as f32 / 7.0).collect();
+    write(&dir, "smoke.vol", write_vol([2, 2, 2], unit, &values));
+    let text = r#"<scene version="3.0.0">
+    <medium type="homogeneous" id="fog">
+        <float name="sigma_t" value="0.2"/>
+        <rgb name="albedo" value="0.5, 0.75, 1"/>
+        <float name="scale" value="2"/>
+        <phase type="hg"><float name="g" value="0.3"/></phase>
+    </medium>
+    <sensor type="perspective">
+        <float name="fov" value="40"/>
+        <transform name="to_world"><lookat origin="0, 0, 5" target="0, 0, 0" up="0, 1, 0"/></transform>
+        <film type="hdrfilm"><integer name="width" value="32"/><integer name="height" value="16"/><rfilter type="box"/></film>
+        <ref id="fog"/>
+    </sensor>
+    <shape type="cube">
+        <transform name="to_world"><scale value="0.5"/></transform>
+        <bsdf type="null"/>
+        <medium type="heterogeneous" name="interior">
+            <volume type="gridvolume" name="sigma_t">
+                <string name="filename" value="smoke.vol"/>
+                <transform name="to_world"><translate value="-0.5, -0.5, -0.5"/></transform>
+            </volume>
+            <volume type="constvolume" name="albedo"><rgb name="value" value="0.9"/></volume>
+            <float name="scale" value="4"/>
+        </medium>
+        <ref name="exterior" id="fog"/>
+    </shape>
+    <shape type="sphere">
+        <point name="center" x="2" y="0" z="0"/>
+        <bsdf type="dielectric"/>
+        <medium type="homogeneous" name="interior"><float name="sigma_t" value="1"/></medium>
+    </shape>
+</scene>
+"#;
+    let path = write(&dir, "scene.xml", text);
+    let desc = load_mitsuba_scene(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert!(desc.warnings.is_empty(), "{:?}", desc.warnings);
+    assert_eq!(desc.media.len(), 3);
+    let fog = desc.medium.expect("the sensor's medium fills the scene") as usize;
+    let Medium::Homogeneous(h) = &desc.media[fog].medium else {
+        panic!("{:?}", desc.media[fog])
+    };
+    assert_eq!(desc.media[fog].name, "fog");
+    // sigma_t = 0.2 x 2, sigma_s = albedo sigma_t.
+    let close = |a: Color, b: Color| assert!((a - b).abs().max_element() < 1e-6, "{a} vs {b}");
+    close(h.sigma_s, Color::new(0.2, 0.3, 0.4));
+    close(h.sigma_a, Color::new(0.2, 0.1, 0.0));
+    assert_eq!(h.phase.g, 0.3);
+    let cube = &desc.materials[desc.objects[0].material as usize];
+    assert!(cube.boundary && cube.bsdf == Bsdf::INVISIBLE);
+    let Medium::Grid(g) = &desc.media[cube.medium.unwrap() as usize].medium else {
+        panic!()
+    };
+    assert_eq!(g.density.bounds().min, glam::Vec3A::splat(-0.5));
+    assert_eq!(g.density.bounds().max, glam::Vec3A::splat(0.5));
+    close(g.sigma_s, Color::splat(3.6));
+    close(g.sigma_a, Color::splat(0.4));
+    assert_eq!(g.phase.g, 0.0);
+    let glass = &desc.materials[desc.objects[1].material as usize];
+    assert!(matches!(glass.bsdf, Bsdf::Transmissive { .. }) && !glass.boundary);
+    let Medium::Homogeneous(inside) = &desc.media[glass.medium.unwrap() as usize].medium else {
+        panic!()
+    };
+    // Mitsuba's default albedo, 0.75.
+    close(inside.sigma_s, Color::splat(0.75));
+
+    // An exterior medium other than the sensor's is warned about; a medium behind an
+    // opaque BSDF too.
+    let text = text
+        .replace(
+            r#"<ref name="exterior" id="fog"/>"#,
+            r#"<medium type="homogeneous" name="exterior"/>"#,
+        )
+        .replace(r#"<bsdf type="dielectric"/>"#, r#"<bsdf type="diffuse"/>"#);
+    let path = write(&dir, "scene2.xml", &text);
+    let desc = load_mitsuba_scene(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        warned(&desc, "an `exterior` medium other than the sensor's"),
+        "{:?}",
+        desc.warnings
+    );
+    assert!(warned(&desc, "never reached"), "{:?}", desc.warnings);
+
+    // A missing grid file is a located error.
+    let text = scene(
+        r#"<shape type="cube"><bsdf type="null"/><medium type="heterogeneous" name="interior">
+        <volume type="gridvolume" name="sigma_t"><string name="filename" value="none.vol"/></volume>
+        </medium></shape>"#,
+    );
+    let (line, _, message) = fails("media-missing", &text);
+    assert!(
+        message.contains("cannot read the grid \"none.vol\""),
+        "{message}"
+    );
+    assert_eq!(line, 8, "{message}"); // the <volume> element
+}

@@ -12,6 +12,7 @@
 
 pub mod bsdf;
 pub mod emitters;
+pub mod media;
 pub mod props;
 pub mod sensor;
 pub mod serialized;
@@ -25,7 +26,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use crate::Result;
-use crate::desc::{IntegratorKind, ObjectDesc, SceneDesc, ShapeDesc};
+use crate::desc::{IntegratorKind, MediumDesc, ObjectDesc, SceneDesc, ShapeDesc};
 use crate::material::Material;
 use props::{Ctx, OBJECT_TAGS, Plugin};
 use xml::{Node, Sources};
@@ -101,8 +102,11 @@ fn build(root: &Node, sources: &Sources) -> Result<SceneDesc> {
     let mut builder = Builder {
         ctx: &ctx,
         materials: HashMap::new(),
+        media: HashMap::new(),
+        exteriors: Vec::new(),
     };
     let (mut sensor, mut integrator) = (false, false);
+    let mut sensor_medium = None;
     for child in &root.children {
         match child.tag.as_str() {
             "integrator" if !integrator => {
@@ -111,16 +115,18 @@ fn build(root: &Node, sources: &Sources) -> Result<SceneDesc> {
             }
             "sensor" if !sensor => {
                 sensor = true;
-                sensor::map_sensor(&ctx, child, &mut scene.camera, &mut scene.render)?;
+                sensor_medium =
+                    sensor::map_sensor(&ctx, child, &mut scene.camera, &mut scene.render)?;
             }
             "integrator" | "sensor" => ctx.warn(child, "only the first is used; ignored"),
             "shape" => builder.shape(child, &mut scene)?,
             "emitter" => emitters::map_emitter(&ctx, child, &mut scene)?,
             "bsdf" | "texture" if child.attr("id").is_some() => {}
             "bsdf" | "texture" => ctx.warn(child, "declared without an `id`, so unused"),
+            "medium" if child.attr("id").is_some() => {}
             "medium" | "phase" | "volume" => ctx.warn(
                 child,
-                "participating media are not imported from Mitsuba scenes; ignored",
+                "a medium outside a shape or sensor (and not referenced by `id`) is unused",
             ),
             "path" => ctx.warn(child, "extra search paths are not supported; ignored"),
             "ref" | "film" | "sampler" | "rfilter" => {
@@ -133,6 +139,18 @@ fn build(root: &Node, sources: &Sources) -> Result<SceneDesc> {
                 );
                 return Err(sources.error(child.loc, msg));
             }
+        }
+    }
+    if let Some(m) = sensor_medium {
+        scene.medium = Some(builder.medium_index(m, &mut scene)?);
+    }
+    for (shape, exterior) in std::mem::take(&mut builder.exteriors) {
+        if sensor_medium.map(|m| m.uid) != Some(exterior) {
+            ctx.warn(
+                shape,
+                "an `exterior` medium other than the sensor's: caustic has one medium outside \
+                 all shapes (the sensor's); ignored",
+            );
         }
     }
     if scene.objects.is_empty() {
@@ -155,11 +173,33 @@ fn build(root: &Node, sources: &Sources) -> Result<SceneDesc> {
 /// material.
 struct Builder<'c, 'a> {
     ctx: &'c Ctx<'a>,
-    /// Material index by the BSDF element's uid (0: the default BSDF).
-    materials: HashMap<usize, u32>,
+    /// Material index by the BSDF element's uid (0: the default BSDF) and the interior
+    /// medium's uid (0: none).
+    materials: HashMap<(usize, usize), u32>,
+    /// Medium index by the medium element's uid.
+    media: HashMap<usize, u32>,
+    /// Shapes that name an `exterior` medium (its uid), checked against the sensor's at the
+    /// end.
+    exteriors: Vec<(&'a Node, usize)>,
 }
 
 impl<'a> Builder<'_, 'a> {
+    /// The index in `scene.media` of the `<medium>` `node`, mapped once.
+    fn medium_index(&mut self, node: &Node, scene: &mut SceneDesc) -> Result<u32> {
+        if let Some(&i) = self.media.get(&node.uid) {
+            return Ok(i);
+        }
+        let medium = media::map_medium(self.ctx, node)?;
+        let name = node.attr("id").map_or_else(
+            || format!("medium@{}", self.ctx.sources.at(node.loc)),
+            str::to_string,
+        );
+        let i = u32::try_from(scene.media.len()).unwrap_or(u32::MAX);
+        scene.media.push(MediumDesc { name, medium });
+        self.media.insert(node.uid, i);
+        Ok(i)
+    }
+
     fn shape(&mut self, node: &'a Node, scene: &mut SceneDesc) -> Result<()> {
         let ctx = self.ctx;
         let p = Plugin::new(ctx, node)?;
@@ -174,7 +214,18 @@ impl<'a> Builder<'_, 'a> {
             p.warn("a shape has one BSDF; the first is used");
         }
         let bsdf = bsdfs.first().copied();
-        let key = bsdf.map_or(0, |b| b.uid);
+        let interior = p.named_object("medium", "interior")?;
+        if let Some(exterior) = p.named_object("medium", "exterior")? {
+            self.exteriors.push((node, exterior.uid));
+        }
+        let interior = match interior {
+            Some(m) => Some(self.medium_index(m, scene)?),
+            None => None,
+        };
+        let key = (
+            bsdf.map_or(0, |b| b.uid),
+            interior.map_or(0, |i| i as usize + 1),
+        );
         let mut radiance = None;
         for e in p.objects("emitter")? {
             let ep = Plugin::new(ctx, e)?;
@@ -193,6 +244,14 @@ impl<'a> Builder<'_, 'a> {
             (None, Some(&i)) => i,
             _ => {
                 let surface = match bsdf {
+                    // A `null` BSDF around a medium is its invisible boundary (below),
+                    // which shadow rays pass: nothing to warn about.
+                    Some(b) if interior.is_some() && b.attr("type") == Some("null") => {
+                        bsdf::Surface {
+                            bsdf: crate::material::Bsdf::INVISIBLE,
+                            textures: Default::default(),
+                        }
+                    }
                     Some(b) => bsdf::map_bsdf(ctx, b, false)?,
                     None => bsdf::default_surface(),
                 };
@@ -204,6 +263,19 @@ impl<'a> Builder<'_, 'a> {
                 };
                 let mut m = Material::new(name, surface.bsdf);
                 m.textures = surface.textures;
+                if let Some(medium) = interior {
+                    match m.bsdf {
+                        // Mitsuba's `null` BSDF around a medium: only its boundary.
+                        b if b == crate::material::Bsdf::INVISIBLE => {
+                            m = Material::boundary(m.name, medium);
+                        }
+                        crate::material::Bsdf::Transmissive { .. } => m.medium = Some(medium),
+                        _ => p.warn(
+                            "an `interior` medium behind a BSDF that lets no light in is never \
+                             reached; ignored",
+                        ),
+                    }
+                }
                 let i = u32::try_from(scene.materials.len()).unwrap_or(u32::MAX);
                 if let Some(radiance) = radiance {
                     // Mitsuba's area emitter radiates from the side its normal faces.

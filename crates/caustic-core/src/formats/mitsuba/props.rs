@@ -70,8 +70,9 @@ pub fn describe(node: &Node) -> String {
 }
 
 /// The tags of objects (plugins) that nest in others.
-pub const OBJECT_TAGS: [&str; 10] = [
-    "bsdf", "texture", "emitter", "shape", "sensor", "film", "sampler", "rfilter", "medium", "ref",
+pub const OBJECT_TAGS: [&str; 11] = [
+    "bsdf", "texture", "emitter", "shape", "sensor", "film", "sampler", "rfilter", "medium",
+    "phase", "ref",
 ];
 
 /// A colour that may be a texture.
@@ -379,6 +380,36 @@ impl<'a> Plugin<'a> {
             }
         }
         Ok(out)
+    }
+
+    /// The property `name` if it is a `<volume>` (a `<ref>` to one resolved), marked read;
+    /// `None`, and nothing marked, when it is absent or of another kind.
+    pub fn volume(&self, name: &str) -> Result<Option<&'a Node>> {
+        let Some(p) = self.props.iter().find(|p| p.0 == name) else {
+            return Ok(None);
+        };
+        let node = self.ctx.resolve(p.1)?;
+        if node.tag != "volume" {
+            return Ok(None);
+        }
+        p.2.set(true);
+        Ok(Some(node))
+    }
+
+    /// The nested object of tag `tag` whose `name` attribute (on it, or on the `<ref>`
+    /// that points to it) is `name`, marked read.
+    pub fn named_object(&self, tag: &str, name: &str) -> Result<Option<&'a Node>> {
+        for (node, used) in &self.objects {
+            if node.attr("name") != Some(name) {
+                continue;
+            }
+            let resolved = self.ctx.resolve(node)?;
+            if resolved.tag == tag {
+                used.set(true);
+                return Ok(Some(resolved));
+            }
+        }
+        Ok(None)
     }
 
     /// Warns about every property and nested object that was not read.

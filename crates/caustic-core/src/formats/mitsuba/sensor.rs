@@ -37,12 +37,14 @@ pub fn focal_length_fov(mm: f32) -> f32 {
 }
 
 /// Reads `<sensor>` `node` into the camera and the sample count and seed of `render`.
-pub fn map_sensor(
-    ctx: &Ctx,
-    node: &Node,
+/// Maps the `<sensor>` `node` onto the camera and render settings; returns the medium the
+/// sensor sits in, if it names one.
+pub fn map_sensor<'a>(
+    ctx: &'a Ctx<'a>,
+    node: &'a Node,
     camera: &mut CameraDesc,
     render: &mut RenderSettings,
-) -> Result<()> {
+) -> Result<Option<&'a Node>> {
     let p = Plugin::new(ctx, node)?;
     if !matches!(p.ty, "perspective" | "thinlens") {
         p.warn(format!(
@@ -142,8 +144,9 @@ pub fn map_sensor(
             }
         }
     }
+    let medium = p.objects("medium")?.first().copied();
     p.finish();
-    Ok(())
+    Ok(medium)
 }
 
 /// The film's size. Its reconstruction filter: caustic's is a one-pixel box; any other
