@@ -1119,3 +1119,43 @@ fn an_emissive_furnace_filled_with_fog_keeps_its_uniform_radiance() {
         0.03,
     );
 }
+
+/// Nested media: a box of medium B inside a box of medium A, the inner box's material
+/// naming A as its `outside_medium`. A shadow ray through both crosses 2 units of each;
+/// without the interface it would leave the inner box into the scene's medium (none).
+#[test]
+fn nested_media_follow_the_outside_medium_of_the_inner_boundary() {
+    let (sa, sb) = (0.3f32, 1.0f32);
+    let nested = |outside: Option<u32>| {
+        let mut inner = Material::boundary("inner", 1);
+        inner.outside_medium = outside;
+        let mut objects = boxed([-2.0; 3], [2.0; 3], 0);
+        objects.extend(boxed([-1.0; 3], [1.0; 3], 1));
+        let desc = SceneDesc {
+            materials: vec![Material::boundary("outer", 0), inner],
+            objects,
+            media: vec![
+                named("a", homogeneous([sa; 3], [0.0; 3], 0.0)),
+                named("b", homogeneous([sb; 3], [0.0; 3], 0.0)),
+            ],
+            ..Default::default()
+        };
+        let scene = Scene::build(&desc);
+        // A shadow segment: parameters (0, 1).
+        let mut ray = Ray::new(Vec3A::new(-3.0, 0.1, 0.2), Vec3A::new(6.0, 0.0, 0.0));
+        ray.t_max = 1.0;
+        scene.transmittance(&ray, None, &mut rng(1)).g() as f64
+    };
+    let want = (-2.0 * sa as f64 - 2.0 * sb as f64).exp();
+    assert!(
+        (nested(Some(0)) - want).abs() < 1e-5,
+        "{} vs {want}",
+        nested(Some(0))
+    );
+    let flat = (-(sa as f64) - 2.0 * sb as f64).exp();
+    assert!(
+        (nested(None) - flat).abs() < 1e-5,
+        "{} vs {flat}",
+        nested(None)
+    );
+}

@@ -913,21 +913,28 @@ fn media_map_onto_caustic_media() {
     // Mitsuba's default albedo, 0.75.
     close(inside.sigma_s, Color::splat(0.75));
 
-    // An exterior medium other than the sensor's is warned about; a medium behind an
-    // opaque BSDF too.
-    let text = text
-        .replace(
-            r#"<ref name="exterior" id="fog"/>"#,
-            r#"<medium type="homogeneous" name="exterior"/>"#,
-        )
-        .replace(r#"<bsdf type="dielectric"/>"#, r#"<bsdf type="diffuse"/>"#);
+    // The cube's exterior is the medium outside it.
+    assert_eq!(cube.outside_medium, Some(fog as u32));
+
+    // An exterior medium on a shape without an interior one, other than the sensor's, is
+    // warned about; a medium behind an opaque BSDF too.
+    let interior =
+        r#"<medium type="homogeneous" name="interior"><float name="sigma_t" value="1"/></medium>"#;
+    let text = text.replace(interior, "").replace(
+        r#"<bsdf type="dielectric"/>"#,
+        r#"<bsdf type="dielectric"/><medium type="homogeneous" name="exterior"/>"#,
+    );
     let path = write(&dir, "scene2.xml", &text);
     let desc = load_mitsuba_scene(&path).unwrap_or_else(|e| panic!("{e}"));
     assert!(
-        warned(&desc, "an `exterior` medium other than the sensor's"),
+        warned(&desc, "an `exterior` medium on a shape without"),
         "{:?}",
         desc.warnings
     );
+    let text = scene(
+        r#"<shape type="sphere"><bsdf type="twosided"><bsdf type="diffuse"/></bsdf><medium type="homogeneous" name="interior"/></shape>"#,
+    );
+    let desc = load("media-opaque", &text);
     assert!(warned(&desc, "never reached"), "{:?}", desc.warnings);
 
     // A missing grid file is a located error.

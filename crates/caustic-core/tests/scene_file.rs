@@ -1907,3 +1907,53 @@ fn sppm_settings() {
         "sppm: unknown field `radius`, expected one of `photons_per_pass`",
     );
 }
+
+#[test]
+fn outside_medium_nests_media() {
+    let media = "[media.fog]\ntype = \"homogeneous\"\nsigma_s = 0.1\n\n\
+                 [media.milk]\ntype = \"homogeneous\"\nsigma_s = 5\n\n";
+    let scene = |materials: &str| format!("{CAMERA}{media}{materials}");
+    let s = ok(&scene(
+        "[materials.box]\ntype = \"boundary\"\nmedium = \"fog\"\n\n\
+         [materials.glass]\ntype = \"glass\"\nmedium = \"milk\"\noutside_medium = \"fog\"\n",
+    ));
+    let (fog, milk) = (0u32, 1u32);
+    let glass = s.materials.iter().find(|m| m.name == "glass").unwrap();
+    assert_eq!(
+        (glass.medium, glass.outside_medium),
+        (Some(milk), Some(fog))
+    );
+    let boxed = s.materials.iter().find(|m| m.name == "box").unwrap();
+    assert_eq!((boxed.medium, boxed.outside_medium), (Some(fog), None));
+    let s = ok(&scene(
+        "[materials.inner]\ntype = \"boundary\"\nmedium = \"milk\"\noutside_medium = \"fog\"\n",
+    ));
+    assert_eq!(s.materials[0].outside_medium, Some(fog));
+    for (materials, needle, message) in [
+        (
+            "[materials.g]\ntype = \"glass\"\noutside_medium = \"fog\"\n",
+            "outside_medium = |\"fog\"",
+            "needs a `medium` inside the object as well",
+        ),
+        (
+            "[materials.g]\ntype = \"glass\"\nmedium = \"fog\"\noutside_medium = \"fog\"\n",
+            "outside_medium = |\"fog\"",
+            "is the medium inside too",
+        ),
+        (
+            "[materials.g]\ntype = \"glass\"\nmedium = \"fog\"\noutside_medium = \"smoke\"\n",
+            "outside_medium = |\"smoke\"",
+            "smoke",
+        ),
+    ] {
+        let text = scene(materials);
+        let d = diagnostic(parse(&text), &text);
+        assert!(d.message.contains(message), "{}", d.message);
+        assert_eq!(
+            (d.line, d.column),
+            position_of(&text, needle),
+            "{}",
+            d.message
+        );
+    }
+}

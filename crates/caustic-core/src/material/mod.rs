@@ -337,9 +337,13 @@ pub struct Material {
     pub textures: MaterialTextures,
     /// The medium inside the closed object this material covers, as an index into the
     /// scene's media: a ray that crosses the surface from its front enters it, one that
-    /// crosses from its back returns to the scene's medium. `None`: crossing the surface
-    /// leaves the ray in the medium it was in.
+    /// crosses from its back returns to [`Material::outside_medium`]. `None`: crossing the
+    /// surface leaves the ray in the medium it was in.
     pub medium: Option<u32>,
+    /// With [`Material::medium`], the medium outside the object (pbrt-v4's medium
+    /// interface): `None` is the scene's medium; another lets objects with media sit inside
+    /// each other (a glass of milk in a box of fog names the fog).
+    pub outside_medium: Option<u32>,
     /// An invisible boundary (the surface of a smoke box): rays pass straight through it
     /// and only change medium; it is no vertex of a path and does not block shadow rays.
     /// Its `bsdf` is a dielectric of index 1 (straight transmission) for code that does
@@ -361,6 +365,10 @@ impl std::fmt::Debug for Material {
             d.field("medium", &self.medium)
                 .field("boundary", &self.boundary);
         }
+        // Only when set, so that earlier scenes with media hash as before.
+        if self.outside_medium.is_some() {
+            d.field("outside_medium", &self.outside_medium);
+        }
         d.finish()
     }
 }
@@ -375,6 +383,7 @@ impl Material {
             two_sided_emission: false,
             textures: MaterialTextures::default(),
             medium: None,
+            outside_medium: None,
             boundary: false,
         }
     }

@@ -12,9 +12,10 @@ pub const MAX_CROSSINGS: u32 = 256;
 
 impl Scene {
     /// The medium a ray is in after it crosses the surface of `material` at `hit` (having
-    /// been in `current`): entering the interior from the front, returning to the scene's
-    /// medium from the back. A material that names no medium changes nothing (pbrt-v4's
-    /// rule for shapes without a medium interface).
+    /// been in `current`): entering the interior from the front, returning to the medium
+    /// outside (the material's `outside_medium`, else the scene's) from the back. A material
+    /// that names no medium changes nothing (pbrt-v4's rule for shapes without a medium
+    /// interface).
     #[inline]
     pub fn medium_across(
         &self,
@@ -25,7 +26,7 @@ impl Scene {
         match material.medium {
             None => current,
             Some(_) if hit.front_face => material.medium,
-            Some(_) => self.medium,
+            Some(_) => material.outside_medium.or(self.medium),
         }
     }
 

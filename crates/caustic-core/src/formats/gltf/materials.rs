@@ -181,6 +181,7 @@ impl Importer<'_> {
             two_sided_emission: m.double_sided(),
             textures,
             medium: None,
+            outside_medium: None,
             boundary: false,
         })
     }

@@ -148,8 +148,8 @@ fn build(root: &Node, sources: &Sources) -> Result<SceneDesc> {
         if sensor_medium.map(|m| m.uid) != Some(exterior) {
             ctx.warn(
                 shape,
-                "an `exterior` medium other than the sensor's: caustic has one medium outside \
-                 all shapes (the sensor's); ignored",
+                "an `exterior` medium on a shape without an `interior` one, other than the \
+                 sensor's: caustic changes media only where an interior begins; ignored",
             );
         }
     }
@@ -173,9 +173,9 @@ fn build(root: &Node, sources: &Sources) -> Result<SceneDesc> {
 /// material.
 struct Builder<'c, 'a> {
     ctx: &'c Ctx<'a>,
-    /// Material index by the BSDF element's uid (0: the default BSDF) and the interior
-    /// medium's uid (0: none).
-    materials: HashMap<(usize, usize), u32>,
+    /// Material index by the BSDF element's uid (0: the default BSDF) and the interior and
+    /// exterior media (their index + 1; 0: none).
+    materials: HashMap<(usize, usize, usize), u32>,
     /// Medium index by the medium element's uid.
     media: HashMap<usize, u32>,
     /// Shapes that name an `exterior` medium (its uid), checked against the sensor's at the
@@ -214,18 +214,22 @@ impl<'a> Builder<'_, 'a> {
             p.warn("a shape has one BSDF; the first is used");
         }
         let bsdf = bsdfs.first().copied();
-        let interior = p.named_object("medium", "interior")?;
-        if let Some(exterior) = p.named_object("medium", "exterior")? {
-            self.exteriors.push((node, exterior.uid));
-        }
-        let interior = match interior {
+        let interior = match p.named_object("medium", "interior")? {
             Some(m) => Some(self.medium_index(m, scene)?),
             None => None,
         };
-        let key = (
-            bsdf.map_or(0, |b| b.uid),
-            interior.map_or(0, |i| i as usize + 1),
-        );
+        // Around an interior medium the exterior is the material's outside medium; alone,
+        // it can only be the sensor's (checked at the end).
+        let exterior = match (interior, p.named_object("medium", "exterior")?) {
+            (Some(_), Some(m)) => Some(self.medium_index(m, scene)?),
+            (None, Some(m)) => {
+                self.exteriors.push((node, m.uid));
+                None
+            }
+            (_, None) => None,
+        };
+        let slot = |m: Option<u32>| m.map_or(0, |i| i as usize + 1);
+        let key = (bsdf.map_or(0, |b| b.uid), slot(interior), slot(exterior));
         let mut radiance = None;
         for e in p.objects("emitter")? {
             let ep = Plugin::new(ctx, e)?;
@@ -268,8 +272,12 @@ impl<'a> Builder<'_, 'a> {
                         // Mitsuba's `null` BSDF around a medium: only its boundary.
                         b if b == crate::material::Bsdf::INVISIBLE => {
                             m = Material::boundary(m.name, medium);
+                            m.outside_medium = exterior;
                         }
-                        crate::material::Bsdf::Transmissive { .. } => m.medium = Some(medium),
+                        crate::material::Bsdf::Transmissive { .. } => {
+                            m.medium = Some(medium);
+                            m.outside_medium = exterior;
+                        }
                         _ => p.warn(
                             "an `interior` medium behind a BSDF that lets no light in is never \
                              reached; ignored",

@@ -110,6 +110,7 @@ impl MaterialConversion<'_> {
             two_sided_emission: false,
             textures,
             medium: None,
+            outside_medium: None,
             boundary: false,
         })
     }

@@ -25,6 +25,7 @@ impl<'a> Parser<'a> {
         let p = path.as_str();
         let ty = self.type_of(&value, p, &MATERIAL_TYPES)?;
         let mut medium = None;
+        let mut outside = None;
         let (bsdf, emission, two_sided) = match ty.as_str() {
             "diffuse" => {
                 let m: DiffuseIn = self.de(value, p)?;
@@ -75,6 +76,7 @@ impl<'a> Parser<'a> {
                 if let Some(name) = &m.medium {
                     medium = Some(self.medium_index(name, media, &format!("{p}.medium"))?);
                 }
+                outside = self.outside_medium(&m.outside_medium, medium, media, p)?;
                 (bsdf, m.emission, m.two_sided)
             }
             "plastic" => {
@@ -99,7 +101,10 @@ impl<'a> Parser<'a> {
             "boundary" => {
                 let m: BoundaryIn = self.de(value, p)?;
                 let index = self.medium_index(&m.medium, media, &format!("{p}.medium"))?;
-                return Ok(Material::boundary(name, index));
+                let mut material = Material::boundary(name, index);
+                material.outside_medium =
+                    self.outside_medium(&m.outside_medium, Some(index), media, p)?;
+                return Ok(material);
             }
             _ => {
                 let m: EmitterIn = self.de(value, p)?;
@@ -117,8 +122,35 @@ impl<'a> Parser<'a> {
             two_sided_emission: two_sided.unwrap_or(false),
             textures: Default::default(),
             medium,
+            outside_medium: outside,
             boundary: false,
         })
+    }
+
+    /// A material's `outside_medium`: only beside a `medium` (and not the same one).
+    fn outside_medium(
+        &self,
+        name: &Option<Spanned<String>>,
+        inside: Option<u32>,
+        media: &HashMap<String, usize>,
+        p: &str,
+    ) -> Result<Option<u32>> {
+        let Some(name) = name else {
+            return Ok(None);
+        };
+        let path = format!("{p}.outside_medium");
+        let index = self.medium_index(name, media, &path)?;
+        match inside {
+            None => Err(self.error(
+                &name.span(),
+                format!("{path} needs a `medium` inside the object as well"),
+            )),
+            Some(i) if i == index => Err(self.error(
+                &name.span(),
+                format!("{path} is the medium inside too; leave it out"),
+            )),
+            Some(_) => Ok(Some(index)),
+        }
     }
 
     fn reflectance(&self, r: &Option<Spanned<Rgb>>, path: &str) -> Result<Color> {

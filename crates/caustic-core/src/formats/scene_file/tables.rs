@@ -140,6 +140,7 @@ pub(super) struct GlassIn {
     pub(super) exponent: Option<Spanned<Num>>,
     pub(super) absorption: Option<Spanned<Rgb>>,
     pub(super) medium: Option<Spanned<String>>,
+    pub(super) outside_medium: Option<Spanned<String>>,
     pub(super) emission: Option<Spanned<Rgb>>,
     pub(super) two_sided: Option<bool>,
 }
@@ -150,6 +151,7 @@ pub(super) struct BoundaryIn {
     #[serde(rename = "type")]
     _type: IgnoredAny,
     pub(super) medium: Spanned<String>,
+    pub(super) outside_medium: Option<Spanned<String>>,
 }
 
 /// Medium types, as written after `type =`.
