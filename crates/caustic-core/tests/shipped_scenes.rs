@@ -1,5 +1,5 @@
 //! Every scene shipped in `scenes/` parses and renders with every integrator that exists
-//! (the photon mapper refuses the scenes with participating media).
+//! (the photon mappers, Jensen's and SPPM, refuse the scenes with participating media).
 
 use caustic_core::desc::IntegratorKind;
 use caustic_core::film::Film;
@@ -39,10 +39,12 @@ fn every_shipped_scene_renders_with_every_integrator() {
             IntegratorKind::Whitted,
             IntegratorKind::Path,
             IntegratorKind::Photon,
+            IntegratorKind::Sppm,
         ] {
             desc.render.integrator = kind;
             let scene = Scene::build(&desc);
-            if kind == IntegratorKind::Photon && desc.uses_media() {
+            let photons = matches!(kind, IntegratorKind::Photon | IntegratorKind::Sppm);
+            if photons && desc.uses_media() {
                 // No volume photon maps yet: refused, never rendered without the media.
                 let err = Integrator::new(&scene, kind).unwrap_err();
                 assert!(err.to_string().contains("participating media"), "{err}");

@@ -252,13 +252,22 @@ impl Grid {
         (self.sigma_a + self.sigma_s) * self.density.max_density()
     }
 
-    /// Ratio tracking over the ray's parameters `(0, t_max)`, cell by majorant cell.
-    pub fn transmittance(&self, ray: &Ray, t_max: f32, rng: &mut impl FnMut() -> f32) -> Color {
+    /// Walks the tentative collisions along `ray` over `(0, t_max)`, cell by majorant cell:
+    /// exponential steps at each cell's majorant mu, and at each step
+    /// `collide(rho, mu, rng)` with the density there, which returns false to stop. The ray
+    /// parameter where tracking stopped (by `collide`, or after [`MAX_STEPS`]), or `None`
+    /// when it passed the end.
+    fn track<R: FnMut() -> f32>(
+        &self,
+        ray: &Ray,
+        t_max: f32,
+        rng: &mut R,
+        mut collide: impl FnMut(f32, f32, &mut R) -> bool,
+    ) -> Option<f32> {
         let len = ray.dir.length();
         let d = ray.dir / len;
-        let sigma_t = self.sigma_a + self.sigma_s;
-        let mut tr = Color::ONE;
         let mut steps = 0;
+        let mut stopped = None;
         self.density
             .walk(ray.origin, d, t_max * len, |s0, s1, majorant| {
                 let mu = self.mu_unit() * majorant;
@@ -273,70 +282,66 @@ impl Grid {
                     }
                     steps += 1;
                     let rho = self.density.density(ray.origin + d * s);
-                    tr *= Color::ONE - sigma_t * (rho / mu);
-                    if tr.max_element() <= 0.0 || steps >= MAX_STEPS {
-                        tr = Color::ZERO;
+                    if !collide(rho, mu, rng) || steps >= MAX_STEPS {
+                        stopped = Some(s / len);
                         return false;
                     }
                 }
             });
-        tr
+        stopped
     }
 
-    /// A free flight over `(0, t_max)` by delta (spectral) tracking, cell by majorant cell.
+    /// Ratio tracking over the ray's parameters `(0, t_max)`: the product of
+    /// 1 - sigma_t / mu over the tentative collisions.
+    pub fn transmittance(&self, ray: &Ray, t_max: f32, rng: &mut impl FnMut() -> f32) -> Color {
+        let sigma_t = self.sigma_a + self.sigma_s;
+        let mut tr = Color::ONE;
+        let stopped = self.track(ray, t_max, rng, |rho, mu, _| {
+            tr *= Color::ONE - sigma_t * (rho / mu);
+            tr.max_element() > 0.0
+        });
+        if stopped.is_some() { Color::ZERO } else { tr }
+    }
+
+    /// A free flight over `(0, t_max)` by delta (spectral) tracking: at each tentative
+    /// collision absorption, scattering or a null collision, chosen with the probabilities
+    /// of the mean coefficients over channels.
     pub fn sample_free_flight(
         &self,
         ray: &Ray,
         t_max: f32,
         rng: &mut impl FnMut() -> f32,
     ) -> FreeFlight {
-        let len = ray.dir.length();
-        let d = ray.dir / len;
         let mut weight = Color::ONE;
-        let mut result = None;
-        let mut steps = 0;
-        self.density
-            .walk(ray.origin, d, t_max * len, |s0, s1, majorant| {
-                let mu = self.mu_unit() * majorant;
-                if mu <= 0.0 {
-                    return true;
-                }
-                let mut s = s0;
-                loop {
-                    s += -(1.0 - rng()).ln() / mu;
-                    if s >= s1 {
-                        return true;
-                    }
-                    steps += 1;
-                    let rho = self.density.density(ray.origin + d * s);
-                    let (sa, ss) = (self.sigma_a * rho, self.sigma_s * rho);
-                    let sn = Color::splat(mu) - sa - ss;
-                    // The three means add up to mu.
-                    let u = rng() * mu;
-                    let absorbed = FreeFlight::Scatter {
-                        t: s / len,
-                        weight: Color::ZERO,
-                    };
-                    if u < mean(sa) {
-                        result = Some(absorbed);
-                        return false;
-                    }
-                    if u < mean(sa) + mean(ss) {
-                        result = Some(FreeFlight::Scatter {
-                            t: s / len,
-                            weight: weight * ss / mean(ss),
-                        });
-                        return false;
-                    }
-                    let mn = mean(sn);
-                    if mn <= 0.0 || steps >= MAX_STEPS {
-                        result = Some(absorbed);
-                        return false;
-                    }
-                    weight *= sn / mn;
-                }
-            });
-        result.unwrap_or(FreeFlight::Pass { weight })
+        let mut scattered = None;
+        let stopped = self.track(ray, t_max, rng, |rho, mu, rng| {
+            let (sa, ss) = (self.sigma_a * rho, self.sigma_s * rho);
+            let sn = Color::splat(mu) - sa - ss;
+            // The three means add up to mu.
+            let u = rng() * mu;
+            if u < mean(sa) {
+                return false;
+            }
+            if u < mean(sa) + mean(ss) {
+                scattered = Some(weight * ss / mean(ss));
+                return false;
+            }
+            let mn = mean(sn);
+            if mn <= 0.0 {
+                return false;
+            }
+            weight *= sn / mn;
+            true
+        });
+        match (stopped, scattered) {
+            (None, _) => FreeFlight::Pass { weight },
+            (Some(t), Some(weight)) => FreeFlight::Scatter { t, weight },
+            // Absorbed: the path ends here.
+            (Some(t), None) => FreeFlight::Scatter {
+                t,
+                weight: Color::ZERO,
+            },
+        }
     }
 }
 
