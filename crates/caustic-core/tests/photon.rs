@@ -385,7 +385,7 @@ fn reference() -> &'static Stats {
 fn photon_desc() -> SceneDesc {
     let mut desc = common::cornell(false, W, H);
     desc.render.integrator = IntegratorKind::Photon;
-    desc.render.photon.global_photons = 100_000;
+    desc.render.photon.global_photons = 200_000;
     desc
 }
 
@@ -660,7 +660,7 @@ fn open_cavity(size: u32) -> SceneDesc {
         background: Color::ONE,
         ..Default::default()
     };
-    desc.render.photon.global_photons = 100_000;
+    desc.render.photon.global_photons = 200_000;
     desc
 }
 
@@ -1023,6 +1023,59 @@ fn photon_mapping_agrees_with_the_path_tracer_through_rough_smooth_shaded_glass(
     );
 }
 
+/// A ball of rough glass alone, seen directly (every pixel on it), lit by a background of
+/// radiance 1: the photon mapper's estimate at a point of the glass (seen directly with
+/// `gather_rays = 0`, or on the far side of the ball, inside it, where gather rays end)
+/// must hold the light refracted from the other side, i.e. the photons that landed on the
+/// other side of the surface. When the estimate took only the photons of the query's side
+/// it was -95 % seen directly (ior 1.5, exponent 4; -11 % through final gathering on a
+/// like scene) against the path tracer. What is left is the blur of the k-nearest
+/// estimate on a sphere of radius 0.5 (+1.8 % and +0.6 % here, with 200 000 photons;
+/// falling as photons are added: +2.4 % at 200 000 and +0.4 % at 2 000 000 on a like
+/// scene), within the 3 % allowed.
+#[test]
+fn photon_estimates_on_rough_glass_gather_the_light_refracted_from_its_other_side() {
+    let glass = caustic_core::material::Material::new(
+        "rough glass",
+        caustic_core::material::Bsdf::Transmissive {
+            ior: 1.5,
+            exponent: Some(4.0),
+            absorption: Color::ZERO,
+        },
+    );
+    let ball = caustic_core::desc::ShapeDesc::Sphere {
+        center: glam::Vec3::new(0.0, 1.0, 0.0),
+        radius: 0.5,
+    };
+    let mut desc = common::ball_over_floor(glass, ball, 8);
+    // The ball alone: the environment's photons then go to it, not to a wide floor.
+    desc.objects.remove(0);
+    // Every pixel sees the ball: 0.3 either side of its centre, 3 away.
+    desc.camera.eye = glam::Vec3::new(0.0, 1.0, 3.0);
+    desc.camera.look_at = glam::Vec3::new(0.0, 1.0, 0.0);
+    desc.camera.up = glam::Vec3::Y;
+    desc.camera.fov_x_degrees = 2.0 * 0.1f32.atan().to_degrees();
+    desc.background = Color::ONE;
+    desc.render.photon.global_photons = 200_000;
+    desc.render.photon.caustic_photons = 0;
+    let (pt, pt_se) = image_mean(&desc, IntegratorKind::Path, 512, 4);
+    for gather_rays in [0, 2] {
+        desc.render.photon.gather_rays = gather_rays;
+        let (pm, pm_se) = image_mean(&desc, IntegratorKind::Photon, 4, 8);
+        let sigma = pt_se.hypot(pm_se);
+        eprintln!(
+            "{gather_rays} gather rays: path {pt:.5} +- {pt_se:.1e}, photon {pm:.5} +- \
+             {pm_se:.1e}: {:+.2} %",
+            100.0 * (pm / pt - 1.0)
+        );
+        assert!(
+            (pm - pt).abs() <= 4.0 * sigma + 0.03 * pt,
+            "{gather_rays} gather rays: photon {pm:.5} +- {pm_se:.1e} vs path {pt:.5} +- \
+             {pt_se:.1e}"
+        );
+    }
+}
+
 /// A smooth glass ball focuses a small spherical light onto the floor beside the camera's
 /// view; the photon mapper's caustic (the caustic map, read through precomputed caustic
 /// irradiance) must agree with the path tracer, which finds it by BSDF sampling through
@@ -1076,7 +1129,7 @@ fn the_caustic_of_a_glass_ball_agrees_with_the_path_tracer() {
     let rect = floor_rect(&desc, [0, 0, size, size]);
 
     let (pt, pt_se) = image_mean(&desc, IntegratorKind::Path, 4096, 4);
-    let (pm, pm_se) = image_mean(&desc, IntegratorKind::Photon, 4, 4);
+    let (pm, pm_se) = image_mean(&desc, IntegratorKind::Photon, 4, 8);
     let scene = Scene::build(&desc);
     let maps = PhotonMaps::build(&scene, &desc.render.photon, 500);
     let reach = 1.0 + caustic_core::integrator::photon::gather::CAUSTIC_REACH;

@@ -12,7 +12,9 @@
 //! normal direction by [`PLANE_STRETCH`], so that the photons found lie in a flat
 //! ellipsoid, within `r / PLANE_STRETCH` of the tangent plane. Their projections onto the
 //! tangent plane fill a disc, whose area on the surface ([`coverage`]) is the estimate's
-//! denominator.
+//! denominator. A radiance estimate on a glossy dielectric takes the photons of both of its
+//! sides (a normal that agrees with the query's or its opposite): the light it refracts
+//! towards the viewer landed on the other side.
 
 use super::kdtree::{KdTree, KnnHeap};
 use super::store::{IrradiancePoint, Photon};
@@ -119,18 +121,49 @@ pub fn radiance(
     photons: Photons,
 ) -> Color {
     let value = |ph: &Photon| q.bsdf.eval(q.wo, ph.wi(), q.ns, q.front_face) * ph.power();
-    density(
-        map,
-        heap,
-        q.p,
-        q.n,
-        max_radius2,
-        filter,
-        scene,
-        photons,
-        value,
-    )
-    .0
+    // A glossy dielectric is lit through: the light it sends towards `wo` by refraction is
+    // that of the photons that landed on its other side (stored with the normal of their
+    // side), so it gathers both sides, as SPPM's visible points do. One side only left out
+    // all the refracted light of rough glass (the whole estimate at ior 1).
+    let sides = match q.bsdf {
+        Bsdf::Transmissive { .. } => Sides::Both,
+        _ => Sides::Front,
+    };
+    let disc = Disc {
+        p: q.p,
+        n: q.n,
+        sides,
+    };
+    density(map, heap, disc, max_radius2, filter, scene, photons, value).0
+}
+
+/// Which photons on the query's surface a disc holds, by the side they landed on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Sides {
+    /// Only those whose normal agrees with the query's (an opaque surface).
+    Front,
+    /// Those of either side (a surface lit through: glass).
+    Both,
+}
+
+/// The search disc of an estimate: centre, normal and the sides it gathers.
+#[derive(Debug, Clone, Copy)]
+struct Disc {
+    p: Vec3A,
+    n: Vec3A,
+    sides: Sides,
+}
+
+impl Disc {
+    /// [`disc_key`] of a photon at `pos` with normal `np`, for the disc's sides.
+    #[inline(always)]
+    fn key(&self, pos: Vec3A, np: Vec3A, d2: f32) -> Option<f32> {
+        let n = match self.sides {
+            Sides::Both if np.dot(self.n) < 0.0 => -self.n,
+            _ => self.n,
+        };
+        disc_key(pos, np, self.p, n, d2)
+    }
 }
 
 /// Which photons of a map an estimate counts.
@@ -158,11 +191,15 @@ pub fn irradiance(
     filter: PhotonFilter,
 ) -> (Color, f32) {
     let value = |ph: &Photon| ph.power();
+    let disc = Disc {
+        p,
+        n,
+        sides: Sides::Front,
+    };
     density(
         map,
         heap,
-        p,
-        n,
+        disc,
         max_radius2,
         filter,
         Some(scene),
@@ -187,20 +224,20 @@ pub fn irradiance(
 fn density(
     map: &KdTree<Photon>,
     heap: &mut KnnHeap,
-    p: Vec3A,
-    n: Vec3A,
+    disc: Disc,
     max_radius2: f32,
     filter: PhotonFilter,
     scene: Option<&Scene>,
     photons: Photons,
     value: impl Fn(&Photon) -> Color,
 ) -> (Color, f32) {
+    let (p, n) = (disc.p, disc.n);
     let skip_caustic_paths = photons == Photons::NotCausticPaths;
     map.knn(p.into(), max_radius2, heap, |ph, d2| {
         if skip_caustic_paths && ph.is_caustic_path() {
             return None;
         }
-        disc_key(ph.pos(), ph.normal(), p, n, d2)
+        disc.key(ph.pos(), ph.normal(), d2)
     });
     if heap.is_empty() {
         return (Color::ZERO, max_radius2.sqrt());
