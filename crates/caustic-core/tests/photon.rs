@@ -959,9 +959,11 @@ fn image_mean(desc: &SceneDesc, kind: IntegratorKind, spp: u32, seeds: u64) -> (
 /// 1997, ch. 3 and 5): the glossy dielectric is not reciprocal (Fresnel at the outgoing
 /// direction, the lobe about the ideal refraction of the outgoing direction), and shading
 /// normals make any BSDF non-symmetric (sec. 5.3), and photons must be stored with their
-/// flux per shading-normal cosine. The global map is seen directly (no final gathering: a
-/// gather point on the glass sees only the photons on its own side). Before the fix the
-/// photon image was 18 % too bright (with the floor flat-shaded, 3.5 % too dark).
+/// flux per shading-normal cosine. The global map is seen directly on the floor (no final
+/// gathering; estimates on the glass itself are tested by
+/// `photon_estimates_on_rough_glass_gather_the_light_refracted_from_its_other_side`).
+/// Before the fix the photon image was 18 % too bright (with the floor flat-shaded, 3.5 %
+/// too dark).
 ///
 /// Coarser glass (5 x 8 facets, shading normals up to 20 degrees off) still leaves some
 /// 2 %: directions below the shading hemisphere of the side they arrive on, which both
