@@ -186,6 +186,16 @@ pub struct PassJob {
     pub part: Part,
 }
 
+/// The [`TILE_SIZE`] tiles of `film` that `part` renders, in the film's order.
+pub fn part_tiles(film: &Film, part: &Part) -> Vec<FilmTile> {
+    film.tiles(TILE_SIZE)
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| part.owns(*i))
+        .map(|(_, t)| t)
+        .collect()
+}
+
 /// Renders one pass into `film` (for SPPM, passes `job.samples` of
 /// [`crate::integrator::sppm::Sppm::render_pass`]). When `stop` becomes true the pass is abandoned: `film` is
 /// left as it was and `Ok(None)` is returned. `progress` gets the samples done in the pass.
@@ -203,13 +213,7 @@ pub fn render_pass(
     }
     let start = Instant::now();
     let dropped_before = film.dropped_samples();
-    let tiles: Vec<FilmTile> = film
-        .tiles(TILE_SIZE)
-        .into_iter()
-        .enumerate()
-        .filter(|(i, _)| job.part.owns(*i))
-        .map(|(_, t)| t)
-        .collect();
+    let tiles = part_tiles(film, &job.part);
     let done = AtomicU64::new(0);
     let per_pixel = job.samples.len() as u64;
     let results: Vec<Option<(FilmTile, TraceStats)>> = pool.install(|| {

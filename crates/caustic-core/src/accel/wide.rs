@@ -228,7 +228,7 @@ const INLINE_STACK: usize = 256;
 impl Bvh8 {
     /// Builds the tree over `shapes` (at least one), on all rayon threads.
     ///
-    /// The wide tree's top [`SEQUENTIAL_LEVELS`] are built first; the subtrees below them
+    /// The wide tree's top two levels are built first; the subtrees below them
     /// are built in parallel and appended in order, so the tree (its shape, child order and
     /// packets, hence every hit) is the same on any number of threads.
     pub fn build(shapes: &[Shape]) -> Bvh8 {

@@ -38,7 +38,7 @@ use crate::desc::{PathSettings, SppmSettings};
 use crate::film::{Film, PhotonPixel, is_valid_sample};
 use crate::geometry::Ray;
 use crate::integrator::photon::emit::EmissionPlan;
-use crate::render::{PassJob, RenderReport, TILE_SIZE};
+use crate::render::{PassJob, RenderReport};
 use crate::sampling::{Sampler, mix64};
 use crate::world::Scene;
 use crate::{Error, Result};
@@ -167,13 +167,7 @@ impl Sppm {
         let stopped = || stop.load(Ordering::Relaxed);
         let width = film.width() as u64;
         // ---- 1. camera paths of this part's pixels, tile by tile
-        let tiles: Vec<_> = film
-            .tiles(TILE_SIZE)
-            .into_iter()
-            .enumerate()
-            .filter(|(i, _)| job.part.owns(*i))
-            .map(|(_, t)| t)
-            .collect();
+        let tiles = crate::render::part_tiles(film, &job.part);
         let camera = &scene.camera;
         type PixelResult = (u64, Color, Option<VisiblePoint>);
         let traced: Vec<Option<(Vec<PixelResult>, u64)>> = tiles
