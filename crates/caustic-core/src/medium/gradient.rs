@@ -15,13 +15,10 @@
 
 use super::FreeFlight;
 use super::phase::HenyeyGreenstein;
+use super::tracking::{Ratio, Spectral, Steps};
 use crate::Color;
 use crate::geometry::Ray;
 use glam::Vec3A;
-
-/// Tentative collisions one flight may take before it is given up as absorbed; far more
-/// than a medium whose majorant fits it comes near (a safeguard against hanging only).
-const MAX_STEPS: u32 = 1 << 20;
 
 /// Coefficients at density 1 and a density `base + slope . x` clamped to [0, 1].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -36,12 +33,6 @@ pub struct Gradient {
     pub base: f32,
     /// The density's gradient.
     pub slope: Vec3A,
-}
-
-/// The mean of a colour's channels.
-#[inline]
-fn mean(c: Color) -> f32 {
-    c.element_sum() / 3.0
 }
 
 impl Gradient {
@@ -84,21 +75,11 @@ impl Gradient {
         let Some((d, _, lo, hi)) = self.support(ray, t_max).filter(|_| mu > 0.0) else {
             return Color::ONE;
         };
-        let sigma_t = self.sigma_a + self.sigma_s;
-        let mut tr = Color::ONE;
-        let mut s = lo;
-        for _ in 0..MAX_STEPS {
-            s += -(1.0 - rng()).ln() / mu;
-            if s >= hi {
-                return tr;
-            }
-            let rho = self.density(ray.origin + d * s);
-            tr *= Color::ONE - sigma_t * (rho / mu);
-            if tr.max_element() <= 0.0 {
-                return Color::ZERO;
-            }
-        }
-        Color::ZERO
+        let mut ratio = Ratio::new(self.sigma_a + self.sigma_s);
+        let stopped = Steps::default().segment(lo, hi, mu, rng, |s, _| {
+            ratio.collide(self.density(ray.origin + d * s), mu)
+        });
+        ratio.transmittance(stopped.is_some())
     }
 
     /// A free flight over `(0, t_max)` by delta (spectral) tracking.
@@ -112,37 +93,10 @@ impl Gradient {
         let Some((d, len, lo, hi)) = self.support(ray, t_max).filter(|_| mu > 0.0) else {
             return FreeFlight::Pass { weight: Color::ONE };
         };
-        let mut weight = Color::ONE;
-        let mut s = lo;
-        for _ in 0..MAX_STEPS {
-            s += -(1.0 - rng()).ln() / mu;
-            if s >= hi {
-                return FreeFlight::Pass { weight };
-            }
-            let rho = self.density(ray.origin + d * s);
-            let (sa, ss) = (self.sigma_a * rho, self.sigma_s * rho);
-            let sn = Color::splat(mu) - sa - ss;
-            // The three means add up to mu.
-            let u = rng() * mu;
-            if u < mean(sa) {
-                break;
-            }
-            if u < mean(sa) + mean(ss) {
-                return FreeFlight::Scatter {
-                    t: s / len,
-                    weight: weight * ss / mean(ss),
-                };
-            }
-            let mn = mean(sn);
-            if mn <= 0.0 {
-                break;
-            }
-            weight *= sn / mn;
-        }
-        // Absorbed: the path ends here.
-        FreeFlight::Scatter {
-            t: s / len,
-            weight: Color::ZERO,
-        }
+        let mut spectral = Spectral::new(self.sigma_a, self.sigma_s);
+        let stopped = Steps::default().segment(lo, hi, mu, rng, |s, rng| {
+            spectral.collide(self.density(ray.origin + d * s), mu, rng())
+        });
+        spectral.flight(stopped.map(|s| s / len))
     }
 }

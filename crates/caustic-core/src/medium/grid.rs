@@ -6,9 +6,8 @@
 //! 1/2, j + 1/2, k + 1/2) / n * (max - min)`, and lookups within half a voxel of a face
 //! take the face's value (texture-style clamping; Mitsuba's convention for grids).
 //!
-//! Flights and transmittance track null collisions (as [`super::Gradient`] does: delta and
-//! spectral tracking, Woodcock et al. 1965 and Kutz et al. 2017; ratio tracking, Novák et
-//! al. 2014), not against one majorant for the whole box but against a coarse grid of
+//! Flights and transmittance track null collisions (`super::tracking`, shared with
+//! [`super::Gradient`]), not against one majorant for the whole box but against a coarse grid of
 //! majorants walked cell by cell with a 3-D DDA (Amanatides and Woo 1987), pbrt-v4's
 //! `DDAMajorantIterator` (sec. 11.4.3): an empty region costs one step, not one tentative
 //! collision per mean free path of the densest voxel. Memorylessness of the exponential
@@ -16,14 +15,11 @@
 
 use super::FreeFlight;
 use super::phase::HenyeyGreenstein;
+use super::tracking::{Ratio, Spectral, Steps};
 use crate::Color;
 use crate::geometry::{Bounds, Ray};
 use glam::Vec3A;
 use std::sync::Arc;
-
-/// Tentative collisions one flight may take before it is given up as absorbed; a safeguard
-/// against hanging only.
-const MAX_STEPS: u32 = 1 << 20;
 
 /// Majorant cells per axis at most (fewer when the grid has fewer voxels).
 const MAJORANT_CELLS: usize = 16;
@@ -234,12 +230,6 @@ pub struct Grid {
     pub density: Arc<DensityGrid>,
 }
 
-/// The mean of a colour's channels.
-#[inline]
-fn mean(c: Color) -> f32 {
-    c.element_sum() / 3.0
-}
-
 impl Grid {
     /// The scalar majorant at density 1: sigma_t's largest channel.
     #[inline]
@@ -252,11 +242,10 @@ impl Grid {
         (self.sigma_a + self.sigma_s) * self.density.max_density()
     }
 
-    /// Walks the tentative collisions along `ray` over `(0, t_max)`, cell by majorant cell:
-    /// exponential steps at each cell's majorant mu, and at each step
-    /// `collide(rho, mu, rng)` with the density there, which returns false to stop. The ray
-    /// parameter where tracking stopped (by `collide`, or after [`MAX_STEPS`]), or `None`
-    /// when it passed the end.
+    /// Walks the tentative collisions along `ray` over `(0, t_max)`, cell by majorant cell,
+    /// calling `collide(rho, mu, rng)` with the density there and the cell's majorant; the
+    /// ray parameter where tracking stopped ([`Steps::segment`]), or `None` when it passed
+    /// the end.
     fn track<R: FnMut() -> f32>(
         &self,
         ray: &Ray,
@@ -266,82 +255,43 @@ impl Grid {
     ) -> Option<f32> {
         let len = ray.dir.length();
         let d = ray.dir / len;
-        let mut steps = 0;
+        let mu_unit = self.mu_unit();
+        let mut steps = Steps::default();
         let mut stopped = None;
         self.density
             .walk(ray.origin, d, t_max * len, |s0, s1, majorant| {
-                let mu = self.mu_unit() * majorant;
+                let mu = mu_unit * majorant;
                 if mu <= 0.0 {
                     return true;
                 }
-                let mut s = s0;
-                loop {
-                    s += -(1.0 - rng()).ln() / mu;
-                    if s >= s1 {
-                        return true;
-                    }
-                    steps += 1;
-                    let rho = self.density.density(ray.origin + d * s);
-                    if !collide(rho, mu, rng) || steps >= MAX_STEPS {
-                        stopped = Some(s / len);
-                        return false;
-                    }
-                }
+                let at = steps.segment(s0, s1, mu, rng, |s, rng| {
+                    collide(self.density.density(ray.origin + d * s), mu, rng)
+                });
+                stopped = at.map(|s| s / len);
+                stopped.is_none()
             });
         stopped
     }
 
-    /// Ratio tracking over the ray's parameters `(0, t_max)`: the product of
-    /// 1 - sigma_t / mu over the tentative collisions.
+    /// Ratio tracking over the ray's parameters `(0, t_max)`.
     pub fn transmittance(&self, ray: &Ray, t_max: f32, rng: &mut impl FnMut() -> f32) -> Color {
-        let sigma_t = self.sigma_a + self.sigma_s;
-        let mut tr = Color::ONE;
-        let stopped = self.track(ray, t_max, rng, |rho, mu, _| {
-            tr *= Color::ONE - sigma_t * (rho / mu);
-            tr.max_element() > 0.0
-        });
-        if stopped.is_some() { Color::ZERO } else { tr }
+        let mut ratio = Ratio::new(self.sigma_a + self.sigma_s);
+        let stopped = self.track(ray, t_max, rng, |rho, mu, _| ratio.collide(rho, mu));
+        ratio.transmittance(stopped.is_some())
     }
 
-    /// A free flight over `(0, t_max)` by delta (spectral) tracking: at each tentative
-    /// collision absorption, scattering or a null collision, chosen with the probabilities
-    /// of the mean coefficients over channels.
+    /// A free flight over `(0, t_max)` by delta (spectral) tracking.
     pub fn sample_free_flight(
         &self,
         ray: &Ray,
         t_max: f32,
         rng: &mut impl FnMut() -> f32,
     ) -> FreeFlight {
-        let mut weight = Color::ONE;
-        let mut scattered = None;
+        let mut spectral = Spectral::new(self.sigma_a, self.sigma_s);
         let stopped = self.track(ray, t_max, rng, |rho, mu, rng| {
-            let (sa, ss) = (self.sigma_a * rho, self.sigma_s * rho);
-            let sn = Color::splat(mu) - sa - ss;
-            // The three means add up to mu.
-            let u = rng() * mu;
-            if u < mean(sa) {
-                return false;
-            }
-            if u < mean(sa) + mean(ss) {
-                scattered = Some(weight * ss / mean(ss));
-                return false;
-            }
-            let mn = mean(sn);
-            if mn <= 0.0 {
-                return false;
-            }
-            weight *= sn / mn;
-            true
+            spectral.collide(rho, mu, rng())
         });
-        match (stopped, scattered) {
-            (None, _) => FreeFlight::Pass { weight },
-            (Some(t), Some(weight)) => FreeFlight::Scatter { t, weight },
-            // Absorbed: the path ends here.
-            (Some(t), None) => FreeFlight::Scatter {
-                t,
-                weight: Color::ZERO,
-            },
-        }
+        spectral.flight(stopped)
     }
 }
 

@@ -14,6 +14,7 @@ pub mod gradient;
 pub mod grid;
 pub mod homogeneous;
 pub mod phase;
+mod tracking;
 
 pub use gradient::Gradient;
 pub use grid::{DensityGrid, Grid};
