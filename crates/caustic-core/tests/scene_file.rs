@@ -1823,7 +1823,7 @@ g = 0.2
         (
             "bounds = [[0, 0, 0], [0, 4, 4]]\n",
             "bounds = |[[0, 0, 0], [0, 4, 4]]",
-            "positive, finite size",
+            "must have a positive size on every axis",
         ),
         (
             "bounds = [[0, 0, 0]]\n",
@@ -1858,6 +1858,16 @@ g = 0.2
         (d.line, d.column),
         position_of(&text, "density = |\"missing.vol\"")
     );
+    // A file whose own box reaches past the coordinate limit, used as it is.
+    let far = Bounds {
+        min: file_box.min,
+        max: glam::Vec3A::new(1e16, 2.0, 1.0),
+    };
+    std::fs::write(dir.join("smoke.vol"), write_vol([2, 3, 4], far, &values)).unwrap();
+    let text = scene("");
+    let d = diagnostic(in_dir(&text), &text);
+    assert!(d.message.contains("corners within 1e15"), "{}", d.message);
+    assert!(d.message.contains("(from the file)"), "{}", d.message);
     let mut bytes = write_vol([2, 3, 4], file_box, &values);
     bytes.truncate(60);
     std::fs::write(dir.join("smoke.vol"), bytes).unwrap();

@@ -17,6 +17,7 @@ use super::FreeFlight;
 use super::phase::HenyeyGreenstein;
 use super::tracking::{Ratio, Spectral, Steps};
 use crate::Color;
+use crate::desc::limits::MAX_COORDINATE;
 use crate::geometry::{Bounds, Ray};
 use glam::Vec3A;
 use std::sync::Arc;
@@ -52,9 +53,17 @@ impl std::fmt::Debug for DensityGrid {
 }
 
 impl DensityGrid {
+    /// Whether a grid can span `bounds`: corners within [`MAX_COORDINATE`] of the origin,
+    /// the low one below the high one on every axis. Every reader checks this before
+    /// [`DensityGrid::new`].
+    pub fn can_span(bounds: &Bounds) -> bool {
+        let inside = |p: Vec3A| p.abs().max_element() <= MAX_COORDINATE;
+        inside(bounds.min) && inside(bounds.max) && (bounds.max - bounds.min).min_element() > 0.0
+    }
+
     /// A grid of `res` voxels (x fastest) over `bounds`. The caller has checked that
-    /// `values` holds `res[0] * res[1] * res[2] > 0` finite values `>= 0` and that the box
-    /// has positive extent on every axis.
+    /// `values` holds `res[0] * res[1] * res[2] > 0` finite values `>= 0` and that the grid
+    /// [can span](DensityGrid::can_span) the box.
     pub fn new(bounds: Bounds, res: [usize; 3], values: Vec<f32>) -> DensityGrid {
         assert_eq!(values.len(), res.iter().product::<usize>());
         let majorant_res = res.map(|n| n.min(MAJORANT_CELLS));

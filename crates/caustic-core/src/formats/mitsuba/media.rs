@@ -177,10 +177,11 @@ fn grid(ctx: &Ctx, p: &Plugin) -> Result<DensityGrid> {
         }
         b
     };
-    let extent = bounds.max - bounds.min;
-    if !(bounds.min.is_finite() && bounds.max.is_finite() && extent.min_element() > 0.0) {
+    if !DensityGrid::can_span(&bounds) {
         return Err(v.error(format!(
-            "the grid's box must have a positive, finite size on every axis; it is {:?} to {:?}",
+            "the grid's box must have a positive size on every axis and corners within {:e}; \
+             it is {:?} to {:?}",
+            crate::desc::limits::MAX_COORDINATE,
             bounds.min.to_array(),
             bounds.max.to_array()
         )));

@@ -99,12 +99,11 @@ impl<'a> Parser<'a> {
             },
             None => grid.bounds,
         };
-        let extent = bounds.max - bounds.min;
-        let finite = bounds.min.is_finite() && bounds.max.is_finite();
-        if !finite || extent.min_element() <= 0.0 || extent.max_element() > MAX_COORDINATE {
+        if !DensityGrid::can_span(&bounds) {
             let msg = format!(
-                "{p}: the density grid's box must have a positive, finite size on every axis \
-                 (low corner below the high one); it is {:?} to {:?}{}",
+                "{p}: the density grid's box must have a positive size on every axis (low \
+                 corner below the high one) and corners within {MAX_COORDINATE:e}; it is \
+                 {:?} to {:?}{}",
                 bounds.min.to_array(),
                 bounds.max.to_array(),
                 if m.bounds.is_none() {
