@@ -336,6 +336,12 @@ fn a_medium_of_albedo_one_vanishes_in_the_white_furnace() {
     assert_matches("glass sphere", furnace_estimate(desc, 12), [1.0; 3], 0.01);
 }
 
+/// The Henyey-Greenstein phase function in f64, written out for the quadratures (not the
+/// renderer's code).
+fn henyey_greenstein(g: f64, cos: f64) -> f64 {
+    (1.0 - g * g) / (4.0 * std::f64::consts::PI * (1.0 + g * g - 2.0 * g * cos).powf(1.5))
+}
+
 #[test]
 fn single_scattering_of_a_point_light_in_fog_matches_quadrature() {
     // Fog everywhere, a point light off the camera ray; one bounce only, so the radiance
@@ -357,10 +363,7 @@ fn single_scattering_of_a_point_light_in_fog_matches_quadrature() {
     let scene = Scene::build(&desc);
     let path = Integrator::new(&scene, IntegratorKind::Path).unwrap();
 
-    let hg = |cos: f64| {
-        let g = g as f64;
-        (1.0 - g * g) / (4.0 * std::f64::consts::PI * (1.0 + g * g - 2.0 * g * cos).powf(1.5))
-    };
+    let hg = |cos: f64| henyey_greenstein(g as f64, cos);
     let mut expected = [0.0f64; 3];
     let (steps, s_end) = (400_000, 80.0f64);
     let ds = s_end / steps as f64;
@@ -419,10 +422,7 @@ fn single_scattering_of_a_sphere_light_in_fog_matches_quadrature() {
     let scene = Scene::build(&desc);
     let path = Integrator::new(&scene, IntegratorKind::Path).unwrap();
 
-    let hg = |cos: f64| {
-        let g = g as f64;
-        (1.0 - g * g) / (4.0 * std::f64::consts::PI * (1.0 + g * g - 2.0 * g * cos).powf(1.5))
-    };
+    let hg = |cos: f64| henyey_greenstein(g as f64, cos);
     // Midpoint rule in s, and over the cone in (cos, phi) about the direction to the centre.
     let mut expected = [0.0f64; 3];
     let (steps, s_end) = (3000, 60.0f64);
@@ -712,6 +712,32 @@ fn delta_tracking_follows_the_density_gradient() {
     );
 }
 
+/// Mean and standard error per channel of the free flights' weights over `(0, t_max)`:
+/// at collisions (zero for passes) and on passing (zero for collisions), from 200 000
+/// flights of `m` along `ray`.
+#[allow(clippy::type_complexity)]
+fn flight_weights(
+    m: &Medium,
+    ray: &Ray,
+    t_max: f32,
+    seed: u64,
+) -> (([f64; 3], [f64; 3]), ([f64; 3], [f64; 3])) {
+    let mut u = rng(seed);
+    let mut pass = Vec::new();
+    let scatter = mean_of(200_000, || match m.sample_free_flight(ray, t_max, &mut u) {
+        FreeFlight::Scatter { weight, .. } => {
+            pass.push(Color::ZERO);
+            weight
+        }
+        FreeFlight::Pass { weight } => {
+            pass.push(weight);
+            Color::ZERO
+        }
+    });
+    let mut it = pass.into_iter();
+    (scatter, mean_of(200_000, || it.next().unwrap()))
+}
+
 #[test]
 fn spectral_tracking_weights_are_unbiased_per_channel() {
     // E[weight on passing] = T(d) and E[weight at a collision] = int sigma_s rho T ds,
@@ -732,22 +758,7 @@ fn spectral_tracking_weights_are_unbiased_per_channel() {
             want_scatter[c] += ss[c] as f64 * rho(s) * (-st[c] * tau(s)).exp() * d / steps as f64;
         }
     }
-    let mut u = rng(90);
-    let mut pass = Vec::new();
-    let est_scatter = mean_of(200_000, || {
-        match m.sample_free_flight(&ray, d as f32, &mut u) {
-            FreeFlight::Scatter { weight, .. } => {
-                pass.push(Color::ZERO);
-                weight
-            }
-            FreeFlight::Pass { weight } => {
-                pass.push(weight);
-                Color::ZERO
-            }
-        }
-    });
-    let mut it = pass.into_iter();
-    let est_pass = mean_of(200_000, || it.next().unwrap());
+    let (est_scatter, est_pass) = flight_weights(&m, &ray, d as f32, 90);
     assert_matches(
         "spectral tracking, collisions",
         est_scatter,
@@ -1031,22 +1042,7 @@ fn spectral_tracking_weights_are_unbiased_in_a_density_grid() {
         tau += rho * h;
     }
     let want_pass = st.map(|x| (-x * tau).exp());
-    let mut u = rng(220);
-    let mut pass = Vec::new();
-    let est_scatter = mean_of(200_000, || {
-        match m.sample_free_flight(&ray, s_max, &mut u) {
-            FreeFlight::Scatter { weight, .. } => {
-                pass.push(Color::ZERO);
-                weight
-            }
-            FreeFlight::Pass { weight } => {
-                pass.push(weight);
-                Color::ZERO
-            }
-        }
-    });
-    let mut it = pass.into_iter();
-    let est_pass = mean_of(200_000, || it.next().unwrap());
+    let (est_scatter, est_pass) = flight_weights(&m, &ray, s_max, 220);
     assert_matches(
         "grid spectral tracking, collisions",
         est_scatter,
