@@ -120,7 +120,7 @@ fn triangulate(
     let mut mesh = MeshDesc::default();
     let mut triangles = Vec::new();
     let mut vertex = |c: Corner| -> Result<u32> {
-        let at = first[c.v];
+        let at = first[c.position()];
         if at != NONE && corners[at as usize] == c {
             return Ok(at);
         }
@@ -132,17 +132,17 @@ fn triangulate(
         })?;
         // Vertex NONE (the 2^32nd) cannot mark a slot; it goes in the map.
         if at == NONE && i != NONE {
-            first[c.v] = i;
+            first[c.position()] = i;
         } else {
             others.insert(c, i);
         }
         corners.push(c);
-        mesh.positions.push(scan.positions[c.v]);
-        if let Some(t) = c.vt {
+        mesh.positions.push(scan.positions[c.position()]);
+        if let Some(t) = c.texcoord() {
             let uv = scan.texcoords[t];
             mesh.uvs.push(Vec2::new(uv.x, 1.0 - uv.y));
         }
-        if let Some(n) = c.vn {
+        if let Some(n) = c.normal() {
             mesh.normals.push(scan.normals[n].normalize_or_zero());
         }
         Ok(i)
@@ -159,7 +159,7 @@ fn triangulate(
         }
     }
     for c in &corners {
-        first[c.v] = NONE;
+        first[c.position()] = NONE;
     }
     others.clear();
     let n = mesh.positions.len();

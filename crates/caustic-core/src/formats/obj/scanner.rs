@@ -13,12 +13,43 @@ use super::text::{Line, first_numbers, lines};
 use crate::{Diagnostic, Error, Result, Vec2, Vec3};
 
 /// One corner of a face: 0-based indices of its position, texture coordinate and normal,
-/// each checked to be in range.
+/// each checked to be in range, [`ABSENT`] for a part the corner leaves out. Twelve bytes
+/// rather than the forty of `usize`s and `Option`s: a million-triangle file has three
+/// million corners, written by the scan, copied when its pieces join and read again by
+/// the assembly, and that traffic was a third of the load.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub(super) struct Corner {
-    pub v: usize,
-    pub vt: Option<usize>,
-    pub vn: Option<usize>,
+    /// The position's index.
+    pub v: u32,
+    vt: u32,
+    vn: u32,
+}
+
+/// A texture coordinate or normal that a corner does not name.
+const ABSENT: u32 = u32::MAX;
+
+/// The most `v`, `vt` or `vn` lines a file may have: their indices are `u32`s below
+/// [`ABSENT`].
+const MAX_ELEMENTS: usize = ABSENT as usize;
+
+impl Corner {
+    /// The position's index.
+    #[inline]
+    pub fn position(self) -> usize {
+        self.v as usize
+    }
+
+    /// The texture coordinate's index, if the corner names one.
+    #[inline]
+    pub fn texcoord(self) -> Option<usize> {
+        (self.vt != ABSENT).then_some(self.vt as usize)
+    }
+
+    /// The normal's index, if the corner names one.
+    #[inline]
+    pub fn normal(self) -> Option<usize> {
+        (self.vn != ABSENT).then_some(self.vn as usize)
+    }
 }
 
 /// A statement that changes how the faces after it are grouped.
@@ -132,14 +163,39 @@ pub(super) fn chunk_ranges(text: &str, chunk: usize) -> Vec<Range<usize>> {
 fn count_vertices(text: &str) -> [usize; 3] {
     let mut counts = [0; 3];
     for (_, line) in lines(text) {
-        match line.split_whitespace().next() {
-            Some("v") => counts[0] += 1,
-            Some("vt") => counts[1] += 1,
-            Some("vn") => counts[2] += 1,
-            _ => {}
+        if let Some(k) = vertex_keyword(line) {
+            counts[k] += 1;
         }
     }
     counts
+}
+
+/// 0, 1 or 2 when the first word of `line` (a line of [`lines`]) is `v`, `vt` or `vn`.
+/// Reads bytes, not characters, where the line starts with ASCII: this pass runs over
+/// every line of the file before the scan proper, and splitting each into `char` words
+/// had cost as much as the scan.
+#[inline]
+fn vertex_keyword(line: &str) -> Option<usize> {
+    let is_space = |b: u8| matches!(b, b' ' | b'\t' | b'\n' | b'\x0b' | b'\x0c' | b'\r');
+    let bytes = line.as_bytes();
+    let start = bytes.iter().position(|&b| !is_space(b))?;
+    let word = &bytes[start..];
+    let end = word.iter().position(|&b| is_space(b)).unwrap_or(word.len());
+    if !word[..end].is_ascii() {
+        // A word with other characters, or a Unicode space ending an ASCII one.
+        return match line.split_whitespace().next() {
+            Some("v") => Some(0),
+            Some("vt") => Some(1),
+            Some("vn") => Some(2),
+            _ => None,
+        };
+    }
+    match &word[..end] {
+        b"v" => Some(0),
+        b"vt" => Some(1),
+        b"vn" => Some(2),
+        _ => None,
+    }
 }
 
 impl ObjScan {
@@ -198,6 +254,16 @@ fn scan_range(text: &str, range: Range<usize>, before: [usize; 3], path: &Path) 
             }
         };
         let args = &line.args;
+        let had = match line.keyword {
+            "v" => before[0] + scan.positions.len(),
+            "vt" => before[1] + scan.texcoords.len(),
+            "vn" => before[2] + scan.normals.len(),
+            _ => 0,
+        };
+        if had >= MAX_ELEMENTS {
+            let msg = format!("more than {MAX_ELEMENTS} `{}` lines", line.keyword);
+            return Err(err(line.keyword_at, msg));
+        }
         match line.keyword {
             "v" => {
                 if !matches!(args.len(), 3 | 4 | 6) {
@@ -291,49 +357,185 @@ fn face_vertex(
     counts: [usize; 3],
     err: &impl Fn(usize, String) -> Error,
 ) -> Result<Corner> {
-    const WHAT: [&str; 3] = ["vertex", "texture coordinate", "normal"];
-    const KW: [&str; 3] = ["v", "vt", "vn"];
+    let indices = match plain_indices(token) {
+        Some(indices) => indices,
+        None => spelled_indices(token, at, err)?,
+    };
+    let mut found = [ABSENT; 3];
+    for (i, index) in indices.into_iter().enumerate() {
+        let Some(index) = index else {
+            continue;
+        };
+        found[i] = resolve(index, i, counts[i], at, err)?;
+    }
+    Ok(Corner {
+        v: found[0],
+        vt: found[1],
+        vn: found[2],
+    })
+}
+
+/// The indices of a face vertex written the common way, parts of an optional `-` and one
+/// to eighteen digits (which cannot overflow an `i64`), without the string searches of
+/// [`spelled_indices`]; `None` for anything else (signs, long numbers, bad text), which
+/// that function then reads, with its errors.
+#[inline]
+fn plain_indices(token: &str) -> Option<[Option<i64>; 3]> {
+    let mut parts = [None; 3];
+    let mut part = 0;
+    let mut value: i64 = 0;
+    let mut digits = 0;
+    let mut negative = false;
+    let mut bytes = token.as_bytes().iter();
+    loop {
+        match bytes.next() {
+            Some(&b) if b.is_ascii_digit() && digits < 18 => {
+                value = value * 10 + i64::from(b - b'0');
+                digits += 1;
+            }
+            Some(b'-') if digits == 0 && !negative => negative = true,
+            end @ (None | Some(b'/')) => {
+                if digits > 0 {
+                    parts[part] = Some(if negative { -value } else { value });
+                } else if negative || part == 0 {
+                    // A lone `-`, or no position: the slow path says what is wrong.
+                    return None;
+                }
+                if end.is_none() {
+                    return Some(parts);
+                }
+                part += 1;
+                if part == 3 {
+                    return None;
+                }
+                (value, digits, negative) = (0, 0, false);
+            }
+            Some(_) => return None,
+        }
+    }
+}
+
+/// The indices of any face vertex, or the error that says why it is not one.
+fn spelled_indices(
+    token: &str,
+    at: usize,
+    err: &impl Fn(usize, String) -> Error,
+) -> Result<[Option<i64>; 3]> {
     let mut split = token.split('/');
     let parts = [split.next(), split.next(), split.next()];
     if split.next().is_some() || parts[0].is_none_or(str::is_empty) {
         let msg = format!("bad face vertex `{token}`; expected `v`, `v/vt`, `v//vn` or `v/vt/vn`");
         return Err(err(at, msg));
     }
-    let mut found = [None; 3];
-    for (i, part) in parts.into_iter().enumerate() {
+    let mut indices = [None; 3];
+    for (index, part) in indices.iter_mut().zip(parts) {
         let Some(part) = part.filter(|p| !p.is_empty()) else {
             continue;
         };
-        let Ok(index) = part.parse::<i64>() else {
+        let Ok(value) = part.parse::<i64>() else {
             let msg = format!("bad face vertex `{token}`: `{part}` is not an index");
             return Err(err(at, msg));
         };
-        let count = counts[i] as u64;
-        if index == 0 || index.unsigned_abs() > count {
-            let msg = format!(
-                "{} index {index} is out of range: {count} `{}` line(s) come before this face{}",
-                WHAT[i],
-                KW[i],
-                if index == 0 {
-                    " (indices start at 1)"
-                } else {
-                    ""
-                }
-            );
-            return Err(err(at, msg));
-        }
-        // In range: 1 <= |index| <= count, so neither side can wrap.
-        let magnitude = index.unsigned_abs() as usize;
-        found[i] = Some(if index > 0 {
-            magnitude - 1
-        } else {
-            counts[i] - magnitude
-        });
+        *index = Some(value);
     }
-    Ok(Corner {
-        // The position part was checked to be present above.
-        v: found[0].unwrap_or_default(),
-        vt: found[1],
-        vn: found[2],
-    })
+    Ok(indices)
+}
+
+/// The 0-based index of the 1-based (or, negative, counted back) OBJ `index` of part `i`
+/// (position, texture coordinate, normal) of a face vertex at `at`, with `count` of
+/// that part read so far.
+fn resolve(
+    index: i64,
+    i: usize,
+    count: usize,
+    at: usize,
+    err: &impl Fn(usize, String) -> Error,
+) -> Result<u32> {
+    const WHAT: [&str; 3] = ["vertex", "texture coordinate", "normal"];
+    const KW: [&str; 3] = ["v", "vt", "vn"];
+    if index == 0 || index.unsigned_abs() > count as u64 {
+        let msg = format!(
+            "{} index {index} is out of range: {count} `{}` line(s) come before this face{}",
+            WHAT[i],
+            KW[i],
+            if index == 0 {
+                " (indices start at 1)"
+            } else {
+                ""
+            }
+        );
+        return Err(err(at, msg));
+    }
+    // In range: 1 <= |index| <= count < ABSENT, so neither side can wrap and the result
+    // fits a u32 below ABSENT.
+    let magnitude = index.unsigned_abs() as usize;
+    let zero_based = if index > 0 {
+        magnitude - 1
+    } else {
+        count - magnitude
+    };
+    Ok(zero_based as u32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every token the fast reading accepts, it reads as the general one does; the ones it
+    /// declines the general one reads (or rejects) by itself.
+    #[test]
+    fn plain_indices_agree_with_the_general_reading() {
+        let parts = [
+            "",
+            "1",
+            "-1",
+            "+2",
+            "007",
+            "x",
+            "-",
+            "--3",
+            "1-2",
+            "999999999999999999",
+            "1000000000000000000",
+            "-999999999999999999",
+            "99999999999999999999",
+        ];
+        let err =
+            |_: usize, msg: String| -> Error { Diagnostic::whole_file(Path::new("t"), msg).into() };
+        let mut accepted = 0;
+        for n in 1..=4 {
+            let mut stack = vec![vec![]];
+            for _ in 0..n {
+                stack = stack
+                    .into_iter()
+                    .flat_map(|p: Vec<&str>| {
+                        parts.iter().map(move |q| [p.clone(), vec![*q]].concat())
+                    })
+                    .collect();
+            }
+            for p in stack {
+                let token = p.join("/");
+                if token.is_empty() {
+                    continue;
+                }
+                let general = spelled_indices(&token, 0, &err);
+                if let Some(fast) = plain_indices(&token) {
+                    accepted += 1;
+                    assert_eq!(Some(fast), general.ok(), "{token}");
+                }
+            }
+        }
+        // The common forms do take the fast path.
+        for token in [
+            "1",
+            "1/2",
+            "1//3",
+            "1/2/3",
+            "-1/-2/-3",
+            "999999999999999999",
+        ] {
+            assert!(plain_indices(token).is_some(), "{token}");
+        }
+        assert!(accepted > 100, "{accepted}");
+    }
 }

@@ -58,13 +58,16 @@ impl<'a> Line<'a> {
         mut args: Vec<(usize, &'a str)>,
     ) -> std::result::Result<Self, Vec<(usize, &'a str)>> {
         args.clear();
-        let mut toks = text
-            .split_whitespace()
-            .map(|t| (at + (t.as_ptr() as usize - text.as_ptr() as usize), t));
-        let Some((keyword_at, keyword)) = toks.next() else {
+        let offset = |t: &str| at + (t.as_ptr() as usize - text.as_ptr() as usize);
+        if text.is_ascii() {
+            ascii_words(text, |t| args.push((offset(t), t)));
+        } else {
+            args.extend(text.split_whitespace().map(|t| (offset(t), t)));
+        }
+        if args.is_empty() {
             return Err(args);
-        };
-        args.extend(toks);
+        }
+        let (keyword_at, keyword) = args.remove(0);
         Ok(Line {
             at,
             text,
@@ -86,6 +89,30 @@ impl<'a> Line<'a> {
     /// The offset just past the line's last character.
     pub fn end(&self) -> usize {
         self.at + self.text.len()
+    }
+}
+
+/// Calls `word` with each word of the ASCII text `text`, split where `str::split_whitespace`
+/// splits ASCII text (space, tab, line feed, vertical tab, form feed, carriage return),
+/// byte by byte: the `char` decoding of the general split was a tenth of loading a
+/// million-triangle OBJ.
+#[inline]
+fn ascii_words<'a>(text: &'a str, mut word: impl FnMut(&'a str)) {
+    let is_space = |b: u8| matches!(b, b' ' | b'\t' | b'\n' | b'\x0b' | b'\x0c' | b'\r');
+    let bytes = text.as_bytes();
+    let mut i = 0;
+    while i < bytes.len() {
+        while i < bytes.len() && is_space(bytes[i]) {
+            i += 1;
+        }
+        let start = i;
+        while i < bytes.len() && !is_space(bytes[i]) {
+            i += 1;
+        }
+        if i > start {
+            // Both ends are ASCII bytes, so character boundaries.
+            word(&text[start..i]);
+        }
     }
 }
 
@@ -125,5 +152,49 @@ pub(super) fn location(d: &Diagnostic) -> String {
         format!("{}:{}:{}", d.file.display(), d.line, d.column)
     } else {
         d.file.display().to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn words(text: &str) -> Vec<(usize, &str)> {
+        Line::split(0, text)
+            .map(|l| {
+                [(l.keyword_at, l.keyword)]
+                    .into_iter()
+                    .chain(l.args)
+                    .collect()
+            })
+            .unwrap_or_default()
+    }
+
+    fn general(text: &str) -> Vec<(usize, &str)> {
+        text.split_whitespace()
+            .map(|t| (t.as_ptr() as usize - text.as_ptr() as usize, t))
+            .collect()
+    }
+
+    #[test]
+    fn ascii_lines_split_where_split_whitespace_splits() {
+        for b in 0u8..128 {
+            let c = b as char;
+            for text in [
+                format!("v{c}1{c}{c}2"),
+                format!("{c}f 1/2{c}3"),
+                format!("{c}"),
+                format!("g a{c}"),
+            ] {
+                assert_eq!(words(&text), general(&text), "byte {b:#04x} in {text:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn non_ascii_lines_split_on_unicode_spaces_too() {
+        let text = "v 1\u{3000}2\u{a0}3 é";
+        assert_eq!(words(text), general(text));
+        assert_eq!(words(text).len(), 5);
     }
 }
