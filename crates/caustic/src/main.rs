@@ -1,7 +1,13 @@
 //! The `caustic` command. Only argument handling, progress and error reporting live here
 //! (in [`cli`]); everything else is the library's.
 
+#[cfg(target_os = "linux")]
+mod alloc;
 mod cli;
+
+#[cfg(target_os = "linux")]
+#[global_allocator]
+static ALLOCATOR: alloc::HugePageAlloc = alloc::HugePageAlloc;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;

@@ -1,0 +1,70 @@
+//! The process's allocator: the system's, with every block of 2 MiB or more advised onto
+//! transparent huge pages (`madvise(MADV_HUGEPAGE)`, for kernels whose THP mode is
+//! `madvise`, as Debian's is).
+//!
+//! Loading a million-triangle mesh touches about 750 MB of fresh memory (the file, its
+//! scan, the mesh, the BVH build's buffers, the tree), and on 4 KiB pages each page is a
+//! fault for the kernel to serve and zero: 187 000 faults and 0.56 s of system time of
+//! the 1.7 s to the first pixel of the 1.1M-triangle bunny. With large blocks on 2 MiB
+//! pages it was 59 000 faults and 0.31 s (glibc's `glibc.malloc.hugetlb=1` tunable, which
+//! does the same; `perf stat -e page-faults`).
+
+use std::alloc::{GlobalAlloc, Layout, System};
+
+/// The system allocator, advising large blocks onto huge pages.
+pub struct HugePageAlloc;
+
+/// The huge page size of x86-64 and of most aarch64 kernels, and the smallest block
+/// advised.
+const HUGE_PAGE: usize = 2 << 20;
+
+/// Pages as `madvise` counts them.
+const PAGE: usize = 4096;
+
+/// Advises the pages of the block `p..p + size`. The range starts at the block's own
+/// page, not at the next huge page boundary: the kernel places large mappings on huge
+/// page boundaries and the allocator's header puts the block just past one, so rounding
+/// up would leave out the first 2 MiB of every block. Neighbouring blocks that share the
+/// first or last page get the same harmless hint.
+fn advise(p: *mut u8, size: usize) {
+    if p.is_null() || size < HUGE_PAGE {
+        return;
+    }
+    let start = p as usize / PAGE * PAGE;
+    let end = (p as usize).saturating_add(size).next_multiple_of(PAGE);
+    // SAFETY: the range covers pages of a block this process owns (and at most parts of
+    // its neighbours'); the advice changes how the kernel backs them, never their
+    // contents. A failure (an old kernel, THP off) is harmless.
+    unsafe {
+        libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE);
+    }
+}
+
+// SAFETY: every call is forwarded to `System` unchanged; `advise` only adds a hint.
+unsafe impl GlobalAlloc for HugePageAlloc {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        // SAFETY: the caller's contract is `System`'s.
+        let p = unsafe { System.alloc(layout) };
+        advise(p, layout.size());
+        p
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        // SAFETY: as above.
+        let p = unsafe { System.alloc_zeroed(layout) };
+        advise(p, layout.size());
+        p
+    }
+
+    unsafe fn dealloc(&self, p: *mut u8, layout: Layout) {
+        // SAFETY: as above.
+        unsafe { System.dealloc(p, layout) }
+    }
+
+    unsafe fn realloc(&self, p: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        // SAFETY: as above.
+        let q = unsafe { System.realloc(p, layout, new_size) };
+        advise(q, new_size);
+        q
+    }
+}
