@@ -27,6 +27,22 @@ struct PrimInfo {
     tri: u32,
 }
 
+/// The primitives of one object: a sphere, or a mesh's triangles in order. Primitives are
+/// numbered object after object, so a table of these, one per object, says what every
+/// primitive belongs to (found by a binary search over the objects), where a table per
+/// primitive cost 16 bytes a triangle and a cache miss a hit on a large mesh.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PrimSpan {
+    /// The object's first primitive.
+    first: u32,
+    material: u32,
+    /// The mesh's index, `u32::MAX` for a sphere.
+    mesh: u32,
+    /// Where the object's primitives' lights start in [`Scene::emissive_lights`], or
+    /// `u32::MAX` when it emits nothing.
+    lights: u32,
+}
+
 /// Per-vertex shading data of a mesh.
 #[derive(Debug, Clone, Default)]
 struct MeshShading {
@@ -84,20 +100,49 @@ pub struct Scene {
     /// only then, so scenes without media pay one test per camera ray.
     has_media: bool,
     accel: Accel,
-    prims: Vec<PrimInfo>,
+    /// Per object, its primitives, in primitive order.
+    spans: Vec<PrimSpan>,
     meshes: Vec<MeshShading>,
-    /// For each primitive, its index in `lights` (or `u32::MAX`).
-    light_of_prim: Vec<u32>,
+    /// For each primitive of an emissive object, its index in `lights` (or `u32::MAX`).
+    emissive_lights: Vec<u32>,
     /// True if some material has an alpha mask: rays then test coverage at each hit.
     alpha_tested: bool,
     stats: SceneStats,
+}
+
+/// The light of each primitive of the emissive objects of `spans` (`u32::MAX` for one
+/// that emits nothing, e.g. a triangle of zero area), object after object; sets each
+/// emissive object's `lights` to where its primitives start. `prims` primitives in all.
+fn emissive_light_table(spans: &mut [PrimSpan], lights: &[Light], prims: usize) -> Vec<u32> {
+    let mut emitting = vec![false; spans.len()];
+    let object_of = |spans: &[PrimSpan], prim: u32| spans.partition_point(|s| s.first <= prim) - 1;
+    for light in lights {
+        if let Light::Triangle { prim, .. } | Light::Sphere { prim, .. } = light {
+            emitting[object_of(spans, *prim)] = true;
+        }
+    }
+    let mut table = Vec::new();
+    for k in 0..spans.len() {
+        if emitting[k] {
+            let end = spans.get(k + 1).map_or(prims as u32, |s| s.first);
+            spans[k].lights = table.len() as u32;
+            table.resize(table.len() + (end - spans[k].first) as usize, u32::MAX);
+        }
+    }
+    for (i, light) in lights.iter().enumerate() {
+        if let Light::Triangle { prim, .. } | Light::Sphere { prim, .. } = light {
+            let span = &spans[object_of(spans, *prim)];
+            table[(span.lights + (prim - span.first)) as usize] = i as u32;
+        }
+    }
+    table
 }
 
 impl Scene {
     /// Builds the scene: flattens every object into primitives and builds the BVH.
     pub fn build(desc: &SceneDesc) -> Scene {
         let mut shapes = Vec::new();
-        let mut prims = Vec::new();
+        let mut spans = Vec::with_capacity(desc.objects.len());
         let mut meshes = Vec::new();
         let mut lights: Vec<Light> = desc
             .point_lights
@@ -126,6 +171,12 @@ impl Scene {
             let first_light = lights.len();
             let mut weighted_center = Vec3A::ZERO;
             let mut total_area = 0.0f32;
+            spans.push(PrimSpan {
+                first: shapes.len() as u32,
+                material: object.material,
+                mesh: u32::MAX,
+                lights: u32::MAX,
+            });
             match &object.shape {
                 ShapeDesc::Sphere { center, radius } => {
                     let sphere = Sphere {
@@ -134,11 +185,6 @@ impl Scene {
                     };
                     let prim = shapes.len() as u32;
                     shapes.push(Shape::Sphere(sphere));
-                    prims.push(PrimInfo {
-                        material: object.material,
-                        mesh: u32::MAX,
-                        tri: 0,
-                    });
                     spheres += 1;
                     if material.is_emissive() {
                         lights.push(Light::Sphere {
@@ -153,18 +199,14 @@ impl Scene {
                 }
                 ShapeDesc::Mesh(mesh) => {
                     let mesh_index = meshes.len() as u32;
+                    spans.last_mut().expect("pushed above").mesh = mesh_index;
                     let positions: Vec<Vec3A> = mesh.positions.iter().map(|&p| p.into()).collect();
-                    for (i, idx) in mesh.indices.iter().enumerate() {
+                    for idx in &mesh.indices {
                         let tri = Triangle {
                             p: idx.map(|k| positions[k as usize]),
                         };
                         let prim = shapes.len() as u32;
                         shapes.push(Shape::Triangle(tri));
-                        prims.push(PrimInfo {
-                            material: object.material,
-                            mesh: mesh_index,
-                            tri: i as u32,
-                        });
                         if material.is_emissive() {
                             let area = tri.area();
                             let emission = match &material.textures.emission {
@@ -202,12 +244,7 @@ impl Scene {
             }
         }
 
-        let mut light_of_prim = vec![u32::MAX; shapes.len()];
-        for (i, light) in lights.iter().enumerate() {
-            if let Light::Triangle { prim, .. } | Light::Sphere { prim, .. } = light {
-                light_of_prim[*prim as usize] = i as u32;
-            }
-        }
+        let emissive_lights = emissive_light_table(&mut spans, &lights, shapes.len());
         let accel = Accel::build(&shapes);
         let area_lights = lights.len() - desc.point_lights.len() - desc.spot_lights.len();
         let bounds = accel.bounds();
@@ -254,9 +291,9 @@ impl Scene {
             medium: desc.medium,
             has_media: desc.uses_media(),
             accel,
-            prims,
+            spans,
             meshes,
-            light_of_prim,
+            emissive_lights,
             alpha_tested,
             stats,
         }
@@ -306,7 +343,7 @@ impl Scene {
     /// coverage at the hit (`t` along `ray`, barycentrics `b`) is below its cutoff.
     #[inline]
     fn opaque_at(&self, ray: &Ray, prim: u32, t: f32, b: [f32; 3]) -> bool {
-        let info = self.prims[prim as usize];
+        let info = self.prim_info(prim);
         let Some(mask) = &self.materials[info.material as usize].textures.alpha else {
             return true;
         };
@@ -358,8 +395,8 @@ impl Scene {
             }
         }
         self.accel.memory_bytes()
-            + self.prims.capacity() * size_of::<PrimInfo>()
-            + self.light_of_prim.capacity() * 4
+            + self.spans.capacity() * size_of::<PrimSpan>()
+            + self.emissive_lights.capacity() * 4
             + meshes
             + self.lights.capacity() * size_of::<Light>()
             + self.light_sampler_bytes()
@@ -406,7 +443,7 @@ impl Scene {
         let Light::Triangle { tri, prim, .. } = &self.lights[light] else {
             return None;
         };
-        let info = self.prims[*prim as usize];
+        let info = self.prim_info(*prim);
         let m = &self.materials[info.material as usize];
         let tex = m.textures.emission.as_ref()?;
         // Barycentrics of the point.
@@ -458,16 +495,39 @@ impl Scene {
         }
     }
 
+    /// The object that primitive `prim` belongs to.
+    #[inline]
+    fn span_of(&self, prim: u32) -> &PrimSpan {
+        // The last object starting at or before `prim`; the first starts at 0.
+        let i = self.spans.partition_point(|s| s.first <= prim);
+        &self.spans[i.saturating_sub(1)]
+    }
+
+    /// What primitive `prim` belongs to.
+    #[inline]
+    fn prim_info(&self, prim: u32) -> PrimInfo {
+        let span = self.span_of(prim);
+        PrimInfo {
+            material: span.material,
+            mesh: span.mesh,
+            tri: prim - span.first,
+        }
+    }
+
     /// The material index of primitive `prim`.
     #[inline]
     pub fn prim_material(&self, prim: u32) -> u32 {
-        self.prims[prim as usize].material
+        self.span_of(prim).material
     }
 
     /// The light index of an emissive primitive, if it is one.
     #[inline]
     pub fn light_of_prim(&self, prim: u32) -> Option<usize> {
-        let l = self.light_of_prim[prim as usize];
+        let span = self.span_of(prim);
+        if span.lights == u32::MAX {
+            return None;
+        }
+        let l = self.emissive_lights[(span.lights + (prim - span.first)) as usize];
         (l != u32::MAX).then_some(l as usize)
     }
 
@@ -486,7 +546,7 @@ impl Scene {
 
     /// Completes a BVH hit into a surface description.
     pub fn surface_hit(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
-        let info = self.prims[hit.prim as usize];
+        let info = self.prim_info(hit.prim);
         let (p, p_error, ng, ns, uv, vertex_color) = match hit.shape {
             Shape::Sphere(s) => {
                 let (p, err, n) = s.surface_point(ray, hit.t);
