@@ -49,18 +49,11 @@ impl IntegratorKind {
     pub const NAMES: [&'static str; 4] = ["whitted", "path", "photon", "sppm"];
 }
 
-/// Why the photon mapper refuses a scene with participating media: it would ignore them
-/// (its photons would fly through fog untouched), and a silently wrong image is worse
-/// than none.
-pub const PHOTON_MEDIA_UNSUPPORTED: &str = "the photon integrator does not support \
-     participating media yet (volume photon maps, Jensen & Christensen 1998, are future \
-     work); render this scene with the path or whitted integrator";
-
 /// Why stochastic progressive photon mapping refuses a scene with participating media: its
 /// photons and visible points live on surfaces only (volumetric SPPM is future work).
 pub const SPPM_MEDIA_UNSUPPORTED: &str = "the sppm integrator does not support \
      participating media yet (its photons and visible points lie on surfaces only); render \
-     this scene with the path or whitted integrator";
+     this scene with the photon (volume photon maps), path or whitted integrator";
 
 /// Settings of stochastic progressive photon mapping (`[sppm]`).
 #[derive(Debug, Clone, PartialEq)]
@@ -157,8 +150,69 @@ impl PhotonFilter {
     pub const NAMES: [&'static str; 3] = ["box", "cone", "gaussian"];
 }
 
-/// Settings of the photon mapper.
+/// How the photon mapper estimates the light that a ray through a medium gathers from
+/// the volume photon maps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum VolumeEstimate {
+    /// The beam radiance estimate (Jarosz, Zwicker & Jensen 2008): every photon whose
+    /// disc the ray crosses, with no step length.
+    #[default]
+    Beam,
+    /// Ray marching (Jensen & Christensen 1998): k-nearest estimates at fixed steps.
+    March,
+}
+
+impl VolumeEstimate {
+    /// The name used in scene files.
+    pub fn name(self) -> &'static str {
+        match self {
+            VolumeEstimate::Beam => "beam",
+            VolumeEstimate::March => "march",
+        }
+    }
+
+    /// Parses a name as written in scene files.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "beam" => Some(VolumeEstimate::Beam),
+            "march" => Some(VolumeEstimate::March),
+            _ => None,
+        }
+    }
+
+    /// Every name, for error messages.
+    pub const NAMES: [&'static str; 2] = ["beam", "march"];
+}
+
+/// The photon mapper's settings for participating media (the `volume_*` keys of
+/// `[photon]`).
 #[derive(Debug, Clone, PartialEq)]
+pub struct VolumePhotonSettings {
+    /// The estimate along rays through media.
+    pub estimate: VolumeEstimate,
+    /// Photons per march estimate, and the neighbour whose distance is a photon's radius
+    /// in the beam estimate.
+    pub k: u32,
+    /// Largest photon radius (beam) and search radius (march); `None` is 1/20 of the
+    /// scene's bounding-box diagonal.
+    pub radius: Option<f32>,
+    /// Step length of the march; `None` is half the largest radius.
+    pub step: Option<f32>,
+}
+
+impl Default for VolumePhotonSettings {
+    fn default() -> Self {
+        VolumePhotonSettings {
+            estimate: VolumeEstimate::Beam,
+            k: 32,
+            radius: None,
+            step: None,
+        }
+    }
+}
+
+/// Settings of the photon mapper.
+#[derive(Clone, PartialEq)]
 pub struct PhotonSettings {
     /// Photons emitted for the global map (and the direct and shadow photons).
     pub global_photons: u32,
@@ -189,6 +243,31 @@ pub struct PhotonSettings {
     pub shadow_photons: bool,
     /// Specular bounces followed from the camera and along a gather ray.
     pub max_depth: u32,
+    /// How participating media are estimated.
+    pub volume: VolumePhotonSettings,
+}
+
+/// The derived form, but with `volume` only when it is not the default, so that scene
+/// hashes (`checkpoint::scene_hash`) stay what they were before volume photon maps.
+impl std::fmt::Debug for PhotonSettings {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut d = f.debug_struct("PhotonSettings");
+        d.field("global_photons", &self.global_photons)
+            .field("caustic_photons", &self.caustic_photons)
+            .field("global_k", &self.global_k)
+            .field("caustic_k", &self.caustic_k)
+            .field("global_radius", &self.global_radius)
+            .field("caustic_radius", &self.caustic_radius)
+            .field("gather_rays", &self.gather_rays)
+            .field("filter", &self.filter)
+            .field("shadow_rays", &self.shadow_rays)
+            .field("shadow_photons", &self.shadow_photons)
+            .field("max_depth", &self.max_depth);
+        if self.volume != VolumePhotonSettings::default() {
+            d.field("volume", &self.volume);
+        }
+        d.finish()
+    }
 }
 
 impl Default for PhotonSettings {
@@ -205,6 +284,7 @@ impl Default for PhotonSettings {
             shadow_rays: 1,
             shadow_photons: false,
             max_depth: 16,
+            volume: VolumePhotonSettings::default(),
         }
     }
 }

@@ -29,9 +29,8 @@ use toml::de::{DeTable, DeValue, ValueDeserializer};
 
 use crate::desc::limits::*;
 use crate::desc::{
-    CameraDesc, IntegratorKind, PHOTON_MEDIA_UNSUPPORTED, PathSettings, PhotonFilter,
-    PhotonSettings, RenderSettings, SPPM_MEDIA_UNSUPPORTED, SceneDesc, SppmSettings,
-    WhittedSettings,
+    CameraDesc, IntegratorKind, PathSettings, PhotonFilter, PhotonSettings, RenderSettings,
+    SPPM_MEDIA_UNSUPPORTED, SceneDesc, SppmSettings, VolumeEstimate, WhittedSettings,
 };
 use crate::files::read_input_file;
 use crate::{Color, Diagnostic, Error, Result, Vec3};
@@ -271,7 +270,6 @@ impl<'a> Parser<'a> {
             && scene.uses_media()
         {
             let why = match scene.render.integrator {
-                IntegratorKind::Photon => Some(PHOTON_MEDIA_UNSUPPORTED),
                 IntegratorKind::Sppm => Some(SPPM_MEDIA_UNSUPPORTED),
                 _ => None,
             };
@@ -585,6 +583,12 @@ impl<'a> Parser<'a> {
                 "photon.caustic_radius",
                 &mut out.caustic_radius,
             ),
+            (
+                &p.volume_radius,
+                "photon.volume_radius",
+                &mut out.volume.radius,
+            ),
+            (&p.volume_step, "photon.volume_step", &mut out.volume.step),
         ] {
             if let Some(r) = r {
                 let v = r.get_ref().0;
@@ -616,6 +620,19 @@ impl<'a> Parser<'a> {
         }
         if let Some(d) = &p.max_depth {
             out.max_depth = self.u32(d, "photon.max_depth", 0, MAX_PHOTON_DEPTH)?;
+        }
+        if let Some(name) = &p.volume_estimate {
+            out.volume.estimate = VolumeEstimate::from_name(name.get_ref()).ok_or_else(|| {
+                let msg = format!(
+                    "photon.volume_estimate: unknown estimate \"{}\"; expected one of {}",
+                    name.get_ref(),
+                    one_of(&VolumeEstimate::NAMES)
+                );
+                self.error(&name.span(), msg)
+            })?;
+        }
+        if let Some(k) = &p.volume_k {
+            out.volume.k = self.u32(k, "photon.volume_k", 1, MAX_PHOTON_K)?;
         }
         Ok(out)
     }

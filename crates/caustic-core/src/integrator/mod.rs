@@ -59,9 +59,6 @@ impl Integrator {
             IntegratorKind::Path => Ok(Some(Integrator::Path(path::PathTracer::new(
                 &scene.render.path,
             )))),
-            IntegratorKind::Photon if scene.has_media() => {
-                Err(crate::Diagnostic::command_line(crate::desc::PHOTON_MEDIA_UNSUPPORTED).into())
-            }
             IntegratorKind::Photon => {
                 Ok(
                     photon::PhotonMapper::new_until(scene, &scene.render.photon, stop)

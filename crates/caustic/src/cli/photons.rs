@@ -1,12 +1,12 @@
 //! `caustic photons`: draw the stored photons over the scene, like figure 15 of docs/report.md
-//! (global photons white, shadow photons red, caustic photons cyan).
+//! (global photons white, shadow photons red, caustic photons cyan; in media, volume photons
+//! orange and volume caustic photons magenta).
 
-use caustic_core::desc::PHOTON_MEDIA_UNSUPPORTED;
+use caustic_core::Result;
 use caustic_core::formats::builtin;
 use caustic_core::image_io::{PngOptions, write_image};
-use caustic_core::integrator::photon::{PhotonMapper, draw_photons};
+use caustic_core::integrator::photon::{PhotonMapper, draw_photons, draw_volume_photons};
 use caustic_core::world::Scene;
-use caustic_core::{Diagnostic, Result};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -47,9 +47,6 @@ pub fn run(args: &PhotonsArgs) -> Result<()> {
     let (w, h) = (desc.camera.width, desc.camera.height);
     super::render::check_memory(w, h, 12 + 3)?;
     super::render::check_photon_memory(&desc.render.photon, w as u64 * h as u64 * 15)?;
-    if desc.uses_media() {
-        return Err(Diagnostic::command_line(PHOTON_MEDIA_UNSUPPORTED).into());
-    }
     let scene = Scene::build(&desc);
     let mapper = PhotonMapper::new(&scene, &desc.render.photon);
     let max_per_map = match args.max_drawn {
@@ -57,7 +54,8 @@ pub fn run(args: &PhotonsArgs) -> Result<()> {
         Some(n) => n,
         None => (w as usize * h as usize / 8).max(1),
     };
-    let (rgb, drawn) = draw_photons(&scene, mapper.maps(), w, h, max_per_map);
+    let (mut rgb, drawn) = draw_photons(&scene, mapper.maps(), w, h, max_per_map);
+    let drawn_volume = draw_volume_photons(&scene, mapper.maps(), &mut rgb, w, h, max_per_map);
     write_image(&args.output, w, h, &rgb, &PngOptions::default())?;
     let maps = mapper.maps();
     let share = |name: &str, len: usize, drawn: f64| {
@@ -73,6 +71,11 @@ pub fn run(args: &PhotonsArgs) -> Result<()> {
         share("caustic", maps.caustic.len(), drawn[1]),
         share("direct/shadow", maps.visibility.len(), drawn[2]),
         args.output.display()
+    );
+    eprintln!(
+        "volume photons stored: {}, {}",
+        share("volume", maps.volume.len(), drawn_volume[0]),
+        share("volume caustic", maps.volume_caustic.len(), drawn_volume[1]),
     );
     Ok(())
 }

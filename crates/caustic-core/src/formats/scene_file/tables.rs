@@ -84,6 +84,10 @@ pub(super) struct PhotonIn {
     pub(super) shadow_rays: Option<Spanned<Int>>,
     pub(super) shadow_photons: Option<bool>,
     pub(super) max_depth: Option<Spanned<Int>>,
+    pub(super) volume_estimate: Option<Spanned<String>>,
+    pub(super) volume_k: Option<Spanned<Int>>,
+    pub(super) volume_radius: Option<Spanned<Num>>,
+    pub(super) volume_step: Option<Spanned<Num>>,
 }
 
 #[derive(Deserialize, Default)]

@@ -40,11 +40,13 @@
 
 use super::projection::ProjectionMap;
 use super::store::{Photon, PhotonKind};
+use super::volume::VolumePhoton;
 use crate::Color;
 use crate::geometry::Frame;
 use crate::geometry::{Ray, spawn_ray};
 use crate::light::{Light, power_weight, power_weights};
 use crate::material::{Bsdf, TransportMode};
+use crate::medium::FreeFlight;
 use crate::sampling::{Sampler, mix64, uniform_disk, uniform_sphere};
 use crate::world::Scene;
 use glam::{Vec2, Vec3A};
@@ -54,6 +56,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Bounces after which a photon is dropped (only a closed box of perfect mirrors gets here).
 const MAX_BOUNCES: u32 = 64;
+/// Scatterings in media and boundary crossings after which a photon is dropped (an
+/// albedo-1 medium many mean free paths deep takes thousands).
+const MAX_EVENTS: u32 = 1 << 16;
 /// Shadow photons stored behind the first hit of a light ray, at most.
 const MAX_SHADOW_PHOTONS: u32 = 8;
 /// Photons traced per parallel task.
@@ -71,6 +76,12 @@ pub struct Emitted {
     pub caustic: Vec<Photon>,
     /// Direct and shadow photons.
     pub visibility: Vec<Photon>,
+    /// Photons where global photons scattered in a medium after a bounce or a scattering
+    /// (the first scattering of a light's photon is direct light: not stored).
+    pub volume: Vec<VolumePhoton>,
+    /// Photons where caustic photons first scattered in a medium after one or more
+    /// specular bounces (light, specular+, medium).
+    pub volume_caustic: Vec<VolumePhoton>,
     /// Photons emitted for the global map, per light, then (last, when the background is
     /// not black) by the environment.
     pub global_emitted: Vec<u64>,
@@ -269,13 +280,14 @@ pub fn emit_until(
     // ---- global pass
     let prefix = prefix_sums(&global_emitted);
     let total = *prefix.last().unwrap_or(&0);
-    let chunks: Vec<(Vec<Photon>, Vec<Photon>)> = (0..total.div_ceil(CHUNK))
+    let chunks: Vec<([Vec<Photon>; 2], Vec<VolumePhoton>)> = (0..total.div_ceil(CHUNK))
         .into_par_iter()
         .map(|c| {
             let mut global = Vec::new();
             let mut visibility = Vec::new();
+            let mut volume = Vec::new();
             if stopped() {
-                return (global, visibility);
+                return ([global, visibility], volume);
             }
             for i in c * CHUNK..((c + 1) * CHUNK).min(total) {
                 let (l, ray, power, mut sampler) = global_photon(
@@ -299,9 +311,10 @@ pub fn emit_until(
                     &mut sampler,
                     &mut global,
                     &mut visibility,
+                    &mut volume,
                 );
             }
-            (global, visibility)
+            ([global, visibility], volume)
         })
         .collect();
     if stopped() {
@@ -313,20 +326,22 @@ pub fn emit_until(
         caustic_fraction: caustic_fraction.clone(),
         ..Default::default()
     };
-    for (g, v) in chunks {
+    for ([g, v], m) in chunks {
         out.global.extend_from_slice(&g);
         out.visibility.extend_from_slice(&v);
+        out.volume.extend_from_slice(&m);
     }
 
     // ---- caustic pass
     let prefix = prefix_sums(&caustic_emitted);
     let total = *prefix.last().unwrap_or(&0);
-    let chunks: Vec<Vec<Photon>> = (0..total.div_ceil(CHUNK))
+    let chunks: Vec<(Vec<Photon>, Vec<VolumePhoton>)> = (0..total.div_ceil(CHUNK))
         .into_par_iter()
         .map(|c| {
             let mut caustic = Vec::new();
+            let mut volume = Vec::new();
             if stopped() {
-                return caustic;
+                return (caustic, volume);
             }
             for i in c * CHUNK..((c + 1) * CHUNK).min(total) {
                 let (l, j) = locate(&prefix, i);
@@ -339,16 +354,17 @@ pub fn emit_until(
                 let power = light.power()
                     * (caustic_fraction[l] / n as f64) as f32
                     * scene.emission_scale(l, e.point);
-                trace_caustic(scene, ray, power, &mut sampler, &mut caustic);
+                trace_caustic(scene, ray, power, &mut sampler, &mut caustic, &mut volume);
             }
-            caustic
+            (caustic, volume)
         })
         .collect();
     if stopped() {
         return None;
     }
-    for c in chunks {
+    for (c, m) in chunks {
         out.caustic.extend_from_slice(&c);
+        out.volume_caustic.extend_from_slice(&m);
     }
     Some(out)
 }
@@ -507,6 +523,7 @@ enum FirstHit {
     Global,
 }
 
+#[allow(clippy::too_many_arguments)]
 fn trace_global(
     scene: &Scene,
     mut ray: Ray,
@@ -515,17 +532,58 @@ fn trace_global(
     sampler: &mut Sampler,
     global: &mut Vec<Photon>,
     visibility: &mut Vec<Photon>,
+    volume: &mut Vec<VolumePhoton>,
 ) {
     // Whether every bounce so far was specular, on a light's photon (light, specular*);
     // not on the background's, which the caustic map does not hold.
     let mut specular_so_far = matches!(first, FirstHit::Direct { .. });
-    for bounce in 0..MAX_BOUNCES {
-        let Some((hit, bsdf)) = scene.next_surface(&ray, &mut power) else {
+    // Whether the photon has bounced or scattered yet: until then it carries direct light.
+    let mut interacted = false;
+    // Photons leave the lights in the scene's medium.
+    let mut medium = scene.medium;
+    let (mut bounces, mut events) = (0u32, 0u32);
+    while bounces < MAX_BOUNCES && events < MAX_EVENTS {
+        let hit = scene.intersect(&ray);
+        if let Some((m, p, weight)) = flight(scene, &ray, hit.as_ref(), medium, &mut power, sampler)
+        {
+            events += 1;
+            let dir = ray.dir.normalize();
+            // Direct in-scattering is the camera's light sampling, but for the
+            // environment's photons, which no light sample sees.
+            if interacted || matches!(first, FirstHit::Global) {
+                let photon = VolumePhoton::new(p, power, dir, m);
+                volume.push(if specular_so_far && interacted {
+                    photon.on_caustic_path()
+                } else {
+                    photon
+                });
+            }
+            interacted = true;
+            specular_so_far = false;
+            let Some(wi) = scatter_in_medium(scene, m, dir, weight, &mut power, sampler) else {
+                return;
+            };
+            ray = Ray::new(p, wi);
+            continue;
+        }
+        let Some(hit) = hit else {
             return;
         };
+        let material = scene.material(&hit);
+        if material.boundary {
+            events += 1;
+            medium = scene.medium_across(material, &hit, medium);
+            ray = spawn_ray(hit.p, hit.p_error, hit.n, ray.dir);
+            continue;
+        }
+        bounces += 1;
+        let bsdf = scene.bsdf_at(&hit);
+        if let Some(transmittance) = hit.interior_transmittance(&bsdf, &ray) {
+            power *= transmittance;
+        }
         let dir = ray.dir.normalize();
         let stores = !bsdf.is_delta() && !bsdf.is_black();
-        if let (0, FirstHit::Direct { shadow }) = (bounce, first) {
+        if let (false, FirstHit::Direct { shadow }) = (interacted, first) {
             if stores {
                 visibility.push(Photon::new(hit.p, power, -dir, hit.n, PhotonKind::Direct));
             }
@@ -535,19 +593,76 @@ fn trace_global(
         } else if stores {
             let stored = stored_power(power, -dir, &hit);
             let photon = Photon::new(hit.p, stored, -dir, hit.n, PhotonKind::Global);
-            global.push(if specular_so_far && bounce > 0 {
+            global.push(if specular_so_far && interacted {
                 photon.on_caustic_path()
             } else {
                 photon
             });
         }
         specular_so_far &= bsdf.is_delta();
+        interacted = true;
         let Some((wi, factor, _)) = scatter(&bsdf, &hit, dir, sampler) else {
             return;
         };
         power *= factor;
+        if wi.dot(hit.n) < 0.0 {
+            medium = scene.medium_across(material, &hit, medium);
+        }
         ray = spawn_ray(hit.p, hit.p_error, hit.n, wi);
     }
+}
+
+/// The free flight of a photon along `ray` in `medium` (if any) up to `hit` (if any):
+/// where it scatters (the medium, the point and the flight's weight, by which its power
+/// is multiplied), or `None` when it reaches the surface (its power times the pass
+/// weight). Chromatic media weigh the one channel sampled against all three
+/// ([`crate::medium::Homogeneous`]), so each channel's power stays unbiased.
+#[inline]
+fn flight(
+    scene: &Scene,
+    ray: &Ray,
+    hit: Option<&crate::world::SurfaceHit>,
+    medium: Option<u32>,
+    power: &mut Color,
+    sampler: &mut Sampler,
+) -> Option<(u32, Vec3A, Color)> {
+    let m = medium?;
+    let t_max = hit.map_or(f32::INFINITY, |h| h.t);
+    match scene.media[m as usize].sample_free_flight(ray, t_max, &mut || sampler.next_1d()) {
+        FreeFlight::Pass { weight } => {
+            *power *= weight;
+            None
+        }
+        FreeFlight::Scatter { t, weight } => {
+            *power *= weight;
+            Some((m, ray.at(t), weight))
+        }
+    }
+}
+
+/// After a scattering in medium `m` whose flight weighed `weight` (the photon's power
+/// already multiplied by it): Russian roulette on that weight (the albedo, in a grey
+/// medium: the power of a surviving photon is then unchanged), then a direction from the
+/// phase function. `None` when the photon is absorbed.
+#[inline]
+fn scatter_in_medium(
+    scene: &Scene,
+    m: u32,
+    dir: Vec3A,
+    weight: Color,
+    power: &mut Color,
+    sampler: &mut Sampler,
+) -> Option<Vec3A> {
+    let [u_rr, ux, uy, _] = sampler.next_4d();
+    let q = weight.max_element().min(1.0);
+    if q.is_nan() || q <= 0.0 || u_rr >= q {
+        return None;
+    }
+    let ps = scene.media[m as usize]
+        .phase()
+        .sample(dir, Vec2::new(ux, uy));
+    *power *= ps.weight / q;
+    Some(ps.wi)
 }
 
 /// Shadow photons at the surfaces behind `first` along the light ray `dir`.
@@ -582,23 +697,51 @@ fn trace_caustic(
     mut power: Color,
     sampler: &mut Sampler,
     caustic: &mut Vec<Photon>,
+    volume_caustic: &mut Vec<VolumePhoton>,
 ) {
-    for bounce in 0..MAX_BOUNCES {
-        let Some((hit, bsdf)) = scene.next_surface(&ray, &mut power) else {
+    let mut medium = scene.medium;
+    let (mut bounces, mut events) = (0u32, 0u32);
+    while bounces < MAX_BOUNCES && events < MAX_EVENTS {
+        let hit = scene.intersect(&ray);
+        if let Some((m, p, _)) = flight(scene, &ray, hit.as_ref(), medium, &mut power, sampler) {
+            // A volume caustic after one or more specular bounces; scattered before
+            // one, the photon is the global map's light.
+            if bounces > 0 {
+                let dir = ray.dir.normalize();
+                volume_caustic.push(VolumePhoton::new(p, power, dir, m));
+            }
+            return;
+        }
+        let Some(hit) = hit else {
             return;
         };
+        let material = scene.material(&hit);
+        if material.boundary {
+            events += 1;
+            medium = scene.medium_across(material, &hit, medium);
+            ray = spawn_ray(hit.p, hit.p_error, hit.n, ray.dir);
+            continue;
+        }
+        let bsdf = scene.bsdf_at(&hit);
+        if let Some(transmittance) = hit.interior_transmittance(&bsdf, &ray) {
+            power *= transmittance;
+        }
         let dir = ray.dir.normalize();
         if !bsdf.is_delta() {
-            if bounce > 0 && !bsdf.is_black() {
+            if bounces > 0 && !bsdf.is_black() {
                 let stored = stored_power(power, -dir, &hit);
                 caustic.push(Photon::new(hit.p, stored, -dir, hit.n, PhotonKind::Caustic));
             }
             return;
         }
+        bounces += 1;
         let Some((wi, factor, _)) = scatter(&bsdf, &hit, dir, sampler) else {
             return;
         };
         power *= factor;
+        if wi.dot(hit.n) < 0.0 {
+            medium = scene.medium_across(material, &hit, medium);
+        }
         ray = spawn_ray(hit.p, hit.p_error, hit.n, wi);
     }
 }

@@ -31,15 +31,16 @@
 //! times.
 
 use super::PhotonMapper;
-use super::delta_walk::{DeltaEnd, follow_delta};
+use super::delta_walk::{DeltaEnd, WalkRng, follow_delta};
 use super::estimate::{self, NEAREST_SLACK, Photons, Query, lookup_irradiance};
 use super::kdtree::KnnHeap;
 use super::store::PhotonKind;
+use super::volume_gather::VolumeRay;
 use crate::Color;
 use crate::desc::PhotonFilter;
 use crate::geometry::{Ray, spawn_ray};
 use crate::integrator::TraceStats;
-use crate::integrator::direct::{light_pdf, power_heuristic, sample_light};
+use crate::integrator::direct::{LightCandidate, light_pdf, power_heuristic, sample_light};
 use crate::material::Bsdf;
 use crate::sampling::{Sampler, mix64};
 use crate::world::{Scene, SurfaceHit};
@@ -64,7 +65,12 @@ struct GatherRng {
     set: u32,
 }
 
-impl GatherRng {
+impl WalkRng for GatherRng {
+    #[inline]
+    fn next_1d(&mut self) -> f32 {
+        self.next_4d()[0]
+    }
+
     #[inline]
     fn next_4d(&mut self) -> [f32; 4] {
         self.set += 1;
@@ -79,10 +85,11 @@ impl GatherRng {
     }
 }
 
-/// Per-call scratch space: the k-nearest heaps of the two maps.
+/// Per-call scratch space: the k-nearest heaps of the maps.
 struct Scratch {
     caustic: KnnHeap,
     global: Option<KnnHeap>,
+    volume: Option<KnnHeap>,
 }
 
 impl PhotonMapper {
@@ -94,14 +101,20 @@ impl PhotonMapper {
         sampler: &mut Sampler,
         stats: &mut TraceStats,
     ) -> Color {
+        let mut volume_heap = None;
         let end = follow_delta(
             scene,
             *camera_ray,
             Color::ONE,
             false,
             self.settings.max_depth,
-            &mut || sampler.next_4d(),
+            scene.medium,
+            sampler,
             |hit, beta, _| Some(beta * scene.emitted(hit)),
+            |ray, t_end, m, rng, stats| {
+                let kind = VolumeRay::Camera;
+                self.medium_segment(scene, ray, t_end, m, kind, &mut volume_heap, rng, stats)
+            },
             stats,
         );
         match end {
@@ -112,51 +125,51 @@ impl PhotonMapper {
                 wo,
                 beta,
                 l,
+                medium,
                 ..
             } => {
                 // Every camera hit takes one 4-D sample; the last one's goes unused.
                 let _ = sampler.next_4d();
-                l + beta * self.shade(scene, &hit, wo, &bsdf, sampler, stats)
+                let mut scratch = Scratch {
+                    caustic: KnnHeap::new(self.settings.caustic_k.max(1) as usize),
+                    global: None,
+                    volume: volume_heap,
+                };
+                l + beta * self.shade(scene, &hit, wo, &bsdf, medium, sampler, &mut scratch, stats)
             }
         }
     }
 
-    /// Radiance leaving the first non-delta camera hit towards the camera (no emission).
+    /// Radiance leaving the first non-delta camera hit towards the camera (no emission),
+    /// reached in `medium`.
+    #[allow(clippy::too_many_arguments)]
     fn shade(
         &self,
         scene: &Scene,
         x: &SurfaceHit,
         wo: Vec3A,
         bsdf: &Bsdf,
+        medium: Option<u32>,
         sampler: &mut Sampler,
+        scratch: &mut Scratch,
         stats: &mut TraceStats,
     ) -> Color {
         let maps = self.maps();
         let n_light = self.settings.shadow_rays.max(1);
         let n_gather = self.settings.gather_rays;
-        let mut scratch = Scratch {
-            caustic: KnnHeap::new(self.settings.caustic_k.max(1) as usize),
-            global: None,
-        };
 
         // ---- direct light by light sampling (MIS with the gather rays)
         let mut l = Color::ZERO;
         for _ in 0..n_light {
             let [u_light, ux, uy, _] = sampler.next_4d();
+            let u = Vec2::new(ux, uy);
             l += self.light_sample(
-                scene,
-                x,
-                wo,
-                bsdf,
-                u_light,
-                Vec2::new(ux, uy),
-                n_gather,
-                stats,
+                scene, x, wo, bsdf, u_light, u, n_gather, medium, sampler, stats,
             ) / n_light as f32;
         }
 
         // ---- caustics from the caustic map
-        l += self.caustics(scene, x, wo, bsdf, &mut scratch);
+        l += self.caustics(scene, x, wo, bsdf, scratch);
 
         // ---- indirect light by final gathering
         if n_gather > 0 {
@@ -168,7 +181,7 @@ impl PhotonMapper {
                     seed,
                     set: 0,
                 };
-                sum += self.gather(scene, x, wo, bsdf, &mut rng, &mut scratch, stats);
+                sum += self.gather(scene, x, wo, bsdf, medium, &mut rng, scratch, stats);
             }
             l += sum / n_gather as f32;
         } else {
@@ -180,7 +193,7 @@ impl PhotonMapper {
                 Photons::NotCausticPaths
             };
             let q = Query::at(x, wo, bsdf);
-            l += self.global_radiance(scene, &q, &mut scratch, self.settings.filter, photons);
+            l += self.global_radiance(scene, &q, scratch, self.settings.filter, photons);
         }
         l
     }
@@ -209,6 +222,7 @@ impl PhotonMapper {
         x: &SurfaceHit,
         wo: Vec3A,
         bsdf: &Bsdf,
+        medium: Option<u32>,
         rng: &mut GatherRng,
         scratch: &mut Scratch,
         stats: &mut TraceStats,
@@ -235,10 +249,15 @@ impl PhotonMapper {
         };
         let ray = spawn_ray(x.p, x.p_error, x.n, bs.wi);
         let max_depth = self.settings.max_depth;
-        let next_4d = &mut || rng.next_4d();
-        match follow_delta(
-            scene, ray, bs.weight, bs.delta, max_depth, next_4d, emission, stats,
-        ) {
+        let start = medium_after(scene, x, bs.wi, medium);
+        let heap = &mut scratch.volume;
+        let segment = |ray: &Ray, t_end, m, rng: &mut GatherRng, stats: &mut TraceStats| {
+            self.medium_segment(scene, ray, t_end, m, VolumeRay::Gather, heap, rng, stats)
+        };
+        let end = follow_delta(
+            scene, ray, bs.weight, bs.delta, max_depth, start, rng, emission, segment, stats,
+        );
+        match end {
             DeltaEnd::Done(l) => l,
             DeltaEnd::Surface {
                 hit: y,
@@ -247,9 +266,15 @@ impl PhotonMapper {
                 length,
                 beta,
                 l,
+                medium,
             } => {
-                l + beta
-                    * self.radiance_at(scene, &y, wo_y, &bsdf_y, length, 0, rng, scratch, stats)
+                let at = Vertex {
+                    hit: &y,
+                    wo: wo_y,
+                    bsdf: &bsdf_y,
+                    medium,
+                };
+                l + beta * self.radiance_at(scene, &at, length, 0, rng, scratch, stats)
             }
         }
     }
@@ -261,19 +286,19 @@ impl PhotonMapper {
     fn radiance_at(
         &self,
         scene: &Scene,
-        y: &SurfaceHit,
-        wo: Vec3A,
-        bsdf: &Bsdf,
+        at: &Vertex,
         distance: f32,
         level: u32,
         rng: &mut GatherRng,
         scratch: &mut Scratch,
         stats: &mut TraceStats,
     ) -> Color {
+        let (y, wo, bsdf) = (at.hit, at.wo, at.bsdf);
         let maps = self.maps();
         let r2 = maps.global_radius * maps.global_radius;
         let [u_light, ux, uy, _] = rng.next_4d();
-        let mut l = self.direct_at_gather(scene, y, wo, bsdf, u_light, Vec2::new(ux, uy), stats);
+        let u = Vec2::new(ux, uy);
+        let mut l = self.direct_at_gather(scene, at, u_light, u, rng, stats);
 
         let diffuse_albedo = match bsdf {
             Bsdf::Diffuse { albedo } => Some(*albedo),
@@ -288,7 +313,7 @@ impl PhotonMapper {
         if level < MAX_SECONDARY && distance < SHORT_GATHER * radius {
             // Caustics at y from the caustic map, the rest by another bounce.
             l += self.caustics(scene, y, wo, bsdf, scratch);
-            return l + self.secondary(scene, y, wo, bsdf, level, rng, scratch, stats);
+            return l + self.secondary(scene, at, level, rng, scratch, stats);
         }
         match (diffuse_albedo, irradiance) {
             (Some(albedo), Some(ip)) => {
@@ -346,14 +371,13 @@ impl PhotonMapper {
     fn secondary(
         &self,
         scene: &Scene,
-        y: &SurfaceHit,
-        wo: Vec3A,
-        bsdf: &Bsdf,
+        at: &Vertex,
         level: u32,
         rng: &mut GatherRng,
         scratch: &mut Scratch,
         stats: &mut TraceStats,
     ) -> Color {
+        let (y, wo, bsdf) = (at.hit, at.wo, at.bsdf);
         let [u_lobe, ux, uy, u_rr] = rng.next_4d();
         let Some(bs) = bsdf.sample(wo, y.ns, y.front_face, u_lobe, Vec2::new(ux, uy)) else {
             return Color::ZERO;
@@ -372,10 +396,15 @@ impl PhotonMapper {
         };
         let ray = spawn_ray(y.p, y.p_error, y.n, bs.wi);
         let max_depth = self.settings.max_depth;
-        let next_4d = &mut || rng.next_4d();
-        match follow_delta(
-            scene, ray, beta, bs.delta, max_depth, next_4d, emission, stats,
-        ) {
+        let start = medium_after(scene, y, bs.wi, at.medium);
+        let heap = &mut scratch.volume;
+        let segment = |ray: &Ray, t_end, m, rng: &mut GatherRng, stats: &mut TraceStats| {
+            self.medium_segment(scene, ray, t_end, m, VolumeRay::Gather, heap, rng, stats)
+        };
+        let end = follow_delta(
+            scene, ray, beta, bs.delta, max_depth, start, rng, emission, segment, stats,
+        );
+        match end {
             DeltaEnd::Done(l) => l,
             DeltaEnd::Surface {
                 hit: z,
@@ -384,10 +413,15 @@ impl PhotonMapper {
                 length,
                 beta,
                 l,
+                medium,
             } => {
-                let level = level + 1;
-                l + beta
-                    * self.radiance_at(scene, &z, wo_z, &bsdf_z, length, level, rng, scratch, stats)
+                let at = Vertex {
+                    hit: &z,
+                    wo: wo_z,
+                    bsdf: &bsdf_z,
+                    medium,
+                };
+                l + beta * self.radiance_at(scene, &at, length, level + 1, rng, scratch, stats)
             }
         }
     }
@@ -403,13 +437,15 @@ impl PhotonMapper {
         u_light: f32,
         u: Vec2,
         n_gather: u32,
+        medium: Option<u32>,
+        rng: &mut impl WalkRng,
         stats: &mut TraceStats,
     ) -> Color {
         let Some(c) = sample_light(scene, x, wo, bsdf, u_light, u) else {
             return Color::ZERO;
         };
-        stats.rays += 1;
-        if scene.occluded(&c.shadow) {
+        let tr = shadow_transmittance(scene, x, &c, medium, rng, stats);
+        if tr == Color::ZERO {
             return Color::ZERO;
         }
         let weight = if n_gather == 0 {
@@ -417,36 +453,30 @@ impl PhotonMapper {
         } else {
             c.mis_weight(bsdf, wo, x, self.settings.shadow_rays.max(1))
         };
-        c.weighted(weight)
+        tr * c.weighted(weight)
     }
 
     /// Direct light at a gather point `y` from one light sample (no MIS: gather paths do
     /// not count emission they hit from a non-delta surface).
-    #[allow(clippy::too_many_arguments)]
     fn direct_at_gather(
         &self,
         scene: &Scene,
-        y: &SurfaceHit,
-        wo: Vec3A,
-        bsdf: &Bsdf,
+        at: &Vertex,
         u_light: f32,
         u: Vec2,
+        rng: &mut GatherRng,
         stats: &mut TraceStats,
     ) -> Color {
-        let Some(c) = sample_light(scene, y, wo, bsdf, u_light, u) else {
+        let y = at.hit;
+        let Some(c) = sample_light(scene, y, at.wo, at.bsdf, u_light, u) else {
             return Color::ZERO;
         };
-        let visible = match self.visibility_hint(scene, y) {
-            Some(v) => v,
-            None => {
-                stats.rays += 1;
-                !scene.occluded(&c.shadow)
-            }
+        let tr = match self.visibility_hint(scene, y) {
+            Some(true) => Color::ONE,
+            Some(false) => Color::ZERO,
+            None => shadow_transmittance(scene, y, &c, at.medium, rng, stats),
         };
-        if !visible {
-            return Color::ZERO;
-        }
-        c.weighted(1.0)
+        tr * c.weighted(1.0)
     }
 
     /// With `shadow_photons` on and one light: `Some(true)` where the nearest visibility
@@ -455,7 +485,8 @@ impl PhotonMapper {
     fn visibility_hint(&self, scene: &Scene, y: &SurfaceHit) -> Option<bool> {
         // A photon does not say which light it came from: with several lights, a point lit
         // by one could be in the shadow of the light sampled.
-        if !self.settings.shadow_photons || scene.lights.len() != 1 {
+        // In a medium, a lit neighbourhood says nothing of the transmittance.
+        if !self.settings.shadow_photons || scene.lights.len() != 1 || scene.has_media() {
             return None;
         }
         let maps = self.maps();
@@ -476,6 +507,50 @@ impl PhotonMapper {
             .all(|k| k == first)
             .then_some(first == PhotonKind::Direct)
     }
+}
+
+/// A non-delta surface point that a gather ray or a secondary bounce reached.
+struct Vertex<'a> {
+    hit: &'a SurfaceHit,
+    /// Unit direction back along the arriving ray.
+    wo: Vec3A,
+    bsdf: &'a Bsdf,
+    /// The medium the ray arrived in.
+    medium: Option<u32>,
+}
+
+/// The medium a ray leaving `hit` along `wi` starts in, the ray having arrived in
+/// `medium`: the other side's when `wi` goes through the surface.
+#[inline]
+fn medium_after(scene: &Scene, hit: &SurfaceHit, wi: Vec3A, medium: Option<u32>) -> Option<u32> {
+    if wi.dot(hit.n) < 0.0 {
+        scene.medium_across(scene.material(hit), hit, medium)
+    } else {
+        medium
+    }
+}
+
+/// The transmittance of the light sample `c`'s shadow ray from `hit` (arrived in
+/// `medium`): 0 or 1 in a scene without media (an occlusion test), else through the media
+/// and invisible boundaries it crosses.
+fn shadow_transmittance(
+    scene: &Scene,
+    hit: &SurfaceHit,
+    c: &LightCandidate,
+    medium: Option<u32>,
+    rng: &mut impl WalkRng,
+    stats: &mut TraceStats,
+) -> Color {
+    stats.rays += 1;
+    if !scene.has_media() {
+        return if scene.occluded(&c.shadow) {
+            Color::ZERO
+        } else {
+            Color::ONE
+        };
+    }
+    let start = medium_after(scene, hit, c.wi, medium);
+    scene.transmittance(&c.shadow, start, &mut || rng.next_1d())
 }
 
 /// A 32-bit scramble seed from the camera sample's numbers.

@@ -63,6 +63,12 @@ impl<T: KdPoint> KdTree<T> {
         KdTree { items }
     }
 
+    /// A tree of `items` already in tree order (the items of a built tree, changed in
+    /// place without moving them).
+    pub(super) fn from_built(items: Vec<T>) -> Self {
+        KdTree { items }
+    }
+
     /// The items, in tree order.
     pub fn items(&self) -> &[T] {
         &self.items

@@ -20,6 +20,8 @@ pub mod gather;
 pub mod kdtree;
 pub mod projection;
 pub mod store;
+pub mod volume;
+mod volume_gather;
 
 use crate::desc::{PhotonFilter, PhotonSettings};
 use crate::world::Scene;
@@ -30,6 +32,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use store::{IrradiancePoint, Photon, PhotonKind};
+use volume::VolumeMap;
 
 /// Irradiance is precomputed at every this-many-th photon of the global map.
 pub const IRRADIANCE_STRIDE: usize = 4;
@@ -77,6 +80,11 @@ pub struct PhotonMaps {
     /// Caustic irradiance (with the caustic filter) precomputed at every
     /// [`CAUSTIC_IRRADIANCE_STRIDE`]-th caustic photon.
     pub caustic_irradiance: KdTree<IrradiancePoint>,
+    /// Photons where global photons scattered in media after a bounce or a scattering
+    /// (Jensen & Christensen 1998; direct in-scattering is sampled from the lights).
+    pub volume: VolumeMap,
+    /// Photons where caustic photons first scattered in media (light, specular+, medium).
+    pub volume_caustic: VolumeMap,
     /// Largest search radius in the global map (and for irradiance points).
     pub global_radius: f32,
     /// Largest search radius in the caustic map.
@@ -126,13 +134,25 @@ impl PhotonMaps {
             .max(f32::MIN_POSITIVE);
         let global_radius = settings.global_radius.unwrap_or(diagonal / 10.0);
         let caustic_radius = settings.caustic_radius.unwrap_or(diagonal / 50.0);
+        let volume_radius = settings.volume.radius.unwrap_or(diagonal / 20.0);
+        let volume_k = settings.volume.k as usize;
         let start = Instant::now();
-        let (global, (caustic, visibility)) = rayon::join(
-            || KdTree::build(emitted.global),
+        let ((global, (caustic, visibility)), (volume, volume_caustic)) = rayon::join(
             || {
                 rayon::join(
-                    || KdTree::build(emitted.caustic),
-                    || KdTree::build(emitted.visibility),
+                    || KdTree::build(emitted.global),
+                    || {
+                        rayon::join(
+                            || KdTree::build(emitted.caustic),
+                            || KdTree::build(emitted.visibility),
+                        )
+                    },
+                )
+            },
+            || {
+                rayon::join(
+                    || VolumeMap::build(emitted.volume, volume_k, volume_radius),
+                    || VolumeMap::build(emitted.volume_caustic, volume_k, volume_radius),
                 )
             },
         );
@@ -180,6 +200,8 @@ impl PhotonMaps {
             visibility,
             irradiance,
             caustic_irradiance,
+            volume,
+            volume_caustic,
             global_radius,
             caustic_radius,
             stats: PhotonStats {
@@ -218,6 +240,8 @@ impl PhotonMaps {
     pub fn memory_bytes(&self) -> usize {
         (self.global.len() + self.caustic.len() + self.visibility.len())
             * std::mem::size_of::<Photon>()
+            + (self.volume.len() + self.volume_caustic.len())
+                * (std::mem::size_of::<volume::VolumePhoton>() + 32)
             + (self.irradiance.len() + self.caustic_irradiance.len())
                 * std::mem::size_of::<IrradiancePoint>()
     }
@@ -294,9 +318,8 @@ pub struct PhotonMapper {
 }
 
 impl PhotonMapper {
-    /// Traces the photons of `scene` (seeded by the scene's seed) and builds the maps.
-    /// Participating media are not seen (no volume photon maps yet): callers refuse
-    /// scenes with media, as [`crate::integrator::Integrator::new`] does.
+    /// Traces the photons of `scene` (seeded by the scene's seed) and builds the maps,
+    /// volume photon maps included where the scene has participating media.
     pub fn new(scene: &Scene, settings: &PhotonSettings) -> Self {
         let never = AtomicBool::new(false);
         PhotonMapper::new_until(scene, settings, &never)
@@ -373,6 +396,48 @@ pub fn draw_photons(
     (image, drawn)
 }
 
+/// Draws the volume photons over `image` (as [`draw_photons`] makes it): the volume map's
+/// orange, the volume caustic map's magenta, each as one pixel where the camera sees its
+/// point through nothing but media and invisible boundaries, at most `max_per_map` a map.
+/// Returns the share of each map drawn (volume, volume caustic).
+pub fn draw_volume_photons(
+    scene: &Scene,
+    maps: &PhotonMaps,
+    image: &mut [f32],
+    width: u32,
+    height: u32,
+    max_per_map: usize,
+) -> [f64; 2] {
+    let stride = |n: usize| n.div_ceil(max_per_map.max(1)).max(1);
+    let (volume, caustic) = (maps.volume.items(), maps.volume_caustic.items());
+    let drawn = [volume, caustic].map(|m| 1.0 / stride(m.len()) as f64);
+    let Some(projector) = Projector::new(scene) else {
+        return drawn;
+    };
+    let sx = width as f32 / scene.camera.width() as f32;
+    let sy = height as f32 / scene.camera.height() as f32;
+    for (photons, color) in [(volume, [1.0, 0.55, 0.1]), (caustic, [1.0, 0.2, 0.9])] {
+        let pixels: Vec<Option<usize>> = photons
+            .par_iter()
+            .step_by(stride(photons.len()))
+            .map(|ph| {
+                let film = projector.project_in_media(scene, ph.pos())?;
+                let (x, y) = ((film.x * sx) as i64, (film.y * sy) as i64);
+                if x < 0 || y < 0 || x >= width as i64 || y >= height as i64 {
+                    return None;
+                }
+                Some((y as usize * width as usize + x as usize) * 3)
+            })
+            .collect();
+        for i in pixels.into_iter().flatten() {
+            if let Some(px) = image.get_mut(i..i + 3) {
+                px.copy_from_slice(&color);
+            }
+        }
+    }
+    drawn
+}
+
 /// Projects world points onto the film of a scene's camera (through the lens centre),
 /// recovered from the camera's own rays.
 struct Projector {
@@ -410,8 +475,31 @@ impl Projector {
     /// Film position of `p` if the camera sees it (nothing in between, facing the camera).
     fn project(&self, scene: &Scene, p: Vec3A, n: Vec3A) -> Option<Vec2> {
         let v = p - self.eye;
+        if v.dot(n) >= 0.0 {
+            return None;
+        }
+        let film = self.film(p)?;
+        let mut ray = crate::geometry::Ray::new(self.eye, v);
+        ray.t_max = 1.0 - 1e-3;
+        (!scene.occluded(&ray)).then_some(film)
+    }
+
+    /// Film position of the point `p` in a medium if the camera sees it through media and
+    /// invisible boundaries only.
+    fn project_in_media(&self, scene: &Scene, p: Vec3A) -> Option<Vec2> {
+        let film = self.film(p)?;
+        let mut ray = crate::geometry::Ray::new(self.eye, p - self.eye);
+        ray.t_max = 1.0 - 1e-3;
+        // Through clear media: only whether a surface blocks the way matters here.
+        let tr = scene.transmittance(&ray, None, &mut || 0.5);
+        (tr != crate::Color::ZERO).then_some(film)
+    }
+
+    /// Film position of `p` in front of the camera.
+    fn film(&self, p: Vec3A) -> Option<Vec2> {
+        let v = p - self.eye;
         let depth = v.dot(self.forward);
-        if depth <= 0.0 || v.dot(n) >= 0.0 {
+        if depth <= 0.0 {
             return None;
         }
         let q = v / depth - self.forward;
@@ -420,9 +508,7 @@ impl Projector {
                 q.dot(self.right) / self.right.length_squared(),
                 q.dot(self.down) / self.down.length_squared(),
             );
-        let mut ray = crate::geometry::Ray::new(self.eye, v);
-        ray.t_max = 1.0 - 1e-3;
-        (!scene.occluded(&ray)).then_some(film)
+        Some(film)
     }
 }
 

@@ -198,7 +198,7 @@ fn sign(x: f32) -> f32 {
 }
 
 #[inline]
-fn encode_oct16(v: Vec3A) -> [u16; 2] {
+pub(super) fn encode_oct16(v: Vec3A) -> [u16; 2] {
     let u = oct_unit(v).clamp(Vec2::ZERO, Vec2::ONE) * 65535.0;
     [u.x.round() as u16, u.y.round() as u16]
 }
@@ -216,7 +216,7 @@ fn decode_snorm8(q: [i8; 3]) -> Vec3A {
 
 /// Inverse of the octahedral map, from [0, 1]^2.
 #[inline]
-fn decode_oct(u: Vec2) -> Vec3A {
+pub(super) fn decode_oct(u: Vec2) -> Vec3A {
     let p = u * 2.0 - Vec2::ONE;
     let z = 1.0 - p.x.abs() - p.y.abs();
     let (x, y) = if z < 0.0 {
