@@ -16,7 +16,7 @@
 //! - a floor in absorbing fog is lit by a point light through it (shadow rays carry the
 //!   transmittance; Whitted exactly, the path tracer on average);
 //! - scenes without media keep their render-state hash;
-//! - the photon mapper refuses media.
+//! - SPPM refuses media (the photon mapper's volume photon maps: `volume_photons.rs`).
 //!
 //! # Tolerances
 //!
@@ -595,12 +595,14 @@ fn free_flight_weights_are_unbiased_per_channel() {
 }
 
 #[test]
-fn the_photon_mapper_refuses_media() {
-    let desc = slab(homogeneous([0.1; 3], [0.1; 3], 0.0));
+fn sppm_refuses_media_and_the_photon_mapper_takes_them() {
+    let mut desc = slab(homogeneous([0.1; 3], [0.1; 3], 0.0));
+    desc.render.photon.global_photons = 1000;
     let scene = Scene::build(&desc);
-    let err = Integrator::new(&scene, IntegratorKind::Photon).unwrap_err();
+    let err = Integrator::new(&scene, IntegratorKind::Sppm).unwrap_err();
     assert_eq!(err.exit_code(), 2);
     assert!(err.to_string().contains("participating media"), "{err}");
+    assert!(Integrator::new(&scene, IntegratorKind::Photon).is_ok());
 }
 
 // ---------------------------------------------------------------- a heterogeneous medium

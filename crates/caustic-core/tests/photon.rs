@@ -795,13 +795,14 @@ fn error_of(photon: &str) -> (usize, String) {
 
 #[test]
 fn the_photon_table_is_read_and_checked() {
-    use caustic_core::desc::{PhotonFilter, PhotonSettings};
+    use caustic_core::desc::{PhotonFilter, PhotonSettings, VolumeEstimate, VolumePhotonSettings};
     let defaults = parse("").unwrap().render.photon;
     assert_eq!(defaults, PhotonSettings::default());
     let s = parse(
         "global_photons = 1000\ncaustic_photons = 0\nglobal_k = 10\ncaustic_k = 20\n\
          global_radius = 0.5\ncaustic_radius = 0.1\ngather_rays = 0\nfilter = \"gaussian\"\n\
-         shadow_rays = 4\nshadow_photons = true\nmax_depth = 3",
+         shadow_rays = 4\nshadow_photons = true\nmax_depth = 3\nvolume_estimate = \"march\"\n\
+         volume_k = 12\nvolume_radius = 0.2\nvolume_step = 0.05",
     )
     .unwrap()
     .render
@@ -820,6 +821,12 @@ fn the_photon_table_is_read_and_checked() {
             shadow_rays: 4,
             shadow_photons: true,
             max_depth: 3,
+            volume: VolumePhotonSettings {
+                estimate: VolumeEstimate::March,
+                k: 12,
+                radius: Some(0.2),
+                step: Some(0.05),
+            },
         }
     );
     // The [photon] table is on line 9 of the text, its key on line 10.
@@ -843,6 +850,15 @@ fn the_photon_table_is_read_and_checked() {
         ),
         ("gather_rays = 1.5", "expected a whole number"),
         ("shadow_photons = 1", "invalid type"),
+        (
+            "volume_estimate = \"marching\"",
+            "photon.volume_estimate: unknown estimate \"marching\"; expected one of \"beam\", \"march\"",
+        ),
+        (
+            "volume_k = 0",
+            "photon.volume_k must be a whole number from 1 to 4096",
+        ),
+        ("volume_step = 0", "photon.volume_step must be > 0, found 0"),
         (
             "global_photons = 100000001",
             "photon.global_photons must be a whole number from 0 to 100000000",

@@ -1,5 +1,6 @@
 //! Every scene shipped in `scenes/` parses and renders with every integrator that exists
-//! (the photon mappers, Jensen's and SPPM, refuse the scenes with participating media).
+//! (SPPM refuses the scenes with participating media; Jensen's photon mapper renders them
+//! with volume photon maps).
 
 use caustic_core::desc::IntegratorKind;
 use caustic_core::film::Film;
@@ -43,9 +44,8 @@ fn every_shipped_scene_renders_with_every_integrator() {
         ] {
             desc.render.integrator = kind;
             let scene = Scene::build(&desc);
-            let photons = matches!(kind, IntegratorKind::Photon | IntegratorKind::Sppm);
-            if photons && desc.uses_media() {
-                // No volume photon maps yet: refused, never rendered without the media.
+            if kind == IntegratorKind::Sppm && desc.uses_media() {
+                // No volumetric SPPM: refused, never rendered without the media.
                 let err = Integrator::new(&scene, kind).unwrap_err();
                 assert!(err.to_string().contains("participating media"), "{err}");
                 continue;

@@ -245,18 +245,19 @@ fn photons_draws_the_photon_maps() {
 }
 
 #[test]
-fn the_photon_mappers_refuse_a_scene_with_media_and_the_others_render_it() {
+fn sppm_refuses_a_scene_with_media_and_the_others_render_it() {
     let dir = temp_dir("cli-media");
     let scene = scenes_dir().join("fog-cornell.toml");
     let scene = scene.to_str().unwrap();
     let small = ["--width", "8", "--height", "8", "--spp", "1"];
-    for integrator in ["whitted", "path"] {
+    for integrator in ["whitted", "path", "photon"] {
         let mut args = vec!["render", scene, "--integrator", integrator, "-o", "fog.png"];
         args.extend(small);
         let o = caustic(&dir, &args);
         assert!(o.status.success(), "{integrator}: {}", stderr(&o));
     }
-    for integrator in ["photon", "sppm"] {
+    {
+        let integrator = "sppm";
         let mut args = vec!["render", scene, "--integrator", integrator, "-o", "fog.png"];
         args.extend(small);
         let o = caustic(&dir, &args);
@@ -270,7 +271,12 @@ fn the_photon_mappers_refuse_a_scene_with_media_and_the_others_render_it() {
         );
     }
     let o = caustic(&dir, &["photons", scene, "-o", "photons.png"]);
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("volume photons stored: volume "),
+        "{}",
+        stderr(&o)
+    );
     let o = caustic(&dir, &["check", scene]);
     assert!(o.status.success(), "{}", stderr(&o));
     let out = String::from_utf8_lossy(&o.stdout);
