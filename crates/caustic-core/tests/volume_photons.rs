@@ -20,6 +20,8 @@
 //! The bookkeeping tests are unbiased estimates: 4.5 standard errors from batches of
 //! independent seeds.
 
+#![allow(clippy::needless_range_loop)] // channel loops read best with the index
+
 mod common;
 
 use caustic_core::Color;

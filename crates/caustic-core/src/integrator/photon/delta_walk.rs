@@ -32,6 +32,8 @@ impl WalkRng for Sampler {
 }
 
 /// Where a walk through delta bounces ended.
+// Returned once per walk, never stored: the size of `Surface` costs nothing.
+#[allow(clippy::large_enum_variant)]
 pub(super) enum DeltaEnd {
     /// The path is over (it escaped to the background, met a black surface, failed to
     /// sample a bounce or ran out of depth), with the radiance it collected.

@@ -325,7 +325,7 @@ fn slab_hit(b: &[Vec3A; 2], origin: Vec3A, inv_dir: Vec3A, s_end: f32) -> bool {
     let near = t0.min(t1).max_element().max(0.0);
     let far = t0.max(t1).min_element().min(s_end);
     // NaN (a zero direction component on a box face) counts as a hit.
-    !(near > far)
+    near <= far || near.is_nan() || far.is_nan()
 }
 
 /// Fills `boxes` for the node over `items` (whose first item is item `offset` of the

@@ -126,7 +126,7 @@ impl PhotonMapper {
 
 fn scene_center(scene: &Scene) -> Vec3A {
     let b = scene.stats().bounds;
-    Vec3A::from((b.min + b.max) * 0.5)
+    (b.min + b.max) * 0.5
 }
 
 /// A point of the piece `(0, t_end)` of `ray` at which to sample direct in-scattering,
