@@ -8,6 +8,7 @@
 //! - a purely absorbing medium: a camera ray through a slab sees exp(-sigma_a d) exactly,
 //!   and the direct photons that reach a floor through absorbing fog carry the power
 //!   that the integral of exp(-sigma_a r) cos / r^2 over the floor gives;
+//! - a render with media is the same on one thread and on several;
 //! - power bookkeeping in an infinite medium: the photons stored per emitted photon and
 //!   their power per channel are what the geometric series of scatterings gives
 //!   (chromatic coefficients, so the per-channel flight weights are tested).
@@ -192,6 +193,40 @@ fn the_error_against_the_path_tracer_falls_with_the_photon_count() {
         fine + 2.0 * floor < coarse,
         "rms error {coarse:.4} with N photons, {fine:.4} with 8N (reference's {floor:.4})"
     );
+}
+
+#[test]
+fn a_render_with_media_is_the_same_on_any_number_of_threads() {
+    let mut desc = foggy_box();
+    desc.render.photon.global_photons = 5_000;
+    desc.render.photon.caustic_photons = 5_000;
+    desc.render.integrator = IntegratorKind::Photon;
+    let film = |threads: usize, estimate: VolumeEstimate| {
+        let mut d = desc.clone();
+        d.render.photon.volume.estimate = estimate;
+        let scene = Scene::build(&d);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let integrator = Integrator::new(&scene, IntegratorKind::Photon).unwrap();
+            let mut film = Film::new(W, W);
+            let request = RenderRequest {
+                spp: 2,
+                samples: 0..2,
+                seed: 5,
+                threads: Some(threads),
+            };
+            render(&scene, &integrator, &request, &mut film, &|_| {}).unwrap();
+            film.to_rgb_f32()
+        })
+    };
+    for estimate in [VolumeEstimate::Beam, VolumeEstimate::March] {
+        let one = film(1, estimate);
+        assert!(one.iter().any(|&v| v > 0.0));
+        assert!(one == film(3, estimate), "{estimate:?}");
+    }
 }
 
 #[test]

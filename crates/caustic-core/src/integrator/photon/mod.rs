@@ -225,7 +225,9 @@ impl PhotonMaps {
     /// global photon (what a closed scene of moderate albedo stores; brighter ones store
     /// more, one per bounce), plus one shadow photon with `shadow_photons` (up to 8 are
     /// stored), every caustic photon as one, all twice (the per-chunk lists and the map
-    /// they are gathered into exist together), plus the irradiance points.
+    /// they are gathered into exist together), plus the irradiance points. Volume photons
+    /// are not counted: a photon stores one at each scattering in a medium, as many as the
+    /// medium's albedo and depth make (a few per photon in thin fog).
     pub fn estimated_bytes(settings: &PhotonSettings) -> u64 {
         let global = settings.global_photons as u64;
         let caustic = settings.caustic_photons as u64;
