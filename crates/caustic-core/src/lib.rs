@@ -13,6 +13,7 @@ pub mod checkpoint;
 pub mod color;
 pub mod desc;
 mod digest;
+pub mod envmap;
 pub mod error;
 pub mod files;
 pub mod film;

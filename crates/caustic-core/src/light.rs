@@ -1,5 +1,5 @@
-//! Lights: point, spot and directional lights, and emissive primitives (any shape whose
-//! material emits).
+//! Lights: point, spot and directional lights, emissive primitives (any shape whose
+//! material emits) and the environment map.
 //!
 //! Area lights are listed per emissive primitive, for sampling. [`EmitterObject`] groups
 //! the primitives of one emissive object, for the Whitted integrator, which treats each
@@ -7,11 +7,13 @@
 //! tracing).
 
 use crate::Color;
+use crate::envmap::EnvironmentMap;
 use crate::geometry::Frame;
 use crate::geometry::{Ray, Sphere, Triangle};
 use crate::sampling::{uniform_cone_1mc, uniform_sphere, uniform_triangle};
 use glam::{Vec2, Vec3A};
 use std::f32::consts::PI;
+use std::sync::Arc;
 
 /// One light.
 #[derive(Debug, Clone, PartialEq)]
@@ -71,6 +73,16 @@ pub enum Light {
         /// Centre of that sphere (for photon emission).
         scene_center: Vec3A,
     },
+    /// Light from an environment map: radiance arriving from infinitely far away along
+    /// every direction (pbrt's image infinite light).
+    Environment {
+        /// The map.
+        map: Arc<EnvironmentMap>,
+        /// Radius of a sphere about the scene's geometry (for power and photon emission).
+        scene_radius: f32,
+        /// Centre of that sphere.
+        scene_center: Vec3A,
+    },
 }
 
 impl Light {
@@ -121,6 +133,10 @@ impl Light {
                 scene_radius,
                 ..
             } => *irradiance * (PI * scene_radius * scene_radius),
+            // The radiance crossing a disc of the scene's radius from every direction.
+            Light::Environment {
+                map, scene_radius, ..
+            } => map.radiance_integral() * (PI * scene_radius * scene_radius),
             Light::Triangle {
                 tri,
                 emission,
@@ -210,6 +226,23 @@ impl Light {
                     normal: Vec3A::ZERO,
                 })
             }
+            Light::Environment {
+                map,
+                scene_radius,
+                scene_center,
+            } => {
+                let (wi, radiance, pdf) = map.sample(u)?;
+                // Beyond everything from `p`, which may lie outside the scene's sphere.
+                let reach = 2.0 * (scene_radius.max(1e-3) + (p - *scene_center).length());
+                Some(LightSample {
+                    wi,
+                    radiance,
+                    pdf,
+                    point: p + wi * reach,
+                    point_error: Vec3A::ZERO,
+                    normal: Vec3A::ZERO,
+                })
+            }
             Light::Triangle {
                 tri,
                 emission,
@@ -292,11 +325,15 @@ impl Light {
     }
 
     /// Solid-angle pdf at `p` with which [`Light::sample_li`] picks the light's point `q`
-    /// of geometric normal `n_q` (zero for point lights, which a ray never hits).
+    /// of geometric normal `n_q` (zero for point lights, which a ray never hits, and for the
+    /// environment, whose pdf is per direction: [`EnvironmentMap::pdf`]).
     #[inline]
     pub fn pdf_li(&self, p: Vec3A, q: Vec3A, n_q: Vec3A) -> f32 {
         match self {
-            Light::Point { .. } | Light::Spot { .. } | Light::Directional { .. } => 0.0,
+            Light::Point { .. }
+            | Light::Spot { .. }
+            | Light::Directional { .. }
+            | Light::Environment { .. } => 0.0,
             Light::Triangle { tri, .. } => {
                 let d = q - p;
                 let dist2 = d.length_squared();
@@ -449,6 +486,30 @@ pub struct EmissionSample {
 }
 
 impl Light {
+    /// For an environment light, how much more (per channel) a photon emitted along `dir`
+    /// carries than [`Light::power`] over the photon count: `L / (pdf * integral of L)`,
+    /// the map's radiance over the density [`Light::sample_le`] drew `dir` with, so that
+    /// photons drawn by luminance carry each channel's share exactly; one for every other
+    /// light. Zero where the density is zero (such photons are never drawn).
+    pub fn environment_emission_scale(&self, dir: Vec3A) -> Color {
+        let Light::Environment { map, .. } = self else {
+            return Color::ONE;
+        };
+        let towards = -dir;
+        let pdf = map.pdf(towards);
+        let total = map.radiance_integral();
+        if pdf <= 0.0 {
+            return Color::ZERO;
+        }
+        let l = map.radiance(towards) / pdf;
+        let ratio = |a: f32, b: f32| if b > 0.0 { a / b } else { 0.0 };
+        Color::new(
+            ratio(l.r(), total.r()),
+            ratio(l.g(), total.g()),
+            ratio(l.b(), total.b()),
+        )
+    }
+
     /// A ray of emitted light: a point uniform over the light's area from `u_area` and a
     /// direction from `u_dir`, cosine-distributed about the normal on the emitting side
     /// (two-sided lights choose the side with `u_dir.x < 0.5`; point lights emit uniformly
@@ -510,6 +571,31 @@ impl Light {
                     point_error: Vec3A::ZERO,
                     normal: *direction,
                     dir: *direction,
+                };
+            }
+            Light::Environment {
+                map,
+                scene_radius,
+                scene_center,
+            } => {
+                // A direction from the map, then a disc of the scene's radius across it,
+                // outside the scene on the side the light comes from (Mitsuba's
+                // `sample_ray`); the photon's power is rescaled by
+                // [`Light::environment_emission_scale`].
+                let towards = match map.sample(u_dir) {
+                    Some((wi, _, _)) => wi,
+                    None => Vec3A::Y,
+                };
+                let d = crate::sampling::uniform_disk(u_area) * *scene_radius;
+                let frame = Frame::from_normal(towards);
+                let point = *scene_center
+                    + towards * *scene_radius
+                    + frame.to_world(Vec3A::new(d.x, d.y, 0.0));
+                return EmissionSample {
+                    point,
+                    point_error: Vec3A::ZERO,
+                    normal: -towards,
+                    dir: -towards,
                 };
             }
             Light::Triangle { tri, two_sided, .. } => {

@@ -12,7 +12,9 @@
 
 use glam::{Vec2, Vec3A};
 
+mod distribution;
 mod sobol;
+pub use distribution::{Distribution1D, Distribution2D};
 use std::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI, TAU};
 
 /// The splitmix64 finaliser: a bijective 64-bit mix with good avalanche.

@@ -5,11 +5,13 @@ use crate::Color;
 use crate::accel::{Accel, Hit, Shape};
 use crate::camera::Camera;
 use crate::desc::{RenderSettings, SceneDesc, ShapeDesc};
+use crate::envmap::EnvironmentMap;
 use crate::geometry::{Bounds, Ray, Sphere, Triangle};
 use crate::light::{EmitterObject, Light, LightSample, LightSampler};
 use crate::material::{Bsdf, Material};
 use crate::medium::Medium;
 use glam::{Vec2, Vec3A};
+use std::sync::Arc;
 
 mod hit;
 mod texturing;
@@ -74,8 +76,11 @@ pub struct Scene {
     pub light_sampler: LightSampler,
     /// Emissive objects as wholes (for point-approximated direct light).
     pub emitters: Vec<EmitterObject>,
-    /// Radiance of rays that leave the scene.
+    /// Constant radiance of rays that leave the scene (the environment map's comes on top:
+    /// [`Scene::background_radiance`]).
     pub background: Color,
+    /// The environment light: its index in `lights` and its map.
+    environment: Option<(usize, Arc<EnvironmentMap>)>,
     /// Participating media, by index (materials name them).
     pub media: Vec<Medium>,
     /// The medium outside every object, which camera rays start in.
@@ -227,6 +232,24 @@ impl Scene {
                 0.5 * (bounds.min + bounds.max)
             },
         }));
+        let scene_center = if bounds.is_empty() {
+            Vec3A::ZERO
+        } else {
+            0.5 * (bounds.min + bounds.max)
+        };
+        let environment = desc.environment.as_ref().map(|e| {
+            let to_world = glam::Mat3A::from_cols_array_2d(&e.to_world).transpose();
+            let map = Arc::new(EnvironmentMap::new(
+                e.width, e.height, &e.rgb, e.scale, to_world,
+            ));
+            lights.push(Light::Environment {
+                map: map.clone(),
+                // A margin keeps photons' starting points outside the geometry's box.
+                scene_radius: scene_radius * 1.01 + 1e-6 * scene_center.abs().max_element(),
+                scene_center,
+            });
+            (lights.len() - 1, map)
+        });
         let alpha_tested = desc
             .objects
             .iter()
@@ -250,6 +273,7 @@ impl Scene {
             lights,
             emitters,
             background: desc.background,
+            environment,
             media: desc.media.iter().map(|m| m.medium.clone()).collect(),
             medium: desc.medium,
             has_media: desc.uses_media(),
@@ -259,6 +283,42 @@ impl Scene {
             light_of_prim,
             alpha_tested,
             stats,
+        }
+    }
+
+    /// Radiance seen by a ray that leaves the scene travelling along `dir`: the constant
+    /// background plus the environment map's. Every integrator's escaped rays end here,
+    /// except where light sampling also finds the map (then
+    /// [`Scene::environment_radiance`] is weighted against it).
+    #[inline]
+    pub fn background_radiance(&self, dir: Vec3A) -> Color {
+        match &self.environment {
+            Some((_, map)) => self.background + map.radiance(dir),
+            None => self.background,
+        }
+    }
+
+    /// The environment map's radiance alone along `dir` (zero without a map).
+    #[inline]
+    pub fn environment_radiance(&self, dir: Vec3A) -> Color {
+        self.environment
+            .as_ref()
+            .map_or(Color::ZERO, |(_, map)| map.radiance(dir))
+    }
+
+    /// True if the scene has an environment map (a light in [`Scene::lights`]).
+    #[inline]
+    pub fn has_environment(&self) -> bool {
+        self.environment.is_some()
+    }
+
+    /// The density (per solid angle, light choice included) with which one light sample
+    /// picks the direction `dir` on the environment map; zero without one.
+    #[inline]
+    pub fn environment_pdf(&self, dir: Vec3A) -> f32 {
+        match &self.environment {
+            Some((index, map)) => self.light_sampler.pmf(*index) * map.pdf(dir),
+            None => 0.0,
         }
     }
 

@@ -387,6 +387,100 @@ pub struct DirectionalLightDesc {
     pub irradiance: Color,
 }
 
+/// An environment map: an equirectangular (latitude-longitude) radiance image around the
+/// scene ([`crate::envmap`] has the mapping, Mitsuba 3's).
+#[derive(Clone, PartialEq)]
+pub struct EnvironmentDesc {
+    /// Width in texels (at least 1).
+    pub width: u32,
+    /// Height in texels (at least 1).
+    pub height: u32,
+    /// Linear RGB radiance, 3 floats per texel, row 0 at the top (straight up); finite and
+    /// non-negative.
+    pub rgb: std::sync::Arc<Vec<f32>>,
+    /// Multiplier of the radiance.
+    pub scale: f32,
+    /// Rotation from the map's frame (+y up, the image's middle column along +z) to the
+    /// world, row-major.
+    pub to_world: [[f32; 3]; 3],
+}
+
+/// The sizes, scale and rotation, and a digest of the texels (the render-state hash reads
+/// this; the texels themselves would be megabytes of text).
+impl std::fmt::Debug for EnvironmentDesc {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let texels = crate::digest::array(self.rgb.len(), self.rgb.iter().map(|v| v.to_bits()));
+        f.debug_struct("EnvironmentDesc")
+            .field("width", &self.width)
+            .field("height", &self.height)
+            .field("rgb", &texels)
+            .field("scale", &self.scale)
+            .field("to_world", &self.to_world)
+            .finish()
+    }
+}
+
+impl EnvironmentDesc {
+    /// The checks a map must pass, for importers: sizes within [`limits`] and matching
+    /// the texels, every value finite and non-negative, a finite non-negative scale and a
+    /// rotation (orthonormal rows, determinant 1, within 1e-3). The message says what is
+    /// wrong.
+    pub fn validate(&self) -> Result<(), String> {
+        let (w, h) = (self.width, self.height);
+        if w == 0 || h == 0 {
+            return Err(format!("the environment map is empty ({w} x {h} texels)"));
+        }
+        if w > limits::MAX_IMAGE_SIDE
+            || h > limits::MAX_IMAGE_SIDE
+            || w as u64 * h as u64 > limits::MAX_PIXELS
+        {
+            return Err(format!(
+                "the environment map is too large ({w} x {h} texels; at most {} a side and {} in all)",
+                limits::MAX_IMAGE_SIDE,
+                limits::MAX_PIXELS
+            ));
+        }
+        if self.rgb.len() as u64 != 3 * w as u64 * h as u64 {
+            return Err(format!(
+                "the environment map has {} values for {w} x {h} RGB texels",
+                self.rgb.len()
+            ));
+        }
+        if let Some(i) = self.rgb.iter().position(|v| !v.is_finite() || *v < 0.0) {
+            let t = i / 3;
+            return Err(format!(
+                "the environment map's texel ({}, {}) is {} (radiance must be finite and not negative)",
+                t % w as usize,
+                t / w as usize,
+                self.rgb[i]
+            ));
+        }
+        if !self.scale.is_finite() || self.scale < 0.0 {
+            return Err(format!(
+                "the environment map's scale {} must be finite and not negative",
+                self.scale
+            ));
+        }
+        let m = glam::Mat3::from_cols_array_2d(&self.to_world).transpose();
+        let orthonormal = (m * m.transpose()).abs_diff_eq(glam::Mat3::IDENTITY, 1e-3)
+            && (m.determinant() - 1.0).abs() < 1e-3;
+        if !orthonormal || !m.is_finite() {
+            return Err(
+                "the environment map's orientation must be a rotation (no scale, shear or mirror)"
+                    .to_string(),
+            );
+        }
+        Ok(())
+    }
+
+    /// The rotation about +y (degrees, counter-clockwise seen from above, the right-hand rule)
+    /// as a `to_world` matrix.
+    pub fn rotation_y(degrees: f32) -> [[f32; 3]; 3] {
+        let (s, c) = degrees.to_radians().sin_cos();
+        [[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]
+    }
+}
+
 /// A named participating medium.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MediumDesc {
@@ -413,8 +507,11 @@ pub struct SceneDesc {
     pub spot_lights: Vec<SpotLightDesc>,
     /// Directional lights.
     pub directional_lights: Vec<DirectionalLightDesc>,
-    /// Constant radiance of everything a ray that leaves the scene sees.
+    /// Constant radiance of everything a ray that leaves the scene sees (added to the
+    /// environment map's, when there is one).
     pub background: Color,
+    /// An environment map around the scene: a light that light sampling finds.
+    pub environment: Option<EnvironmentDesc>,
     /// Participating media; materials and [`SceneDesc::medium`] refer to them by index.
     pub media: Vec<MediumDesc>,
     /// The medium that fills the space outside every object (the camera is in it), as an
@@ -425,9 +522,10 @@ pub struct SceneDesc {
     pub warnings: Vec<String>,
 }
 
-/// The derived form, but with `media` and `medium` only when the scene has media: the
-/// render-state hash ([`crate::checkpoint::scene_hash`]) of a scene without media stays
-/// what it was before media existed, so its render states still resume.
+/// The derived form, but with `media` and `medium` only when the scene has media and
+/// `environment` only when it has one: the render-state hash
+/// ([`crate::checkpoint::scene_hash`]) of a scene without them stays what it was before
+/// they existed, so its render states still resume.
 impl std::fmt::Debug for SceneDesc {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let mut d = f.debug_struct("SceneDesc");
@@ -439,6 +537,9 @@ impl std::fmt::Debug for SceneDesc {
             .field("spot_lights", &self.spot_lights)
             .field("directional_lights", &self.directional_lights)
             .field("background", &self.background);
+        if let Some(env) = &self.environment {
+            d.field("environment", env);
+        }
         if !self.media.is_empty() || self.medium.is_some() {
             d.field("media", &self.media).field("medium", &self.medium);
         }

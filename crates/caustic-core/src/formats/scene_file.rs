@@ -12,6 +12,7 @@
 //! the keys that type takes. Every value that a later check may reject is kept as a
 //! [`Spanned`] so the check can point at it.
 
+mod environment;
 mod materials;
 mod media;
 mod objects;
@@ -230,6 +231,9 @@ impl<'a> Parser<'a> {
             background,
             ..Default::default()
         };
+        if let Some(e) = &settings.environment {
+            scene.environment = Some(self.environment(e)?);
+        }
 
         // Media first: materials and [render] name them, wherever their tables are.
         let mut medium_names = HashMap::new();

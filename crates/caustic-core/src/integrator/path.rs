@@ -78,7 +78,7 @@ impl PathTracer {
         loop {
             stats.rays += 1;
             let Some(hit) = scene.intersect(&ray) else {
-                l += beta * scene.background;
+                l += beta * self.escaped(scene, ray.dir, prev_delta, prev_pdf);
                 break;
             };
             let bsdf = scene.bsdf_at(&hit);
@@ -153,6 +153,36 @@ impl PathTracer {
             let p_light = light_pdf(scene, prev_p, hit);
             power_heuristic(prev_pdf, self.shadow_rays as f32 * p_light)
         }
+    }
+
+    /// Radiance of a ray that left the scene along `dir` after a BSDF (or phase) sample of
+    /// density `prev_pdf`: the background, and the environment map weighted against the
+    /// previous vertex's light samples ([`Self::escaped_environment`]).
+    #[inline]
+    pub(super) fn escaped(&self, scene: &Scene, dir: Vec3A, prev_delta: bool, prev_pdf: f32) -> Color {
+        if !scene.has_environment() {
+            return scene.background;
+        }
+        scene.background + self.escaped_environment(scene, dir, prev_delta, prev_pdf)
+    }
+
+    /// The environment map's radiance along `dir` found by a BSDF (or phase) sample of
+    /// density `prev_pdf`, weighted against that vertex's `shadow_rays` light samples,
+    /// which find it too (1 after a delta sample, or for a camera ray).
+    #[inline]
+    pub(crate) fn escaped_environment(
+        &self,
+        scene: &Scene,
+        dir: Vec3A,
+        prev_delta: bool,
+        prev_pdf: f32,
+    ) -> Color {
+        let le = scene.environment_radiance(dir);
+        if prev_delta || le == Color::ZERO {
+            return le;
+        }
+        let p_light = scene.environment_pdf(dir);
+        le * power_heuristic(prev_pdf, self.shadow_rays as f32 * p_light)
     }
 
     /// Russian roulette after `rr_start` bounces: continue with probability q in (0, 1],

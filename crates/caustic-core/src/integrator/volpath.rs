@@ -86,7 +86,7 @@ impl PathTracer {
             }
 
             let Some(hit) = hit else {
-                l += beta * scene.background;
+                l += beta * self.escaped(scene, ray.dir, prev_delta, prev_pdf);
                 break;
             };
             let material = scene.material(&hit);

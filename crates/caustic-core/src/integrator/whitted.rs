@@ -80,7 +80,7 @@ impl Whitted {
             }
         }
         let Some(hit) = hit else {
-            return tr * scene.background;
+            return tr * scene.background_radiance(ray.dir);
         };
         let l = self.shade::<MEDIA>(scene, &ray, &hit, medium, depth, sampler, stats);
         if MEDIA { tr * l } else { l }
@@ -223,7 +223,9 @@ fn direct_light<const MEDIA: bool>(
             Light::Directional { .. } => {
                 l += light_from_direction(scene, hit, wo, bsdf, light, &mut shadow);
             }
-            Light::Triangle { .. } | Light::Sphere { .. } => {}
+            // Area lights are lit through `emitters` below; the environment only by the
+            // rays that leave the scene.
+            Light::Triangle { .. } | Light::Sphere { .. } | Light::Environment { .. } => {}
         }
     }
     for emitter in &scene.emitters {
@@ -337,7 +339,10 @@ fn point_intensity(parts: &[Light], w: Vec3A) -> Color {
             Light::Sphere {
                 sphere, emission, ..
             } => *emission * (PI * sphere.radius * sphere.radius),
-            Light::Point { .. } | Light::Spot { .. } | Light::Directional { .. } => Color::ZERO,
+            Light::Point { .. }
+            | Light::Spot { .. }
+            | Light::Directional { .. }
+            | Light::Environment { .. } => Color::ZERO,
         })
         .sum()
 }

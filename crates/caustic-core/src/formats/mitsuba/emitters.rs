@@ -1,6 +1,7 @@
 //! Mitsuba 3 emitters that stand alone (Mitsuba 3 docs, "Emitters"): `point`, `spot`,
-//! `directional`, `constant` and `envmap` (the last as a constant background of the map's
-//! mean radiance, warned). Area emitters sit in shapes (see the parent module).
+//! `directional`, `constant` and `envmap` (caustic's environment map, whose mapping is
+//! Mitsuba's; a second `envmap` becomes a constant background of its mean radiance,
+//! warned). Area emitters sit in shapes (see the parent module).
 
 use glam::Mat4;
 
@@ -8,7 +9,9 @@ use super::props::{Ctx, Plugin, Value};
 use super::textures;
 use super::transform::{apply_point, apply_vector};
 use super::xml::Node;
-use crate::desc::{DirectionalLightDesc, PointLightDesc, SceneDesc, SpotLightDesc};
+use crate::desc::{
+    DirectionalLightDesc, EnvironmentDesc, PointLightDesc, SceneDesc, SpotLightDesc,
+};
 use crate::image_io::read_image;
 use crate::{Color, Result, Vec3};
 
@@ -71,20 +74,36 @@ pub fn map_emitter(ctx: &Ctx, node: &Node, scene: &mut SceneDesc) -> Result<()> 
         "envmap" => {
             let scale = p.float_or("scale", 1.0)?;
             let _ = p.string("filter_type")?;
-            let mean = match p.string("filename")? {
-                Some(name) => {
-                    let path = p.path(name);
-                    let (w, h, rgb) = read_image(&path).map_err(|e| p.located(e))?;
-                    equirect_mean(w, h, &rgb) * scale
-                }
-                None => return Err(p.error("<emitter type=\"envmap\"> needs a `filename`")),
+            let _ = p.bool_or("mis_compensation", false)?;
+            if !scale.is_finite() || scale < 0.0 {
+                return Err(p.error(format!("`scale` must not be negative, found {scale}")));
+            }
+            let Some(name) = p.string("filename")? else {
+                return Err(p.error("<emitter type=\"envmap\"> needs a `filename`"));
             };
-            p.warn(format!(
-                "caustic has no environment maps: a constant background of the map's mean \
-                 radiance {:?} (weighted by solid angle) is used",
-                mean.to_array()
-            ));
-            scene.background += mean;
+            let path = p.path(name);
+            let (width, height, rgb) = read_image(&path).map_err(|e| p.located(e))?;
+            if scene.environment.is_some() {
+                let mean = equirect_mean(width, height, &rgb) * scale;
+                p.warn(format!(
+                    "caustic has one environment map: this second one is a constant background \
+                     of its mean radiance {:?} (weighted by solid angle)",
+                    mean.to_array()
+                ));
+                scene.background += mean;
+            } else {
+                let env = EnvironmentDesc {
+                    width,
+                    height,
+                    // Texels below zero (a PFM or EXR may hold them) count as black.
+                    rgb: std::sync::Arc::new(rgb.into_iter().map(|v| v.max(0.0)).collect()),
+                    scale,
+                    to_world: rotation_of(&p, &m),
+                };
+                env.validate()
+                    .map_err(|why| p.error(format!("{}: {why}", path.display())))?;
+                scene.environment = Some(env);
+            }
         }
         "area" => {
             p.warn("an area emitter must be nested in a shape; ignored");
@@ -123,6 +142,21 @@ pub fn spectrum(ctx: &Ctx, p: &Plugin, name: &str, default: Color) -> Result<Col
         )));
     }
     Ok(c)
+}
+
+/// The rotation part of an envmap's `to_world` (row-major): its linear part with the
+/// columns made orthonormal (Gram-Schmidt), warned when that changed it (Mitsuba would
+/// look the map up along unnormalised directions; caustic rotates only).
+fn rotation_of(p: &Plugin, m: &Mat4) -> [[f32; 3]; 3] {
+    let linear = glam::Mat3::from_mat4(*m);
+    let x = linear.x_axis.normalize_or(Vec3::X);
+    let y = (linear.y_axis - x * x.dot(linear.y_axis)).normalize_or(Vec3::Y);
+    let rotation = glam::Mat3::from_cols(x, y, x.cross(y));
+    if !rotation.abs_diff_eq(linear, 1e-3) {
+        p.warn("the envmap's to_world is not a rotation: only its rotation is used");
+    }
+    // The columns of the transpose are the rotation's rows.
+    rotation.transpose().to_cols_array_2d()
 }
 
 fn nonzero(p: &Plugin, d: Vec3) -> Result<Vec3> {

@@ -23,6 +23,7 @@ pub(super) struct SettingsIn {
     pub(super) photon: PhotonIn,
     #[serde(default)]
     pub(super) sppm: SppmIn,
+    pub(super) environment: Option<EnvironmentIn>,
     #[serde(rename = "materials")]
     _materials: Option<IgnoredAny>,
     #[serde(rename = "objects")]
@@ -54,6 +55,15 @@ pub(super) struct RenderIn {
     pub(super) seed: Option<Spanned<Int>>,
     pub(super) background: Option<Spanned<Rgb>>,
     pub(super) medium: Option<Spanned<String>>,
+}
+
+/// `[environment]`: an equirectangular radiance map around the scene.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct EnvironmentIn {
+    pub(super) file: Spanned<String>,
+    pub(super) scale: Option<Spanned<Num>>,
+    pub(super) rotate_y: Option<Spanned<Num>>,
 }
 
 #[derive(Deserialize, Default)]

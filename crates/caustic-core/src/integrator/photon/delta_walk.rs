@@ -35,7 +35,10 @@ pub(super) enum DeltaEnd {
 /// they are delta, applying Beer's law inside absorbing glass. At each hit,
 /// `emission(hit, beta, through_delta)` says what emitted radiance to add (already
 /// weighted by `beta`), where `through_delta` tells whether a delta bounce lies behind the
-/// hit (`start_delta` for the first hit). `next_4d` draws the numbers of each delta bounce.
+/// hit (`start_delta` for the first hit). A ray that leaves the scene along `dir` adds the
+/// constant background and the environment map's radiance times
+/// `environment_weight(dir, through_delta)` (light sampling may have counted the map's
+/// share). `next_4d` draws the numbers of each delta bounce.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn follow_delta(
     scene: &Scene,
@@ -45,6 +48,7 @@ pub(super) fn follow_delta(
     max_depth: u32,
     next_4d: &mut impl FnMut() -> [f32; 4],
     emission: impl Fn(&SurfaceHit, Color, bool) -> Option<Color>,
+    environment_weight: impl Fn(Vec3A, bool) -> f32,
     stats: &mut TraceStats,
 ) -> DeltaEnd {
     let mut through_delta = start_delta;
@@ -53,7 +57,12 @@ pub(super) fn follow_delta(
     for _ in 0..=max_depth {
         stats.rays += 1;
         let Some(hit) = scene.intersect(&ray) else {
-            return DeltaEnd::Done(l + beta * scene.background);
+            if !scene.has_environment() {
+                return DeltaEnd::Done(l + beta * scene.background);
+            }
+            let env = scene.environment_radiance(ray.dir);
+            let w = environment_weight(ray.dir, through_delta);
+            return DeltaEnd::Done(l + beta * (scene.background + env * w));
         };
         length += hit.t * ray.dir.length();
         let bsdf = scene.bsdf_at(&hit);

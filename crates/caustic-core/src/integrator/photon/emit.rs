@@ -254,10 +254,18 @@ pub fn emit_until(
             .map(|l| ProjectionMap::build(l, &targets, a, d))
             .collect()
     };
+    // No caustic photons leave an environment map: the rays that leave the scene through
+    // a specular chain find its caustics.
     let caustic_fraction: Vec<f64> = if maps.is_empty() {
         vec![0.0; lights.len()]
     } else {
-        maps.iter().map(|m| m.covered_fraction()).collect()
+        maps.iter()
+            .zip(lights)
+            .map(|(m, l)| match l {
+                Light::Environment { .. } => 0.0,
+                _ => m.covered_fraction(),
+            })
+            .collect()
     };
     let caustic_weights: Vec<f64> = weights
         .iter()
@@ -431,8 +439,11 @@ fn global_photon(
         );
     };
     let e = light.sample_le(Vec2::new(ua, ub), Vec2::new(uc, ud));
-    // A textured emitter's photon carries the texture at its starting point.
-    let power = photon_power(light, n) * scene.emission_scale(l, e.point);
+    // A textured emitter's photon carries the texture at its starting point, an
+    // environment map's its radiance over its density.
+    let power = photon_power(light, n)
+        * scene.emission_scale(l, e.point)
+        * light.environment_emission_scale(e.dir);
     (l, emission_ray(light, &e), power, sampler)
 }
 

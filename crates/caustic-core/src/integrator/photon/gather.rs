@@ -102,6 +102,7 @@ impl PhotonMapper {
             self.settings.max_depth,
             &mut || sampler.next_4d(),
             |hit, beta, _| Some(beta * scene.emitted(hit)),
+            |_, _| 1.0,
             stats,
         );
         match end {
@@ -233,11 +234,29 @@ impl PhotonMapper {
                 no_caustic_map.then(|| beta * le)
             }
         };
+        // The environment map found directly is weighted against the light samples, as
+        // emission is; through a specular chain it is all the gather ray's (no caustic
+        // photons leave the map).
+        let environment = |dir: Vec3A, through_delta: bool| {
+            if through_delta {
+                1.0
+            } else {
+                power_heuristic(bs.pdf, n_light as f32 * scene.environment_pdf(dir))
+            }
+        };
         let ray = spawn_ray(x.p, x.p_error, x.n, bs.wi);
         let max_depth = self.settings.max_depth;
         let next_4d = &mut || rng.next_4d();
         match follow_delta(
-            scene, ray, bs.weight, bs.delta, max_depth, next_4d, emission, stats,
+            scene,
+            ray,
+            bs.weight,
+            bs.delta,
+            max_depth,
+            next_4d,
+            emission,
+            environment,
+            stats,
         ) {
             DeltaEnd::Done(l) => l,
             DeltaEnd::Surface {
@@ -370,11 +389,22 @@ impl PhotonMapper {
         let emission = |z: &SurfaceHit, beta: Color, through_delta: bool| {
             (through_delta && no_caustic_map).then(|| beta * scene.emitted(z))
         };
+        // The environment map seen directly from y is in y's light sample; through a
+        // specular chain it is this ray's (no caustic photons leave the map).
+        let environment = |_: Vec3A, through_delta: bool| if through_delta { 1.0 } else { 0.0 };
         let ray = spawn_ray(y.p, y.p_error, y.n, bs.wi);
         let max_depth = self.settings.max_depth;
         let next_4d = &mut || rng.next_4d();
         match follow_delta(
-            scene, ray, beta, bs.delta, max_depth, next_4d, emission, stats,
+            scene,
+            ray,
+            beta,
+            bs.delta,
+            max_depth,
+            next_4d,
+            emission,
+            environment,
+            stats,
         ) {
             DeltaEnd::Done(l) => l,
             DeltaEnd::Surface {

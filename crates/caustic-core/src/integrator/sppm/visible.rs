@@ -84,9 +84,10 @@ pub fn camera_path(
     for depth in 0..=max_depth {
         stats.rays += 1;
         let Some((hit, bsdf)) = scene.next_surface(&ray, &mut beta) else {
-            // The background seen through delta bounces. (Its light on a visible point
-            // comes from the environment's photons.)
-            l += beta * scene.background;
+            // The background seen through delta bounces. (The constant background's light
+            // on a visible point comes from the environment's photons; the map's from
+            // light sampling below.)
+            l += beta * scene.background_radiance(ray.dir);
             break;
         };
         // Every earlier vertex was a delta one: no light sample could have found this.
@@ -107,14 +108,24 @@ pub fn camera_path(
                 let mut weight = bs.weight;
                 let next = spawn_ray(hit.p, hit.p_error, hit.n, bs.wi);
                 stats.rays += 1;
-                if weight != Color::ZERO
-                    && let Some((light_hit, _)) = scene.next_surface(&next, &mut weight)
-                {
-                    let le = scene.emitted(&light_hit);
-                    if le != Color::ZERO {
-                        let mis =
-                            direct.emission_weight(scene, bs.delta, bs.pdf, hit.p, &light_hit);
-                        l += beta * weight * le * mis;
+                if weight != Color::ZERO {
+                    match scene.next_surface(&next, &mut weight) {
+                        Some((light_hit, _)) => {
+                            let le = scene.emitted(&light_hit);
+                            if le != Color::ZERO {
+                                let mis = direct
+                                    .emission_weight(scene, bs.delta, bs.pdf, hit.p, &light_hit);
+                                l += beta * weight * le * mis;
+                            }
+                        }
+                        // The environment map found by the BSDF sample, MIS-weighted (the
+                        // constant background's part is the photons').
+                        None if scene.has_environment() => {
+                            let le =
+                                direct.escaped_environment(scene, next.dir, bs.delta, bs.pdf);
+                            l += beta * weight * le;
+                        }
+                        None => {}
                     }
                 }
             }
