@@ -562,7 +562,8 @@ fn each_bsdf_mapping() {
 #[test]
 fn emitters() {
     let dir = temp_dir("envmap");
-    // A 2 x 1 environment map: its mean is what the background becomes.
+    // A 2 x 1 environment map: the first envmap is the scene's map (file, scale and
+    // to_world), a second one a constant background of its mean.
     let env = dir.join("sky.pfm");
     caustic_core::image_io::write_image(
         &env,
@@ -580,7 +581,9 @@ fn emitters() {
   <float name="cutoff_angle" value="30"/></emitter>
 <emitter type="directional"><vector name="direction" x="0" y="-1" z="0"/><rgb name="irradiance" value="2"/></emitter>
 <emitter type="constant"><rgb name="radiance" value="0.1"/></emitter>
-<emitter type="envmap"><string name="filename" value="{}"/></emitter>"#,
+<emitter type="envmap"><string name="filename" value="{0}"/><float name="scale" value="3"/>
+  <transform name="to_world"><rotate y="1" angle="90"/></transform></emitter>
+<emitter type="envmap"><string name="filename" value="{0}"/></emitter>"#,
         env.display()
     );
     let path = write(&dir, "scene.xml", scene(&body));
@@ -598,13 +601,23 @@ fn emitters() {
     assert!(warned(&d, "falloff"));
     assert_eq!(d.directional_lights[0].irradiance, Color::splat(2.0));
     close(d.directional_lights[0].direction, -Vec3::Y);
-    // Constant 0.1 plus the map's mean (2, 2, 2).
+    // The map, as read, with its scale and rotation.
+    let e = d.environment.as_ref().expect("the envmap is the scene's map");
+    assert_eq!((e.width, e.height, e.scale), (2, 1, 3.0));
+    assert_eq!(e.rgb.as_slice(), &[1.0, 2.0, 3.0, 3.0, 2.0, 1.0]);
+    let want = caustic_core::desc::EnvironmentDesc::rotation_y(90.0);
+    for (r, w) in e.to_world.iter().zip(&want) {
+        for (a, b) in r.iter().zip(w) {
+            assert!((a - b).abs() < 1e-5, "{:?} vs {want:?}", e.to_world);
+        }
+    }
+    // Constant 0.1 plus the second map's mean (2, 2, 2).
     let bg = d.background;
     assert!(
         (bg.r() - 2.1).abs() < 1e-4 && (bg.b() - 2.1).abs() < 1e-4,
         "{bg:?}"
     );
-    assert!(warned(&d, "no environment maps"));
+    assert!(warned(&d, "this second one is a constant background"));
 }
 
 #[test]

@@ -10,7 +10,8 @@ use crate::desc::EnvironmentDesc;
 use crate::image_io::read_image;
 
 impl Parser<'_> {
-    /// The environment map of `[environment]`: errors about the file point at `file`.
+    /// The environment map of `[environment]` (its numbers checked before the file is
+    /// read): errors about the file point at `file`.
     pub(super) fn environment(&self, e: &EnvironmentIn) -> Result<EnvironmentDesc> {
         let file = e.file.get_ref();
         let resolved = self.file.parent().unwrap_or(Path::new("")).join(file);
@@ -21,10 +22,6 @@ impl Parser<'_> {
             );
             self.error(&e.file.span(), msg)
         };
-        let (width, height, rgb) = read_image(&resolved).map_err(|err| match err {
-            crate::Error::Input(d) => image_error(d.message),
-            other => image_error(other.to_string()),
-        })?;
         let scale = match &e.scale {
             Some(s) if s.get_ref().0 < 0.0 => {
                 let msg = format!(
@@ -36,6 +33,10 @@ impl Parser<'_> {
             Some(s) => s.get_ref().0,
             None => 1.0,
         };
+        let (width, height, rgb) = read_image(&resolved).map_err(|err| match err {
+            crate::Error::Input(d) => image_error(d.message),
+            other => image_error(other.to_string()),
+        })?;
         let degrees = e.rotate_y.as_ref().map_or(0.0, |r| r.get_ref().0);
         let desc = EnvironmentDesc {
             width,
