@@ -72,6 +72,15 @@ pub fn run(path: &Path) -> Result<()> {
         s.spot_lights,
         s.directional_lights
     );
+    if let Some(e) = &desc.environment {
+        outln!(
+            out,
+            "  env map    {} x {} texels, scale {}",
+            e.width,
+            e.height,
+            e.scale
+        );
+    }
     let names: Vec<&str> = desc.materials.iter().map(|m| m.name.as_str()).collect();
     outln!(out, "  materials  {} ({})", s.materials, names.join(", "));
     if !desc.media.is_empty() {
