@@ -30,7 +30,10 @@ fn unit(key: u64) -> f32 {
 }
 
 fn u2(i: u64, key: u64) -> Vec2 {
-    Vec2::new(unit(i ^ key), unit(i.wrapping_mul(0x9e37_79b9) ^ key ^ 0x55))
+    Vec2::new(
+        unit(i ^ key),
+        unit(i.wrapping_mul(0x9e37_79b9) ^ key ^ 0x55),
+    )
 }
 
 /// Mean and standard error of `values`.
@@ -82,7 +85,11 @@ fn tilted() -> [[f32; 3]; 3] {
 
 /// A unit direction from spherical angles about +y: theta from +y, phi in the x-z plane.
 fn sphere_dir(theta: f32, phi: f32) -> Vec3A {
-    Vec3A::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin())
+    Vec3A::new(
+        theta.sin() * phi.cos(),
+        theta.cos(),
+        theta.sin() * phi.sin(),
+    )
 }
 
 /// The integral of `f` over the sphere by the midpoint rule on an `n x 2n` grid.
@@ -130,7 +137,13 @@ fn ray_at(n: Vec3A) -> Ray {
 }
 
 /// `samples` independent estimates of the radiance along `ray`.
-fn estimates(scene: &Scene, integrator: &Integrator, ray: &Ray, samples: u64, seed: u64) -> Vec<f64> {
+fn estimates(
+    scene: &Scene,
+    integrator: &Integrator,
+    ray: &Ray,
+    samples: u64,
+    seed: u64,
+) -> Vec<f64> {
     let mut stats = TraceStats::default();
     (0..samples)
         .map(|s| {
@@ -228,9 +241,16 @@ fn sampling_follows_the_pdf() {
         }
     }
     let total: f64 = expected.iter().sum();
-    assert!((total / n as f64 - 1.0).abs() < 1e-3, "cell masses sum to {}", total / n as f64);
+    assert!(
+        (total / n as f64 - 1.0).abs() < 1e-3,
+        "cell masses sum to {}",
+        total / n as f64
+    );
     let p = chi2_p_value(&observed, &expected);
-    assert!(p > 1e-5, "chi-square p = {p:.2e}: the samples do not follow the pdf");
+    assert!(
+        p > 1e-5,
+        "chi-square p = {p:.2e}: the samples do not follow the pdf"
+    );
     // Negative control: 5 % more in every other cell, less in the rest.
     let wrong: Vec<f64> = expected
         .iter()
@@ -264,7 +284,10 @@ fn pdf_and_radiance_integrate_over_the_sphere() {
         assert!((l - l2).abs().max_element() <= 1e-3 * l2.max_element().max(1.0));
     }
     // Only samples on a cell's edge may round into the neighbouring cell.
-    assert!(mismatched < 10, "{mismatched} of 2000 samples report another pdf");
+    assert!(
+        mismatched < 10,
+        "{mismatched} of 2000 samples report another pdf"
+    );
 
     let quad = sphere_quadrature(600, |d| rgb64(map.radiance(d)));
     let integral = map.radiance_integral();
@@ -308,7 +331,10 @@ fn a_bright_texel_is_sampled_far_better_than_uniformly() {
     let (mi, si) = mean_se(&importance);
     let (mu, su) = mean_se(&uniform);
     eprintln!("integral {exact:.3}: importance {mi:.3} +- {si:.3}, uniform {mu:.3} +- {su:.3}");
-    assert!((mi - exact).abs() < 5.0 * si + 1e-3 * exact, "importance {mi} vs {exact}");
+    assert!(
+        (mi - exact).abs() < 5.0 * si + 1e-3 * exact,
+        "importance {mi} vs {exact}"
+    );
     assert!((mu - exact).abs() < 5.0 * su, "uniform {mu} vs {exact}");
     let ratio = (su / si).powi(2);
     assert!(ratio > 100.0, "variance ratio only {ratio:.1}");
@@ -325,14 +351,29 @@ fn the_orientation_is_mitsubas() {
     let rgb: Vec<f32> = (0..h)
         .flat_map(|y| (0..w).flat_map(move |x| [x as f32, y as f32, 1.0]))
         .collect();
-    let map = map_of(&env_desc(w, h, rgb.clone(), EnvironmentDesc::rotation_y(0.0)));
+    let map = map_of(&env_desc(
+        w,
+        h,
+        rgb.clone(),
+        EnvironmentDesc::rotation_y(0.0),
+    ));
     let close = |a: Color, b: Color| (a - b).abs().max_element() < 1e-4;
-    assert!(close(map.radiance(Vec3A::Y), Color::new(map.radiance(Vec3A::Y).r(), 0.0, 1.0)));
-    assert!(close(map.radiance(Vec3A::NEG_Y), Color::new(map.radiance(Vec3A::NEG_Y).r(), 4.0, 1.0)));
+    assert!(close(
+        map.radiance(Vec3A::Y),
+        Color::new(map.radiance(Vec3A::Y).r(), 0.0, 1.0)
+    ));
+    assert!(close(
+        map.radiance(Vec3A::NEG_Y),
+        Color::new(map.radiance(Vec3A::NEG_Y).r(), 4.0, 1.0)
+    ));
     for (x, y) in [(0u32, 1u32), (3, 2), (6, 3), (7, 1)] {
         let phi = TAU * (x as f32 + 0.5) / w as f32;
         let theta = PI * y as f32 / (h - 1) as f32;
-        let d = Vec3A::new(phi.sin() * theta.sin(), theta.cos(), -phi.cos() * theta.sin());
+        let d = Vec3A::new(
+            phi.sin() * theta.sin(),
+            theta.cos(),
+            -phi.cos() * theta.sin(),
+        );
         assert!(
             close(map.radiance(d), Color::new(x as f32, y as f32, 1.0)),
             "texel ({x}, {y}) along {d:?} reads {:?}",
@@ -362,12 +403,19 @@ fn a_lit_texel_lights_the_side_it_faces() {
     rgb[t..t + 3].copy_from_slice(&[50.0, 50.0, 50.0]);
     let phi = TAU * (x as f32 + 0.5) / w as f32;
     let theta = PI * y as f32 / (h - 1) as f32;
-    let d = Vec3A::new(phi.sin() * theta.sin(), theta.cos(), -phi.cos() * theta.sin());
+    let d = Vec3A::new(
+        phi.sin() * theta.sin(),
+        theta.cos(),
+        -phi.cos() * theta.sin(),
+    );
     for degrees in [0.0f32, 90.0] {
-        let desc = sphere_scene(0.5, env_desc(w, h, rgb.clone(), EnvironmentDesc::rotation_y(degrees)));
+        let desc = sphere_scene(
+            0.5,
+            env_desc(w, h, rgb.clone(), EnvironmentDesc::rotation_y(degrees)),
+        );
         let scene = Scene::build(&desc);
         let pt = Integrator::new(&scene, IntegratorKind::Path).unwrap();
-        let facing = Vec3A::from(glam::Mat3A::from_rotation_y(degrees.to_radians()) * d);
+        let facing = glam::Mat3A::from_rotation_y(degrees.to_radians()) * d;
         let lit = mean_se(&estimates(&scene, &pt, &ray_at(facing), 400, 1)).0;
         let dark = mean_se(&estimates(&scene, &pt, &ray_at(-facing), 400, 2)).0;
         let side = facing.cross(Vec3A::Y).normalize();
@@ -375,7 +423,10 @@ fn a_lit_texel_lights_the_side_it_faces() {
         eprintln!("rotate_y {degrees}: lit {lit:.4}, beside {beside:.4}, opposite {dark:.4}");
         assert!(lit > 0.05, "the side facing the texel is not lit ({lit})");
         assert_eq!(dark, 0.0, "the far side is lit");
-        assert!(lit > 3.0 * beside, "the lit side {lit} is not brighter than the side {beside}");
+        assert!(
+            lit > 3.0 * beside,
+            "the lit side {lit} is not brighter than the side {beside}"
+        );
     }
 }
 
@@ -387,7 +438,10 @@ fn a_lit_texel_lights_the_side_it_faces() {
 /// that miss see 1, with the path tracer and the photon mapper; Whitted sees 1 around.
 #[test]
 fn white_furnace_with_a_constant_map() {
-    let desc = sphere_scene(0.5, env_desc(1, 1, vec![1.0; 3], EnvironmentDesc::rotation_y(0.0)));
+    let desc = sphere_scene(
+        0.5,
+        env_desc(1, 1, vec![1.0; 3], EnvironmentDesc::rotation_y(0.0)),
+    );
     let scene = Scene::build(&desc);
     let pt = Integrator::new(&scene, IntegratorKind::Path).unwrap();
     let miss = Ray::new(Vec3A::new(0.0, 3.0, 4.0), Vec3A::Z);
@@ -399,7 +453,10 @@ fn white_furnace_with_a_constant_map() {
         .enumerate()
     {
         let (m, se) = mean_se(&estimates(&scene, &pt, &ray_at(n), 2000, 100 + k as u64));
-        assert!((m - 0.5).abs() < 5.0 * se + 1e-5, "path: {m} +- {se} at {n:?}");
+        assert!(
+            (m - 0.5).abs() < 5.0 * se + 1e-5,
+            "path: {m} +- {se} at {n:?}"
+        );
         // The estimator has noise (MIS of two strategies), so the check has power.
         assert!(se > 0.0 && se < 0.01, "se {se}");
     }
@@ -450,12 +507,23 @@ fn nee_with_mis_matches_bsdf_sampling_and_quadrature() {
             })
             .collect();
         let (mb, seb) = mean_se(&bsdf_only);
-        eprintln!("n {n:?}: quadrature {reference:.4}, nee+mis {m:.4} +- {se:.4}, bsdf {mb:.4} +- {seb:.4}");
-        assert!((m - reference).abs() < 5.0 * se + 1e-3 * reference, "nee+mis {m} vs {reference}");
-        assert!((mb - reference).abs() < 5.0 * seb + 1e-3 * reference, "bsdf {mb} vs {reference}");
+        eprintln!(
+            "n {n:?}: quadrature {reference:.4}, nee+mis {m:.4} +- {se:.4}, bsdf {mb:.4} +- {seb:.4}"
+        );
+        assert!(
+            (m - reference).abs() < 5.0 * se + 1e-3 * reference,
+            "nee+mis {m} vs {reference}"
+        );
+        assert!(
+            (mb - reference).abs() < 5.0 * seb + 1e-3 * reference,
+            "bsdf {mb} vs {reference}"
+        );
         let wrong = diffuse_reference(&turned, 0.5, n);
         if (wrong - reference).abs() > 0.05 * reference {
-            assert!((m - wrong).abs() > 5.0 * se, "the test cannot tell a turned map");
+            assert!(
+                (m - wrong).abs() > 5.0 * se,
+                "the test cannot tell a turned map"
+            );
         }
     }
 }
@@ -480,7 +548,12 @@ fn photon_mapping_agrees_with_the_path_tracer_under_a_map() {
     desc.objects.push(common::object(
         "floor",
         common::quad(
-            [[-4.0, -1.0, -4.0], [4.0, -1.0, -4.0], [4.0, -1.0, 4.0], [-4.0, -1.0, 4.0]],
+            [
+                [-4.0, -1.0, -4.0],
+                [4.0, -1.0, -4.0],
+                [4.0, -1.0, 4.0],
+                [-4.0, -1.0, 4.0],
+            ],
             [0.0, 1.0, 0.0],
         ),
         1,
@@ -517,8 +590,14 @@ fn photon_mapping_agrees_with_the_path_tracer_under_a_map() {
     let (a, sa) = mean_over(&pt, 400);
     let pm = Integrator::new(&scene, IntegratorKind::Photon).unwrap();
     let (b, sb) = mean_over(&pm, 100);
-    eprintln!("path {a:.4} +- {sa:.4}, photon {b:.4} +- {sb:.4} ({:+.2} %)", 100.0 * (b / a - 1.0));
-    assert!((a - b).abs() < 5.0 * sa.hypot(sb) + 0.03 * a, "photon {b} vs path {a}");
+    eprintln!(
+        "path {a:.4} +- {sa:.4}, photon {b:.4} +- {sb:.4} ({:+.2} %)",
+        100.0 * (b / a - 1.0)
+    );
+    assert!(
+        (a - b).abs() < 5.0 * sa.hypot(sb) + 0.03 * a,
+        "photon {b} vs path {a}"
+    );
 }
 
 // ---------------------------------------------------------------------------------------
@@ -530,7 +609,8 @@ fn temp_dir(name: &str) -> PathBuf {
     dir
 }
 
-const CAMERA: &str = "[camera]\neye = [0, 0, 4]\nlook_at = [0, 0, 0]\nfov = 40\nwidth = 8\nheight = 8\n";
+const CAMERA: &str =
+    "[camera]\neye = [0, 0, 4]\nlook_at = [0, 0, 0]\nfov = 40\nwidth = 8\nheight = 8\n";
 
 /// A scene file's `[environment]` reads the map (relative to the file) with its scale and
 /// rotation; the constant background stays beside it.
@@ -553,7 +633,10 @@ fn the_scene_file_reads_an_environment() {
         assert!((a - b).abs() <= 1e-6 * b.abs().max(1.0));
     }
     let r = env.to_world;
-    assert!((r[0][2] - 1.0).abs() < 1e-6 && (r[2][0] + 1.0).abs() < 1e-6, "{r:?}");
+    assert!(
+        (r[0][2] - 1.0).abs() < 1e-6 && (r[2][0] + 1.0).abs() < 1e-6,
+        "{r:?}"
+    );
     let scene = Scene::build(&desc);
     assert!(scene.has_environment());
     let l = scene.background_radiance(Vec3A::Y);
@@ -575,11 +658,23 @@ fn bad_environments_are_located_errors() {
     }
     std::fs::write(dir.join("inf.pfm"), infinite).unwrap();
     let cases = [
-        ("file = \"nope.hdr\"", "8:8", "cannot use the environment map \"nope.hdr\""),
+        (
+            "file = \"nope.hdr\"",
+            "8:8",
+            "cannot use the environment map \"nope.hdr\"",
+        ),
         ("file = \"short.pfm\"", "8:8", "not a valid"),
         ("file = \"inf.pfm\"", "8:8", "must be finite"),
-        ("file = \"inf.pfm\"\nscale = -1", "9:9", "environment.scale must not be negative"),
-        ("file = \"inf.pfm\"\nrotate = 3", "9:1", "unknown field `rotate`"),
+        (
+            "file = \"inf.pfm\"\nscale = -1",
+            "9:9",
+            "environment.scale must not be negative",
+        ),
+        (
+            "file = \"inf.pfm\"\nrotate = 3",
+            "9:1",
+            "unknown field `rotate`",
+        ),
     ];
     for (body, at, says) in cases {
         let text = format!("{CAMERA}[environment]\n{body}\n");

@@ -602,7 +602,10 @@ fn emitters() {
     assert_eq!(d.directional_lights[0].irradiance, Color::splat(2.0));
     close(d.directional_lights[0].direction, -Vec3::Y);
     // The map, as read, with its scale and rotation.
-    let e = d.environment.as_ref().expect("the envmap is the scene's map");
+    let e = d
+        .environment
+        .as_ref()
+        .expect("the envmap is the scene's map");
     assert_eq!((e.width, e.height, e.scale), (2, 1, 3.0));
     assert_eq!(e.rgb.as_slice(), &[1.0, 2.0, 3.0, 3.0, 2.0, 1.0]);
     let want = caustic_core::desc::EnvironmentDesc::rotation_y(90.0);

@@ -159,7 +159,13 @@ impl PathTracer {
     /// density `prev_pdf`: the background, and the environment map weighted against the
     /// previous vertex's light samples ([`Self::escaped_environment`]).
     #[inline]
-    pub(super) fn escaped(&self, scene: &Scene, dir: Vec3A, prev_delta: bool, prev_pdf: f32) -> Color {
+    pub(super) fn escaped(
+        &self,
+        scene: &Scene,
+        dir: Vec3A,
+        prev_delta: bool,
+        prev_pdf: f32,
+    ) -> Color {
         if !scene.has_environment() {
             return scene.background;
         }

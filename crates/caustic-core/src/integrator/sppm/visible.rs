@@ -121,8 +121,7 @@ pub fn camera_path(
                         // The environment map found by the BSDF sample, MIS-weighted (the
                         // constant background's part is the photons').
                         None if scene.has_environment() => {
-                            let le =
-                                direct.escaped_environment(scene, next.dir, bs.delta, bs.pdf);
+                            let le = direct.escaped_environment(scene, next.dir, bs.delta, bs.pdf);
                             l += beta * weight * le;
                         }
                         None => {}
