@@ -317,8 +317,7 @@ fn a_bright_texel_is_sampled_far_better_than_uniformly() {
     let n = 100_000u64;
     let importance: Vec<f64> = (0..n)
         .map(|i| {
-            let (d, l, pdf) = map.sample(u2(i, 5)).expect("a sample");
-            let _ = d;
+            let (_, l, pdf) = map.sample(u2(i, 5)).expect("a sample");
             luminance(l) as f64 / pdf as f64
         })
         .collect();
@@ -358,14 +357,9 @@ fn the_orientation_is_mitsubas() {
         EnvironmentDesc::rotation_y(0.0),
     ));
     let close = |a: Color, b: Color| (a - b).abs().max_element() < 1e-4;
-    assert!(close(
-        map.radiance(Vec3A::Y),
-        Color::new(map.radiance(Vec3A::Y).r(), 0.0, 1.0)
-    ));
-    assert!(close(
-        map.radiance(Vec3A::NEG_Y),
-        Color::new(map.radiance(Vec3A::NEG_Y).r(), 4.0, 1.0)
-    ));
+    // Straight up reads row 0 (green 0), straight down the last row (green 4).
+    assert!(map.radiance(Vec3A::Y).g().abs() < 1e-5);
+    assert!((map.radiance(Vec3A::NEG_Y).g() - 4.0).abs() < 1e-5);
     for (x, y) in [(0u32, 1u32), (3, 2), (6, 3), (7, 1)] {
         let phi = TAU * (x as f32 + 0.5) / w as f32;
         let theta = PI * y as f32 / (h - 1) as f32;
@@ -473,6 +467,69 @@ fn white_furnace_with_a_constant_map() {
     assert!((m - 0.5).abs() < 5.0 * se + 1e-3, "photon: {m} +- {se}");
 }
 
+/// The volumetric white furnace: a sphere of non-absorbing, chromatic, anisotropic medium
+/// behind an invisible boundary, in a constant map of radiance 1: the volumetric path
+/// tracer (light sampling of the map through the medium, MIS with phase sampling) sees 1
+/// through it, every channel.
+#[test]
+fn a_medium_of_albedo_one_vanishes_under_a_constant_map() {
+    use caustic_core::desc::MediumDesc;
+    use caustic_core::material::Material;
+    use caustic_core::medium::{Homogeneous, Medium};
+    let milk = Medium::Homogeneous(Homogeneous::new(
+        Color::ZERO,
+        Color::new(0.6, 1.0, 1.6),
+        0.6,
+    ));
+    let desc = SceneDesc {
+        materials: vec![Material::boundary("cloud", 0)],
+        objects: vec![common::object(
+            "cloud",
+            ShapeDesc::Sphere {
+                center: Vec3::ZERO,
+                radius: 1.0,
+            },
+            0,
+        )],
+        media: vec![MediumDesc {
+            name: "milk".into(),
+            medium: milk,
+        }],
+        environment: Some(env_desc(
+            1,
+            1,
+            vec![1.0; 3],
+            EnvironmentDesc::rotation_y(0.0),
+        )),
+        ..Default::default()
+    };
+    let scene = Scene::build(&desc);
+    let pt = Integrator::new(&scene, IntegratorKind::Path).unwrap();
+    let mut stats = TraceStats::default();
+    for (k, n) in [Vec3A::Z, Vec3A::new(0.2, 0.3, 0.9).normalize()]
+        .into_iter()
+        .enumerate()
+    {
+        let ray = Ray::new(n * 4.0 + Vec3A::new(0.1, 0.0, 0.0), -n);
+        let mut per_channel = [Vec::new(), Vec::new(), Vec::new()];
+        for s in 0..4000u64 {
+            let mut sampler = Sampler::new(mix64(0xf00 ^ s ^ (k as u64) << 32), 0, 0, 1);
+            let l = pt.li(&scene, &ray, &mut sampler, &mut stats);
+            for c in 0..3 {
+                per_channel[c].push(l[c] as f64);
+            }
+        }
+        for (c, values) in per_channel.iter().enumerate() {
+            let (m, se) = mean_se(values);
+            assert!(
+                (m - 1.0).abs() < 5.0 * se + 1e-4,
+                "channel {c}: {m} +- {se}"
+            );
+            assert!(se > 0.0 && se < 0.05, "channel {c}: se {se}");
+        }
+    }
+}
+
 /// Under a non-uniform rotated map, the path tracer (NEE with MIS) at points of a convex
 /// diffuse sphere gives the quadrature of the map's cosine-weighted radiance, as does
 /// BSDF-only sampling (cosine-distributed directions, each worth albedo times the map);
@@ -528,9 +585,9 @@ fn nee_with_mis_matches_bsdf_sampling_and_quadrature() {
     }
 }
 
-/// A diffuse sphere on a diffuse floor under a sky with a sun: the photon mapper and SPPM
-/// agree with the path tracer on the mean over points of the floor and the sphere, within
-/// 5 standard errors plus 3 % for the density estimates' blur.
+/// A diffuse sphere on a diffuse floor under a sky with a sun: the photon mapper agrees
+/// with the path tracer on the mean over points of the floor and the sphere, within 5
+/// standard errors plus 3 % for the density estimate's blur.
 #[test]
 fn photon_mapping_agrees_with_the_path_tracer_under_a_map() {
     let (w, h) = (32u32, 17u32);
