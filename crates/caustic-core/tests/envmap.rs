@@ -588,8 +588,9 @@ fn nee_with_mis_matches_bsdf_sampling_and_quadrature() {
 /// A diffuse sphere on a diffuse floor under a sky with a sun: the photon mapper agrees
 /// with the path tracer on the mean over points of the floor and the sphere, within 5
 /// standard errors plus 3 % for the density estimate's blur.
-#[test]
-fn photon_mapping_agrees_with_the_path_tracer_under_a_map() {
+/// A diffuse sphere (albedo 0.7) on a diffuse floor (albedo 1/2) under a sky map with a
+/// sun, turned 20 degrees, seen from above.
+fn sky_scene() -> SceneDesc {
     let (w, h) = (32u32, 17u32);
     let mut rgb = Vec::new();
     for y in 0..h {
@@ -615,6 +616,70 @@ fn photon_mapping_agrees_with_the_path_tracer_under_a_map() {
         ),
         1,
     ));
+    desc.camera = caustic_core::desc::CameraDesc {
+        eye: Vec3::new(0.5, 3.0, 3.5),
+        look_at: Vec3::new(0.0, -0.5, 0.0),
+        up: Vec3::Y,
+        fov_x_degrees: 60.0,
+        width: 24,
+        height: 16,
+        ..Default::default()
+    };
+    desc
+}
+
+/// The mean of the image rendered by `kind` at `spp` (passes for SPPM) with `seed`.
+fn image_mean(desc: &SceneDesc, kind: IntegratorKind, spp: u32, seed: u64) -> [f64; 3] {
+    use caustic_core::film::Film;
+    use caustic_core::render::{RenderRequest, render};
+    let mut desc = desc.clone();
+    desc.render.integrator = kind;
+    desc.render.seed = seed;
+    let scene = Scene::build(&desc);
+    let integrator = Integrator::new(&scene, kind).unwrap();
+    let mut film = Film::new(desc.camera.width, desc.camera.height);
+    let request = RenderRequest {
+        spp,
+        samples: 0..spp,
+        seed,
+        threads: None,
+    };
+    render(&scene, &integrator, &request, &mut film, &|_| {}).unwrap();
+    let m = film.mean_color();
+    [m.r() as f64, m.g() as f64, m.b() as f64]
+}
+
+/// SPPM under the same sky (the map's photons, and its light sampled at the visible points
+/// with MIS against their BSDF samples) converges to the path tracer's image mean: within
+/// 5 standard errors of the two (from four seeds each) plus 1 % for the radius's blur.
+#[test]
+fn sppm_agrees_with_the_path_tracer_under_a_map() {
+    let mut desc = sky_scene();
+    desc.render.sppm.photons_per_pass = Some(2048);
+    let runs = |kind, spp| -> Vec<[f64; 3]> {
+        (0..4)
+            .map(|s| image_mean(&desc, kind, spp, 40 + s))
+            .collect()
+    };
+    let path = runs(IntegratorKind::Path, 128);
+    let sppm = runs(IntegratorKind::Sppm, 64);
+    for c in 0..3 {
+        let (a, sa) = mean_se(&path.iter().map(|m| m[c]).collect::<Vec<_>>());
+        let (b, sb) = mean_se(&sppm.iter().map(|m| m[c]).collect::<Vec<_>>());
+        eprintln!(
+            "channel {c}: path {a:.4} +- {sa:.4}, sppm {b:.4} +- {sb:.4} ({:+.2} %)",
+            100.0 * (b / a - 1.0)
+        );
+        assert!(
+            (a - b).abs() < 5.0 * sa.hypot(sb) + 0.01 * a,
+            "channel {c}: sppm {b} vs path {a}"
+        );
+    }
+}
+
+#[test]
+fn photon_mapping_agrees_with_the_path_tracer_under_a_map() {
+    let mut desc = sky_scene();
     desc.render.photon = PhotonSettings {
         global_photons: 60_000,
         caustic_photons: 0,
