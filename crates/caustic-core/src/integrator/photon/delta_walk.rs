@@ -62,7 +62,10 @@ pub(super) enum DeltaEnd {
 /// they are delta, applying Beer's law inside absorbing glass. At each hit,
 /// `emission(hit, beta, through_delta)` says what emitted radiance to add (already
 /// weighted by `beta`), where `through_delta` tells whether a delta bounce lies behind the
-/// hit (`start_delta` for the first hit). `rng` draws the numbers of each delta bounce.
+/// hit (`start_delta` for the first hit). A ray that leaves the scene along `dir` adds the
+/// constant background and the environment map's radiance times
+/// `environment_weight(dir, through_delta)` (light sampling may have counted the map's
+/// share). `rng` draws the numbers of each delta bounce.
 ///
 /// The walk starts in `medium`. Each piece of ray in a medium, `(0, t_end)` of a ray
 /// (`t_end` infinite where it leaves the scene), goes to
@@ -79,6 +82,7 @@ pub(super) fn follow_delta<R: WalkRng>(
     mut medium: Option<u32>,
     rng: &mut R,
     emission: impl Fn(&SurfaceHit, Color, bool) -> Option<Color>,
+    environment_weight: impl Fn(Vec3A, bool) -> f32,
     mut segment: impl FnMut(&Ray, f32, u32, &mut R, &mut TraceStats) -> (Color, Color),
     stats: &mut TraceStats,
 ) -> DeltaEnd {
@@ -97,7 +101,12 @@ pub(super) fn follow_delta<R: WalkRng>(
             beta *= tr;
         }
         let Some(hit) = hit else {
-            return DeltaEnd::Done(l + beta * scene.background);
+            if !scene.has_environment() {
+                return DeltaEnd::Done(l + beta * scene.background);
+            }
+            let env = scene.environment_radiance(ray.dir);
+            let w = environment_weight(ray.dir, through_delta);
+            return DeltaEnd::Done(l + beta * (scene.background + env * w));
         };
         length += hit.t * ray.dir.length();
         let material = scene.material(&hit);

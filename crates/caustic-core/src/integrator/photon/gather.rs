@@ -111,6 +111,7 @@ impl PhotonMapper {
             scene.medium,
             sampler,
             |hit, beta, _| Some(beta * scene.emitted(hit)),
+            |_, _| 1.0,
             |ray, t_end, m, rng, stats| {
                 let kind = VolumeRay::Camera;
                 self.medium_segment(scene, ray, t_end, m, kind, &mut volume_heap, rng, stats)
@@ -247,6 +248,16 @@ impl PhotonMapper {
                 no_caustic_map.then(|| beta * le)
             }
         };
+        // The environment map found directly is weighted against the light samples, as
+        // emission is; through a specular chain it is all the gather ray's (no caustic
+        // photons leave the map).
+        let environment = |dir: Vec3A, through_delta: bool| {
+            if through_delta {
+                1.0
+            } else {
+                power_heuristic(bs.pdf, n_light as f32 * scene.environment_pdf(dir))
+            }
+        };
         let ray = spawn_ray(x.p, x.p_error, x.n, bs.wi);
         let max_depth = self.settings.max_depth;
         let start = medium_after(scene, x, bs.wi, medium);
@@ -255,7 +266,17 @@ impl PhotonMapper {
             self.medium_segment(scene, ray, t_end, m, VolumeRay::Gather, heap, rng, stats)
         };
         let end = follow_delta(
-            scene, ray, bs.weight, bs.delta, max_depth, start, rng, emission, segment, stats,
+            scene,
+            ray,
+            bs.weight,
+            bs.delta,
+            max_depth,
+            start,
+            rng,
+            emission,
+            environment,
+            segment,
+            stats,
         );
         match end {
             DeltaEnd::Done(l) => l,
@@ -394,6 +415,9 @@ impl PhotonMapper {
         let emission = |z: &SurfaceHit, beta: Color, through_delta: bool| {
             (through_delta && no_caustic_map).then(|| beta * scene.emitted(z))
         };
+        // The environment map seen directly from y is in y's light sample; through a
+        // specular chain it is this ray's (no caustic photons leave the map).
+        let environment = |_: Vec3A, through_delta: bool| if through_delta { 1.0 } else { 0.0 };
         let ray = spawn_ray(y.p, y.p_error, y.n, bs.wi);
         let max_depth = self.settings.max_depth;
         let start = medium_after(scene, y, bs.wi, at.medium);
@@ -402,7 +426,17 @@ impl PhotonMapper {
             self.medium_segment(scene, ray, t_end, m, VolumeRay::Gather, heap, rng, stats)
         };
         let end = follow_delta(
-            scene, ray, beta, bs.delta, max_depth, start, rng, emission, segment, stats,
+            scene,
+            ray,
+            beta,
+            bs.delta,
+            max_depth,
+            start,
+            rng,
+            emission,
+            environment,
+            segment,
+            stats,
         );
         match end {
             DeltaEnd::Done(l) => l,
