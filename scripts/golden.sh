@@ -20,8 +20,8 @@ cd "$root"
 render() { # name, scene (or empty), extra flags...
   local name=$1 scene=$2
   shift 2
-  local integrators="whitted path photon sppm"
-  # The photon mappers refuse participating media (no volume photon maps yet).
+  local integrators="whitted path photon sppm bdpt vcm"
+  # The photon mappers, bdpt and vcm refuse participating media (surfaces only).
   if [ -n "$scene" ] && grep -q '^\[media\.' "$scene"; then
     integrators="whitted path"
   fi

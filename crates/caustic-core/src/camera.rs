@@ -86,6 +86,52 @@ impl Camera {
     pub fn has_lens(&self) -> bool {
         self.aperture_radius > 0.0
     }
+
+    /// The pinhole: where every ray of a camera without a lens starts.
+    pub fn position(&self) -> Vec3A {
+        self.eye
+    }
+
+    /// The unit viewing direction (the optical axis).
+    pub fn forward(&self) -> Vec3A {
+        -self.w
+    }
+
+    /// The film position (pixels, as [`Camera::generate_ray`] takes it) at which the
+    /// pinhole sees the world point `p`; `None` behind the camera or outside the image.
+    /// The inverse of [`Camera::generate_ray`] for a camera without a lens.
+    #[inline]
+    pub fn project(&self, p: Vec3A) -> Option<Vec2> {
+        let d = p - self.eye;
+        let z = -d.dot(self.w);
+        if z <= 0.0 {
+            return None;
+        }
+        let (x, y) = (d.dot(self.u) / z, d.dot(self.v) / z);
+        let (w, h) = (self.width as f32, self.height as f32);
+        let film = Vec2::new(
+            (x / self.tan_half_x * w + w) * 0.5,
+            (h - y / self.tan_half_y * h) * 0.5,
+        );
+        (film.x >= 0.0 && film.x < w && film.y >= 0.0 && film.y < h).then_some(film)
+    }
+
+    /// The solid-angle density of the direction `dir` (unit, from the pinhole) of a ray
+    /// through a uniformly chosen point of one pixel: 1 / (A cos^3 theta), with `A` a
+    /// pixel's area on the image plane at distance 1 and theta the angle to the axis.
+    /// It is also the pixel's importance times cos theta (We cos, pbrt-v3 sec. 16.1.1 with
+    /// a pixel as the sensor), which light tracing needs to splat onto the film; zero for
+    /// directions behind the camera.
+    #[inline]
+    pub fn pixel_pdf_w(&self, dir: Vec3A) -> f32 {
+        let cos = -dir.dot(self.w);
+        if cos <= 0.0 {
+            return 0.0;
+        }
+        let pixel_area = (2.0 * self.tan_half_x / self.width as f32)
+            * (2.0 * self.tan_half_y / self.height as f32);
+        1.0 / (pixel_area * cos * cos * cos)
+    }
 }
 
 #[cfg(test)]
@@ -125,6 +171,54 @@ mod tests {
         let tan_y = top.dir.y / -top.dir.z;
         let expected = 200.0 / 300.0 * 20f32.to_radians().tan();
         assert!((tan_y - expected).abs() < 1e-5);
+    }
+
+    #[test]
+    fn projection_inverts_ray_generation() {
+        let cam = camera(64, 48);
+        for (i, film) in [
+            Vec2::new(0.5, 0.5),
+            Vec2::new(63.9, 0.1),
+            Vec2::new(31.25, 40.75),
+            Vec2::new(12.0, 47.5),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let r = cam.generate_ray(film, Vec2::ZERO);
+            let p = r.at(0.5 + i as f32);
+            let back = cam.project(p).expect("a point in front, on the image");
+            assert!((back - film).length() < 2e-3, "{film} -> {back}");
+        }
+        // Behind the camera and beside the image: no position.
+        assert!(cam.project(cam.position() - cam.forward()).is_none());
+        let outside = cam.position() + cam.forward() + cam.u * 10.0;
+        assert!(cam.project(outside).is_none());
+    }
+
+    #[test]
+    fn pixel_density_integrates_to_the_pixel_count() {
+        // Over the directions the image covers, the density of one pixel's rays sums to
+        // the number of pixels: E[pdf 4 pi 1{on the image}] over uniform directions.
+        let cam = camera(8, 6);
+        let n = 200_000;
+        let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+        for i in 0..n {
+            let u = crate::sampling::spherical_fibonacci(i, n);
+            let x = if cam.project(cam.position() + u).is_some() {
+                f64::from(cam.pixel_pdf_w(u)) * 4.0 * std::f64::consts::PI
+            } else {
+                0.0
+            };
+            sum += x;
+            sum2 += x * x;
+        }
+        let mean = sum / n as f64;
+        let se = ((sum2 / n as f64 - mean * mean) / n as f64).sqrt();
+        assert!((mean - 48.0).abs() < 5.0 * se + 1e-3, "{mean} +- {se}");
+        // Near the centre the density is 1 / pixel area.
+        let area = (2.0 * cam.tan_half_x / 8.0) * (2.0 * cam.tan_half_y / 6.0);
+        assert!((cam.pixel_pdf_w(cam.forward()) * area - 1.0).abs() < 1e-5);
     }
 
     #[test]

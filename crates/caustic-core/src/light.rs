@@ -542,4 +542,40 @@ impl Light {
             dir: dir.normalize(),
         }
     }
+
+    /// The densities with which [`Light::sample_le`] draws a ray leaving the light at a
+    /// point of geometric normal `normal` (on the side the light leaves; ignored by point
+    /// lights) in the unit direction `dir`: the area density of the point (1 for point and
+    /// spot lights, whose point is fixed; per area of the disc across a directional light)
+    /// and the solid-angle density of the direction (1 for a directional light, whose
+    /// direction is fixed). Bidirectional path tracing needs both for its MIS weights.
+    pub fn pdf_le(&self, normal: Vec3A, dir: Vec3A) -> (f32, f32) {
+        let cosine = |area: f32, two_sided: bool| {
+            let cos = normal.dot(dir);
+            let cos = if two_sided { cos.abs() * 0.5 } else { cos };
+            (1.0 / area, cos.max(0.0) / PI)
+        };
+        match self {
+            Light::Point { .. } => (1.0, 1.0 / (4.0 * PI)),
+            Light::Spot {
+                direction,
+                cos_inner,
+                cos_outer,
+                ..
+            } => {
+                // The falloff over its integral (see `power`).
+                let total = 2.0 * PI * ((1.0 - cos_inner) + (cos_inner - cos_outer) / 3.0);
+                let falloff = Light::spot_falloff(dir.dot(*direction), *cos_inner, *cos_outer);
+                (1.0, if total > 0.0 { falloff / total } else { 0.0 })
+            }
+            Light::Directional { scene_radius, .. } => (
+                1.0 / (PI * scene_radius * scene_radius).max(f32::MIN_POSITIVE),
+                1.0,
+            ),
+            Light::Triangle { tri, two_sided, .. } => cosine(tri.area(), *two_sided),
+            Light::Sphere {
+                sphere, two_sided, ..
+            } => cosine(sphere.area(), *two_sided),
+        }
+    }
 }

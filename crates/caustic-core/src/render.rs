@@ -211,6 +211,9 @@ pub fn render_pass(
     if let Integrator::Sppm(sppm) = integrator {
         return sppm.render_pass(pool, scene, job, film, stop, progress);
     }
+    if let Integrator::Vcm(vcm) = integrator {
+        return vcm.render_pass(pool, scene, job, film, stop, progress);
+    }
     let start = Instant::now();
     let dropped_before = film.dropped_samples();
     let tiles = part_tiles(film, &job.part);

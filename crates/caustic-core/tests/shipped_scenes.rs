@@ -40,10 +40,12 @@ fn every_shipped_scene_renders_with_every_integrator() {
             IntegratorKind::Path,
             IntegratorKind::Photon,
             IntegratorKind::Sppm,
+            IntegratorKind::Bdpt,
+            IntegratorKind::Vcm,
         ] {
             desc.render.integrator = kind;
             let scene = Scene::build(&desc);
-            let photons = matches!(kind, IntegratorKind::Photon | IntegratorKind::Sppm);
+            let photons = !matches!(kind, IntegratorKind::Whitted | IntegratorKind::Path);
             if photons && desc.uses_media() {
                 // No volume photon maps yet: refused, never rendered without the media.
                 let err = Integrator::new(&scene, kind).unwrap_err();

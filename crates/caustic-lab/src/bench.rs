@@ -339,6 +339,8 @@ pub fn run(size: Size, threads: usize) -> caustic_core::Result<BenchReport> {
             IntegratorKind::Path,
             IntegratorKind::Photon,
             IntegratorKind::Sppm,
+            IntegratorKind::Bdpt,
+            IntegratorKind::Vcm,
         ] {
             integrator_figure(name, desc, kind, size, threads, &mut figures)?;
         }

@@ -256,7 +256,7 @@ fn the_photon_mappers_refuse_a_scene_with_media_and_the_others_render_it() {
         let o = caustic(&dir, &args);
         assert!(o.status.success(), "{integrator}: {}", stderr(&o));
     }
-    for integrator in ["photon", "sppm"] {
+    for integrator in ["photon", "sppm", "bdpt", "vcm"] {
         let mut args = vec!["render", scene, "--integrator", integrator, "-o", "fog.png"];
         args.extend(small);
         let o = caustic(&dir, &args);

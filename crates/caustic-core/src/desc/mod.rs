@@ -21,6 +21,10 @@ pub enum IntegratorKind {
     Photon,
     /// Stochastic progressive photon mapping (Hachisuka & Jensen 2009).
     Sppm,
+    /// Bidirectional path tracing (Veach 1997), every connection strategy.
+    Bdpt,
+    /// Vertex connection and merging (Georgiev et al. 2012).
+    Vcm,
 }
 
 impl IntegratorKind {
@@ -31,6 +35,8 @@ impl IntegratorKind {
             IntegratorKind::Path => "path",
             IntegratorKind::Photon => "photon",
             IntegratorKind::Sppm => "sppm",
+            IntegratorKind::Bdpt => "bdpt",
+            IntegratorKind::Vcm => "vcm",
         }
     }
 
@@ -41,12 +47,14 @@ impl IntegratorKind {
             "path" => Some(IntegratorKind::Path),
             "photon" => Some(IntegratorKind::Photon),
             "sppm" => Some(IntegratorKind::Sppm),
+            "bdpt" => Some(IntegratorKind::Bdpt),
+            "vcm" => Some(IntegratorKind::Vcm),
             _ => None,
         }
     }
 
     /// Every integrator name, for error messages.
-    pub const NAMES: [&'static str; 4] = ["whitted", "path", "photon", "sppm"];
+    pub const NAMES: [&'static str; 6] = ["whitted", "path", "photon", "sppm", "bdpt", "vcm"];
 }
 
 /// Why the photon mapper refuses a scene with participating media: it would ignore them
@@ -61,6 +69,48 @@ pub const PHOTON_MEDIA_UNSUPPORTED: &str = "the photon integrator does not suppo
 pub const SPPM_MEDIA_UNSUPPORTED: &str = "the sppm integrator does not support \
      participating media yet (its photons and visible points lie on surfaces only); render \
      this scene with the path or whitted integrator";
+
+/// Why bidirectional path tracing refuses a scene with participating media: its subpaths
+/// scatter on surfaces only (volumetric BDPT is future work).
+pub const BDPT_MEDIA_UNSUPPORTED: &str = "the bdpt integrator does not support \
+     participating media yet (its subpaths scatter on surfaces only); render this scene \
+     with the path or whitted integrator";
+
+/// Why vertex connection and merging refuses a scene with participating media, as
+/// [`BDPT_MEDIA_UNSUPPORTED`].
+pub const VCM_MEDIA_UNSUPPORTED: &str = "the vcm integrator does not support \
+     participating media yet (its subpaths scatter on surfaces only); render this scene \
+     with the path or whitted integrator";
+
+/// Why bidirectional path tracing and VCM refuse a thin-lens camera: light tracing
+/// connects light vertices to a pinhole.
+pub const VCM_LENS_UNSUPPORTED: &str = "the bdpt and vcm integrators need a pinhole camera \
+     (aperture_radius = 0): light tracing connects to a single camera point";
+
+/// Settings of bidirectional path tracing and VCM (`[vcm]`, read by both).
+#[derive(Debug, Clone, PartialEq)]
+pub struct VcmSettings {
+    /// Maximum bounces of a path; `None` means Russian roulette only.
+    pub max_depth: Option<u32>,
+    /// Bounces before Russian roulette starts.
+    pub rr_start: u32,
+    /// Merging radius of the first pass (`vcm`); `None` is 1/200 of the scene's
+    /// bounding-box diagonal.
+    pub initial_radius: Option<f32>,
+    /// The radius of pass `i` (1-based) is `r_0 i^((alpha - 1) / 2)`; in (0, 1).
+    pub alpha: f32,
+}
+
+impl Default for VcmSettings {
+    fn default() -> Self {
+        VcmSettings {
+            max_depth: None,
+            rr_start: 3,
+            initial_radius: None,
+            alpha: 2.0 / 3.0,
+        }
+    }
+}
 
 /// Settings of stochastic progressive photon mapping (`[sppm]`).
 #[derive(Debug, Clone, PartialEq)]
@@ -210,7 +260,7 @@ impl Default for PhotonSettings {
 }
 
 /// Render settings: integrator, sample count, seed.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Clone, PartialEq)]
 pub struct RenderSettings {
     /// The integrator to use.
     pub integrator: IntegratorKind,
@@ -226,6 +276,27 @@ pub struct RenderSettings {
     pub photon: PhotonSettings,
     /// Stochastic progressive photon mapping settings.
     pub sppm: SppmSettings,
+    /// Bidirectional path tracing and VCM settings.
+    pub vcm: VcmSettings,
+}
+
+/// The derived form, but with `vcm` only when it is not the default, so that scenes
+/// hash as before BDPT existed and their render states still resume.
+impl std::fmt::Debug for RenderSettings {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut d = f.debug_struct("RenderSettings");
+        d.field("integrator", &self.integrator)
+            .field("spp", &self.spp)
+            .field("seed", &self.seed)
+            .field("whitted", &self.whitted)
+            .field("path", &self.path)
+            .field("photon", &self.photon)
+            .field("sppm", &self.sppm);
+        if self.vcm != VcmSettings::default() {
+            d.field("vcm", &self.vcm);
+        }
+        d.finish()
+    }
 }
 
 impl Default for RenderSettings {
@@ -238,6 +309,7 @@ impl Default for RenderSettings {
             path: PathSettings::default(),
             photon: PhotonSettings::default(),
             sppm: SppmSettings::default(),
+            vcm: VcmSettings::default(),
         }
     }
 }

@@ -29,9 +29,9 @@ use toml::de::{DeTable, DeValue, ValueDeserializer};
 
 use crate::desc::limits::*;
 use crate::desc::{
-    CameraDesc, IntegratorKind, PHOTON_MEDIA_UNSUPPORTED, PathSettings, PhotonFilter,
-    PhotonSettings, RenderSettings, SPPM_MEDIA_UNSUPPORTED, SceneDesc, SppmSettings,
-    WhittedSettings,
+    BDPT_MEDIA_UNSUPPORTED, CameraDesc, IntegratorKind, PHOTON_MEDIA_UNSUPPORTED, PathSettings,
+    PhotonFilter, PhotonSettings, RenderSettings, SPPM_MEDIA_UNSUPPORTED, SceneDesc, SppmSettings,
+    VCM_MEDIA_UNSUPPORTED, VcmSettings, WhittedSettings,
 };
 use crate::files::read_input_file;
 use crate::{Color, Diagnostic, Error, Result, Vec3};
@@ -273,6 +273,8 @@ impl<'a> Parser<'a> {
             let why = match scene.render.integrator {
                 IntegratorKind::Photon => Some(PHOTON_MEDIA_UNSUPPORTED),
                 IntegratorKind::Sppm => Some(SPPM_MEDIA_UNSUPPORTED),
+                IntegratorKind::Bdpt => Some(BDPT_MEDIA_UNSUPPORTED),
+                IntegratorKind::Vcm => Some(VCM_MEDIA_UNSUPPORTED),
                 _ => None,
             };
             if let Some(why) = why {
@@ -530,7 +532,35 @@ impl<'a> Parser<'a> {
         out.path = path;
         out.photon = self.photon(&s.photon)?;
         out.sppm = self.sppm(&s.sppm)?;
+        out.vcm = self.vcm(&s.vcm)?;
         Ok((out, background))
+    }
+
+    fn vcm(&self, p: &tables::VcmIn) -> Result<VcmSettings> {
+        let mut out = VcmSettings::default();
+        if let Some(d) = &p.max_depth {
+            out.max_depth = Some(self.u32(d, "vcm.max_depth", 0, u32::MAX)?);
+        }
+        if let Some(d) = &p.rr_start {
+            out.rr_start = self.u32(d, "vcm.rr_start", 0, u32::MAX)?;
+        }
+        if let Some(r) = &p.initial_radius {
+            let v = r.get_ref().0;
+            if !(v > 0.0 && v.is_finite()) {
+                let msg = format!("vcm.initial_radius must be a finite number > 0, found {v}");
+                return Err(self.error(&r.span(), msg));
+            }
+            out.initial_radius = Some(v);
+        }
+        if let Some(a) = &p.alpha {
+            let v = a.get_ref().0;
+            if !(v > 0.0 && v < 1.0) {
+                let msg = format!("vcm.alpha must be > 0 and < 1, found {v}");
+                return Err(self.error(&a.span(), msg));
+            }
+            out.alpha = v;
+        }
+        Ok(out)
     }
 
     fn sppm(&self, p: &tables::SppmIn) -> Result<SppmSettings> {

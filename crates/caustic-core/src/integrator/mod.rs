@@ -5,6 +5,7 @@ pub mod direct;
 pub mod path;
 pub mod photon;
 pub mod sppm;
+pub mod vcm;
 mod volpath;
 pub mod whitted;
 
@@ -35,6 +36,9 @@ pub enum Integrator {
     /// Stochastic progressive photon mapping: renders by whole passes
     /// ([`crate::render::render_pass`] dispatches to [`sppm::Sppm::render_pass`]).
     Sppm(sppm::Sppm),
+    /// Bidirectional path tracing or vertex connection and merging: renders by whole
+    /// passes too ([`vcm::Vcm::render_pass`]).
+    Vcm(vcm::Vcm),
 }
 
 impl Integrator {
@@ -75,6 +79,20 @@ impl Integrator {
                 scene,
                 &scene.render.sppm,
             )))),
+            IntegratorKind::Bdpt if scene.has_media() => {
+                Err(crate::Diagnostic::command_line(crate::desc::BDPT_MEDIA_UNSUPPORTED).into())
+            }
+            IntegratorKind::Vcm if scene.has_media() => {
+                Err(crate::Diagnostic::command_line(crate::desc::VCM_MEDIA_UNSUPPORTED).into())
+            }
+            IntegratorKind::Bdpt | IntegratorKind::Vcm if scene.camera.has_lens() => {
+                Err(crate::Diagnostic::command_line(crate::desc::VCM_LENS_UNSUPPORTED).into())
+            }
+            IntegratorKind::Bdpt | IntegratorKind::Vcm => Ok(Some(Integrator::Vcm(vcm::Vcm::new(
+                scene,
+                &scene.render.vcm,
+                kind == IntegratorKind::Vcm,
+            )))),
         }
     }
 
@@ -83,7 +101,7 @@ impl Integrator {
     /// sample per pixel, and its photons).
     pub fn passes(&self, spp: u32, pixels: u64) -> crate::render::PassSchedule {
         match self {
-            Integrator::Sppm(_) => crate::render::pass_schedule_capped(spp, 1),
+            Integrator::Sppm(_) | Integrator::Vcm(_) => crate::render::pass_schedule_capped(spp, 1),
             _ => crate::render::pass_schedule(spp, pixels),
         }
     }
@@ -103,6 +121,7 @@ impl Integrator {
             Integrator::Path(p) => p.li(scene, ray, sampler, stats),
             Integrator::Photon(p) => p.li(scene, ray, sampler, stats),
             Integrator::Sppm(s) => s.li(scene, ray, sampler, stats),
+            Integrator::Vcm(v) => v.li(scene, ray, sampler, stats),
         }
     }
 }

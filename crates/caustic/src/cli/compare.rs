@@ -32,7 +32,7 @@ pub struct CompareArgs {
     /// Output directory (created if missing); index.html in it shows everything.
     #[arg(short, long = "output")]
     output: PathBuf,
-    /// Methods to compare, comma-separated: whitted, path, photon, sppm.
+    /// Methods to compare, comma-separated: whitted, path, photon, sppm, bdpt, vcm.
     #[arg(
         long,
         value_delimiter = ',',

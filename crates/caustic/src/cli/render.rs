@@ -39,7 +39,8 @@ pub struct RenderArgs {
     /// (the render state, for --resume and merge). May be repeated. Default caustic.png.
     #[arg(short, long = "output")]
     output: Vec<PathBuf>,
-    /// Integrator: whitted, path, photon or sppm (for sppm, --spp counts passes).
+    /// Integrator: whitted, path, photon, sppm, bdpt or vcm (for sppm, bdpt and vcm,
+    /// --spp counts passes).
     #[arg(long)]
     integrator: Option<String>,
     /// Samples per pixel.
@@ -262,6 +263,14 @@ fn check_resources(desc: &SceneDesc) -> Result<()> {
         // The per-pixel statistics in the film and their copy in a checkpoint, and a pass's
         // visible points, grid and sums.
         let per_pixel = film_per_pixel + 2 * 64 + Sppm::bytes_per_pixel();
+        check_memory(desc.camera.width, desc.camera.height, per_pixel)?;
+    }
+    if matches!(
+        desc.render.integrator,
+        IntegratorKind::Bdpt | IntegratorKind::Vcm
+    ) {
+        // A pass's light vertices, grid and splat image.
+        let per_pixel = film_per_pixel + caustic_core::integrator::vcm::Vcm::bytes_per_pixel();
         check_memory(desc.camera.width, desc.camera.height, per_pixel)?;
     }
     Ok(())
@@ -524,6 +533,15 @@ pub fn run(args: &RenderArgs) -> Result<u8> {
                 "sppm: passes of {} photons, initial radius {}, alpha {:.4}",
                 sppm.photons_per_pass, sppm.initial_radius, sppm.alpha
             );
+        }
+        if let Some(Integrator::Vcm(vcm)) = &integrator {
+            match vcm.initial_radius {
+                Some(r) => eprintln!(
+                    "vcm: one light path per pixel per pass, merging radius {r} shrinking with alpha {:.4}",
+                    vcm.alpha
+                ),
+                None => eprintln!("bdpt: one light path per pixel per pass"),
+            }
         }
         if !checkpoint_note.is_empty() {
             eprintln!(

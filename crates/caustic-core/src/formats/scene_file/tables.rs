@@ -23,6 +23,8 @@ pub(super) struct SettingsIn {
     pub(super) photon: PhotonIn,
     #[serde(default)]
     pub(super) sppm: SppmIn,
+    #[serde(default)]
+    pub(super) vcm: VcmIn,
     #[serde(rename = "materials")]
     _materials: Option<IgnoredAny>,
     #[serde(rename = "objects")]
@@ -93,6 +95,15 @@ pub(super) struct SppmIn {
     pub(super) initial_radius: Option<Spanned<Num>>,
     pub(super) alpha: Option<Spanned<Num>>,
     pub(super) max_depth: Option<Spanned<Int>>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub(super) struct VcmIn {
+    pub(super) max_depth: Option<Spanned<Int>>,
+    pub(super) rr_start: Option<Spanned<Int>>,
+    pub(super) initial_radius: Option<Spanned<Num>>,
+    pub(super) alpha: Option<Spanned<Num>>,
 }
 
 /// Material types, as written after `type =`.

@@ -1,0 +1,276 @@
+//! Camera subpaths and every strategy that ends at one of their vertices: emission found
+//! by the walk (no light vertex), a light sample (one), a connection to each vertex of the
+//! pixel's light subpath (more), and merging with nearby light vertices ([`super::merge`]).
+
+use super::merge::merge_at;
+use super::mis::{
+    MisFactors, SubpathMis, weight_connection, weight_emission_hit, weight_light_sample,
+};
+use super::subpath::{LightVertex, eval_at, pdf_at};
+use super::{Pass, Vcm, escaped_radiance, survival_weight};
+use crate::Color;
+use crate::geometry::{Ray, spawn_ray, spawn_ray_to};
+use crate::integrator::TraceStats;
+use crate::light::Light;
+use crate::material::{Bsdf, TransportMode};
+use crate::sampling::Sampler;
+use crate::world::{Scene, SurfaceHit};
+use glam::{Vec2, Vec3A};
+
+/// The camera subpath along `ray` (a pinhole ray) and the strategies at its vertices,
+/// against `light_path` (the vertices of the pixel's light subpath).
+pub(super) fn camera_path(
+    vcm: &Vcm,
+    scene: &Scene,
+    pass: &Pass,
+    light_path: &[LightVertex],
+    ray: &Ray,
+    sampler: &mut Sampler,
+    stats: &mut TraceStats,
+) -> Color {
+    let f = &pass.factors;
+    let mut mis = SubpathMis::camera(scene.camera.pixel_pdf_w(ray.dir.normalize()), f);
+    let mut l = Color::ZERO;
+    let mut beta = Color::ONE;
+    let mut ray = *ray;
+    let mut prev = ray.origin;
+    let max_length = vcm.max_depth.map_or(u32::MAX, |d| d.saturating_add(1));
+    let mut length = 0u32;
+    loop {
+        stats.rays += 1;
+        let Some((hit, bsdf)) = scene.next_surface(&ray, &mut beta) else {
+            // Only the camera's walk finds the background: it is no light of the light
+            // subpaths, so this strategy has weight 1.
+            if !vcm.light_tracing_only {
+                l += beta * escaped_radiance(scene, ray.dir.normalize());
+            }
+            break;
+        };
+        length += 1;
+        let wo = -ray.dir.normalize();
+        mis.hit((hit.p - prev).length_squared(), wo.dot(hit.n).abs(), true);
+
+        // ---- no light vertex: the walk found an emitter
+        let le = scene.emitted(&hit);
+        if le != Color::ZERO && !vcm.light_tracing_only {
+            let w = if length == 1 {
+                1.0
+            } else {
+                emission_weight(scene, &mis, prev, &hit, wo)
+            };
+            l += beta * le * w;
+        }
+        if bsdf.is_black() || length >= max_length {
+            break;
+        }
+        let [u_lobe, ux, uy, u_rr] = sampler.next_4d();
+        let [u_light, lx, ly, _] = sampler.next_4d();
+        if !bsdf.is_delta() && !vcm.light_tracing_only {
+            let v = CameraVertex {
+                hit: &hit,
+                bsdf: &bsdf,
+                wo,
+                mis: &mis,
+                length,
+            };
+            // ---- one light vertex: a light sample
+            l += beta * light_sample(scene, f, &v, u_light, Vec2::new(lx, ly), stats);
+            // ---- more: connect to the pixel's light subpath
+            for lv in light_path {
+                if lv.length + length < max_length {
+                    l += beta * connect(scene, f, &v, lv, stats);
+                }
+            }
+            // ---- merging with the light vertices nearby
+            if let Some(grid) = &pass.merging {
+                l += beta * merge_at(grid, f, &v, max_length);
+            }
+        }
+        let u = Vec2::new(ux, uy);
+        let Some(bs) = bsdf.sample(wo, hit.ns, hit.front_face, u_lobe, u) else {
+            break;
+        };
+        if bs.weight == Color::ZERO || bs.pdf <= 0.0 {
+            break;
+        }
+        let pdf_rev = if bs.delta {
+            bs.pdf
+        } else {
+            pdf_at(&bsdf, &hit, bs.wi, wo, TransportMode::Importance)
+        };
+        mis.scatter(bs.wi.dot(hit.n).abs(), bs.pdf, pdf_rev, bs.delta, f);
+        beta *= bs.weight;
+        let Some(q) = survival_weight(vcm, bs.weight, length, u_rr) else {
+            break;
+        };
+        beta *= q;
+        prev = hit.p;
+        ray = spawn_ray(hit.p, hit.p_error, hit.n, bs.wi);
+    }
+    l
+}
+
+/// A vertex of a camera subpath, as the strategies see it.
+pub(super) struct CameraVertex<'a> {
+    /// Where it is.
+    pub hit: &'a SurfaceHit,
+    /// Its BSDF (not purely specular).
+    pub bsdf: &'a Bsdf,
+    /// Unit direction towards the previous vertex (towards the camera).
+    pub wo: Vec3A,
+    /// The MIS quantities here.
+    pub mis: &'a SubpathMis,
+    /// Segments from the camera to here.
+    pub length: u32,
+}
+
+/// The MIS weight of the emitter at `hit` found from `prev` (the walk's vertex before).
+fn emission_weight(
+    scene: &Scene,
+    mis: &SubpathMis,
+    prev: Vec3A,
+    hit: &SurfaceHit,
+    wo: Vec3A,
+) -> f32 {
+    let Some(index) = scene.light_of_prim(hit.prim) else {
+        return 1.0; // an emitter that is no light (none today): nothing else finds it
+    };
+    let light = &scene.lights[index];
+    let pick = scene.light_sampler.pmf(index);
+    let dist2 = (hit.p - prev).length_squared();
+    let cos_light = wo.dot(hit.n).abs();
+    let direct_pdf_a = pick * light.pdf_li(prev, hit.p, hit.n) * cos_light / dist2;
+    let (pdf_pos, pdf_dir) = light.pdf_le(hit.n, wo);
+    weight_emission_hit(mis, direct_pdf_a, pick * pdf_pos * pdf_dir)
+}
+
+/// Next-event estimation at `v`, MIS-weighted against every other strategy.
+fn light_sample(
+    scene: &Scene,
+    f: &MisFactors,
+    v: &CameraVertex,
+    u_light: f32,
+    u: Vec2,
+    stats: &mut TraceStats,
+) -> Color {
+    let Some((index, pick)) = scene.light_sampler.choose(u_light) else {
+        return Color::ZERO;
+    };
+    let light = &scene.lights[index];
+    let Some(ls) = light.sample_li(v.hit.p, u) else {
+        return Color::ZERO;
+    };
+    if ls.pdf <= 0.0 {
+        return Color::ZERO;
+    }
+    let fc = eval_at(v.bsdf, v.hit, v.wo, ls.wi, TransportMode::Radiance);
+    if fc == Color::ZERO {
+        return Color::ZERO;
+    }
+    let dist2 = (ls.point - v.hit.p).length_squared();
+    let to_vertex = -ls.wi;
+    let (direct_pdf_w, cos_light, emission_normal) = match light {
+        Light::Point { .. } | Light::Spot { .. } => (dist2, 1.0, Vec3A::ZERO),
+        Light::Directional { .. } => (1.0, 1.0, Vec3A::ZERO),
+        _ => {
+            let n = if ls.normal.dot(to_vertex) >= 0.0 {
+                ls.normal
+            } else {
+                -ls.normal
+            };
+            (ls.pdf, n.dot(to_vertex), n)
+        }
+    };
+    let (pdf_pos, pdf_dir) = light.pdf_le(emission_normal, to_vertex);
+    let bsdf_fwd = pdf_at(v.bsdf, v.hit, v.wo, ls.wi, TransportMode::Radiance);
+    let bsdf_rev = pdf_at(v.bsdf, v.hit, ls.wi, v.wo, TransportMode::Importance);
+    let w = weight_light_sample(
+        v.mis,
+        f,
+        bsdf_fwd,
+        bsdf_rev,
+        pick * direct_pdf_w,
+        pick * pdf_pos * pdf_dir,
+        ls.wi.dot(v.hit.n).abs(),
+        cos_light,
+        light.is_delta(),
+    );
+    let contribution = fc
+        * scene.light_sample_radiance(index, &ls)
+        * (w * ls.wi.dot(v.hit.ns).abs() / (pick * ls.pdf));
+    if contribution == Color::ZERO {
+        return Color::ZERO;
+    }
+    stats.rays += 1;
+    let shadow = spawn_ray_to(
+        v.hit.p,
+        v.hit.p_error,
+        v.hit.n,
+        ls.point,
+        ls.point_error,
+        ls.normal,
+    );
+    if scene.occluded(&shadow) {
+        Color::ZERO
+    } else {
+        contribution
+    }
+}
+
+/// The connection of the camera vertex `v` to the light vertex `lv` (Veach 1997, sec.
+/// 10.2), MIS-weighted.
+fn connect(
+    scene: &Scene,
+    f: &MisFactors,
+    v: &CameraVertex,
+    lv: &LightVertex,
+    stats: &mut TraceStats,
+) -> Color {
+    let d = lv.hit.p - v.hit.p;
+    let dist2 = d.length_squared();
+    if dist2 <= 0.0 {
+        return Color::ZERO;
+    }
+    let d = d / dist2.sqrt();
+    let fc = eval_at(v.bsdf, v.hit, v.wo, d, TransportMode::Radiance);
+    if fc == Color::ZERO {
+        return Color::ZERO;
+    }
+    let fl = eval_at(&lv.bsdf, &lv.hit, lv.w_light, -d, TransportMode::Importance);
+    if fl == Color::ZERO {
+        return Color::ZERO;
+    }
+    let (cos_c, cos_l) = (d.dot(v.hit.n).abs(), d.dot(lv.hit.n).abs());
+    let cam_fwd = pdf_at(v.bsdf, v.hit, v.wo, d, TransportMode::Radiance);
+    let cam_rev = pdf_at(v.bsdf, v.hit, d, v.wo, TransportMode::Importance);
+    let light_fwd = pdf_at(&lv.bsdf, &lv.hit, lv.w_light, -d, TransportMode::Importance);
+    let light_rev = pdf_at(&lv.bsdf, &lv.hit, -d, lv.w_light, TransportMode::Radiance);
+    let w = weight_connection(
+        v.mis,
+        &lv.mis,
+        f,
+        cam_fwd * cos_l / dist2,
+        cam_rev,
+        light_fwd * cos_c / dist2,
+        light_rev,
+    );
+    let g = d.dot(v.hit.ns).abs() * d.dot(lv.hit.ns).abs() / dist2;
+    let contribution = fc * fl * lv.beta * (w * g);
+    if contribution == Color::ZERO {
+        return Color::ZERO;
+    }
+    stats.rays += 1;
+    let shadow = spawn_ray_to(
+        v.hit.p,
+        v.hit.p_error,
+        v.hit.n,
+        lv.hit.p,
+        lv.hit.p_error,
+        lv.hit.n,
+    );
+    if scene.occluded(&shadow) {
+        Color::ZERO
+    } else {
+        contribution
+    }
+}

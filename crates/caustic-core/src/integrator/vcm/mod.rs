@@ -1,0 +1,318 @@
+//! Bidirectional path tracing and vertex connection and merging (Veach 1997, ch. 10;
+//! Georgiev, Krivanek, Davidovic & Slusallek 2012, "Light Transport Simulation with
+//! Vertex Connection and Merging"; the structure of Georgiev's SmallVCM and his technical
+//! report "Implementing Vertex Connection and Merging", written anew here).
+//!
+//! A render is a sequence of passes; `--spp N` means N passes. Pass `k`:
+//!
+//! 1. **Light subpaths** ([`subpath`]): one per pixel of the whole image, traced in fixed
+//!    chunks on rayon from numbers keyed by `(seed, k, path)`. Each vertex that is not
+//!    purely specular is kept, and connected to the pinhole (light tracing): its
+//!    contribution is a splat at the pixel it projects to. The splats are summed into a
+//!    per-pixel image in path order, the same sums on any number of threads.
+//! 2. **Merging** (`vcm` only, [`merge`]): a hash grid over the pass's light vertices, of
+//!    radius `r_k = r_0 (k + 1)^((alpha - 1) / 2)` (SmallVCM's schedule).
+//! 3. **Camera subpaths** ([`connect`]): one per pixel of this part, from the pixel's
+//!    sample `k`; at each vertex the emitter it found, a light sample, a connection to
+//!    every vertex of the light subpath of the same pixel number, and the merges.
+//!
+//! Every strategy is weighted by the power heuristic through the recursive quantities of
+//! [`mis`]. The pixel's sample of the pass is its camera estimate plus its splats, added
+//! to the film as one sample: films of passes and of parts add as for every integrator.
+//! A part (`--part I/N`) traces every light subpath (its pixels' splats may come from any
+//! of them) and keeps its own pixels' sums; the radius depends on the pass number only,
+//! so resume and merge are bit-exact. With merging off (`bdpt`) this is an unbiased
+//! bidirectional path tracer with every connection strategy (s, t), t = 1 included.
+//!
+//! Only a pinhole camera is supported (light tracing needs a point to connect to), and no
+//! media. The background is found by camera walks only ([`escaped_radiance`]), as the
+//! path tracer finds it.
+
+pub mod connect;
+pub mod merge;
+pub mod mis;
+pub mod subpath;
+
+use super::TraceStats;
+use super::path::PathTracer;
+use crate::Color;
+use crate::desc::{PathSettings, VcmSettings};
+use crate::film::Film;
+use crate::geometry::Ray;
+use crate::render::{PassJob, RenderReport};
+use crate::sampling::{Sampler, mix64};
+use crate::world::Scene;
+use crate::{Error, Result};
+use glam::{Vec2, Vec3A};
+use merge::MergeGrid;
+use mis::MisFactors;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+use subpath::{LightVertex, Splat, trace_light_path};
+
+/// Light subpaths traced per parallel task.
+const CHUNK: u64 = 256;
+/// Key of the light subpaths' numbers, apart from the camera's.
+const LIGHT_KEY: u64 = 0x2545_f491_4f6c_dd1d;
+/// Bounces after which Russian roulette kills at least 5 % of the paths (as the path
+/// tracer's rule).
+const RR_CAP_DEPTH: u32 = 64;
+
+/// The radiance arriving from outside the scene along the unit direction `dir`: the one
+/// place where the integrator looks it up (an environment map replaces it here).
+#[inline]
+pub fn escaped_radiance(scene: &Scene, _dir: Vec3A) -> Color {
+    scene.background
+}
+
+/// A ready BDPT / VCM integrator.
+#[derive(Debug, Clone)]
+pub struct Vcm {
+    /// Maximum bounces of a path (scattering vertices between camera and light);
+    /// `None`: Russian roulette only.
+    pub max_depth: Option<u32>,
+    /// Bounces before Russian roulette starts.
+    pub rr_start: u32,
+    /// Merging radius of the first pass; `None`: no merging (bidirectional path tracing).
+    pub initial_radius: Option<f32>,
+    /// The radius shrinks as `(pass + 1)^((alpha - 1) / 2)`.
+    pub alpha: f32,
+    /// Debugging: only light tracing (every other strategy off, its weight 1).
+    pub light_tracing_only: bool,
+    /// The per-ray estimate for [`Vcm::li`].
+    path: PathTracer,
+}
+
+/// What one pass shares with its camera subpaths.
+pub(super) struct Pass<'a> {
+    factors: MisFactors,
+    merging: Option<MergeGrid<'a>>,
+}
+
+impl Vcm {
+    /// From the scene file's `[vcm]` settings; `merging` false gives BDPT.
+    pub fn new(scene: &Scene, settings: &VcmSettings, merging: bool) -> Vcm {
+        let bounds = scene.accel().bounds();
+        let diagonal = if bounds.is_empty() {
+            1.0
+        } else {
+            bounds.diagonal_length()
+        };
+        let radius = settings
+            .initial_radius
+            .unwrap_or(diagonal / 200.0)
+            .max(f32::MIN_POSITIVE);
+        Vcm {
+            max_depth: settings.max_depth,
+            rr_start: settings.rr_start,
+            initial_radius: merging.then_some(radius),
+            alpha: settings.alpha,
+            light_tracing_only: false,
+            path: PathTracer::new(&PathSettings {
+                max_depth: settings.max_depth,
+                rr_start: settings.rr_start,
+                shadow_rays: 1,
+            }),
+        }
+    }
+
+    /// The merging radius of pass `pass` (0-based), if merging.
+    pub fn radius(&self, pass: u32) -> Option<f32> {
+        let exponent = 0.5 * (f64::from(self.alpha) - 1.0);
+        self.initial_radius
+            .map(|r0| (f64::from(r0) * (f64::from(pass) + 1.0).powf(exponent)) as f32)
+            .map(|r| r.max(1e-7))
+    }
+
+    /// A per-ray estimate of the radiance along `ray`: the path tracer's (BDPT and VCM
+    /// render by passes, [`crate::render::render_pass`]).
+    pub fn li(
+        &self,
+        scene: &Scene,
+        ray: &Ray,
+        sampler: &mut Sampler,
+        stats: &mut TraceStats,
+    ) -> Color {
+        self.path.li(scene, ray, sampler, stats)
+    }
+
+    /// Runs passes `job.samples` over the tiles of `job.part` into `film`. When `stop`
+    /// becomes true the passes are abandoned: `film` is left as it was and `Ok(None)` is
+    /// returned.
+    pub fn render_pass(
+        &self,
+        pool: &rayon::ThreadPool,
+        scene: &Scene,
+        job: &PassJob,
+        film: &mut Film,
+        stop: &AtomicBool,
+        progress: &(dyn Fn(u64) + Sync),
+    ) -> Result<Option<RenderReport>> {
+        let start = Instant::now();
+        if film.width() != scene.camera.width() || film.height() != scene.camera.height() {
+            return Err(Error::Internal(
+                "the film and the camera differ in size".into(),
+            ));
+        }
+        let mut copy = (job.samples.len() > 1).then(|| film.clone());
+        let target = copy.as_mut().unwrap_or(film);
+        let dropped_before = target.dropped_samples();
+        let mut report = RenderReport::default();
+        for pass in job.samples.clone() {
+            let Some((samples, rays)) = pool.install(|| self.pass(scene, job, pass, target, stop))
+            else {
+                return Ok(None);
+            };
+            report.samples += samples;
+            report.rays += rays;
+            progress(report.samples);
+        }
+        report.dropped_samples = target.dropped_samples() - dropped_before;
+        if let Some(copy) = copy {
+            *film = copy;
+        }
+        report.elapsed = start.elapsed();
+        Ok(Some(report))
+    }
+
+    /// One pass; `None` (film untouched) when stopped. Returns pixels done and rays.
+    fn pass(
+        &self,
+        scene: &Scene,
+        job: &PassJob,
+        pass: u32,
+        film: &mut Film,
+        stop: &AtomicBool,
+    ) -> Option<(u64, u64)> {
+        let stopped = || stop.load(Ordering::Relaxed);
+        let width = film.width() as u64;
+        let n_light = width * film.height() as u64;
+        let factors = MisFactors::new(n_light as f32, self.radius(pass));
+
+        // ---- 1. light subpaths, in chunks, with their splats
+        let key = mix64(mix64(job.seed ^ LIGHT_KEY) ^ u64::from(pass));
+        type Chunk = (Vec<LightVertex>, Vec<u32>, Vec<Splat>, u64);
+        let chunks: Vec<Option<Chunk>> = (0..n_light.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                if stopped() {
+                    return None;
+                }
+                let mut stats = TraceStats::default();
+                let (mut vertices, mut ends, mut splats) = (Vec::new(), Vec::new(), Vec::new());
+                for path in c * CHUNK..((c + 1) * CHUNK).min(n_light) {
+                    let mut sampler = Sampler::new(key, path, pass, job.spp);
+                    trace_light_path(
+                        self,
+                        scene,
+                        &factors,
+                        &mut sampler,
+                        &mut vertices,
+                        &mut splats,
+                        &mut stats,
+                    );
+                    ends.push(vertices.len() as u32);
+                }
+                Some((vertices, ends, splats, stats.rays))
+            })
+            .collect();
+        if stopped() || chunks.iter().any(Option::is_none) {
+            return None;
+        }
+        let mut rays = 0;
+        let mut vertices = Vec::new();
+        let mut path_ends = Vec::with_capacity(n_light as usize);
+        let mut splat_image = vec![Color::ZERO; n_light as usize];
+        for (v, ends, splats, r) in chunks.into_iter().flatten() {
+            let base = vertices.len() as u32;
+            vertices.extend_from_slice(&v);
+            path_ends.extend(ends.iter().map(|e| base + e));
+            // In path order: the same sums on any number of threads.
+            for (pixel, c) in splats {
+                splat_image[pixel as usize] += c;
+            }
+            rays += r;
+        }
+
+        // ---- 2. the merging grid
+        let merging = self.radius(pass).map(|r| MergeGrid::build(&vertices, r));
+        let shared = Pass { factors, merging };
+
+        // ---- 3. camera subpaths of this part's pixels, tile by tile
+        let tiles = crate::render::part_tiles(film, &job.part);
+        let camera = &scene.camera;
+        let traced: Vec<Option<(Vec<(u32, u32, Color)>, u64)>> = tiles
+            .par_iter()
+            .map(|tile| {
+                if stopped() {
+                    return None;
+                }
+                let mut stats = TraceStats::default();
+                let out = tile
+                    .pixel_coords()
+                    .map(|(x, y)| {
+                        let pixel = y as u64 * width + x as u64;
+                        let mut sampler = Sampler::new(job.seed, pixel, pass, job.spp);
+                        let jitter = sampler.pixel_jitter();
+                        let ray =
+                            camera.generate_ray(Vec2::new(x as f32, y as f32) + jitter, Vec2::ZERO);
+                        let first = if pixel == 0 {
+                            0
+                        } else {
+                            path_ends[pixel as usize - 1] as usize
+                        };
+                        let light_path = &vertices[first..path_ends[pixel as usize] as usize];
+                        let l = connect::camera_path(
+                            self,
+                            scene,
+                            &shared,
+                            light_path,
+                            &ray,
+                            &mut sampler,
+                            &mut stats,
+                        );
+                        (x, y, l + splat_image[pixel as usize])
+                    })
+                    .collect();
+                Some((out, stats.rays))
+            })
+            .collect();
+        if stopped() || traced.iter().any(Option::is_none) {
+            return None;
+        }
+        let mut pixels = 0;
+        for (out, r) in traced.into_iter().flatten() {
+            rays += r;
+            for (x, y, l) in out {
+                film.add_sample(x, y, l);
+                pixels += 1;
+            }
+        }
+        Some((pixels, rays))
+    }
+
+    /// Bytes one pass holds per pixel of the image, about: the splat image, the path
+    /// ends, and the light vertices (several per path) with their grid entries.
+    pub fn bytes_per_pixel() -> u64 {
+        let vertex = std::mem::size_of::<LightVertex>() as u64;
+        12 + 4 + 4 * (2 * vertex + 8 * crate::integrator::sppm::grid::ENTRY_BYTES as u64 + 16)
+    }
+}
+
+/// Russian roulette after `rr_start` bounces on the bounce's own weight (as photons
+/// take it: throughputs of light subpaths are powers, not fractions): `Some(1 / q)` to
+/// continue, `None` to end the path.
+#[inline]
+pub(super) fn survival_weight(vcm: &Vcm, weight: Color, depth: u32, u_rr: f32) -> Option<f32> {
+    if depth < vcm.rr_start {
+        return Some(1.0);
+    }
+    let cap = if depth < RR_CAP_DEPTH { 1.0 } else { 0.95 };
+    let q = weight.max_element().min(cap);
+    if q.is_nan() || q <= 0.0 || u_rr >= q {
+        None
+    } else {
+        Some(1.0 / q)
+    }
+}

@@ -1,0 +1,231 @@
+//! Light subpaths: emission from a light chosen by power, a random walk in importance
+//! transport, the vertices that camera subpaths connect to and merge with, and light
+//! tracing (each vertex connected to the pinhole and splatted where it lands on the film).
+
+use super::mis::{MisFactors, SubpathMis, weight_light_tracing};
+use super::{Vcm, survival_weight};
+use crate::Color;
+use crate::geometry::{Ray, spawn_ray, spawn_ray_to};
+use crate::integrator::TraceStats;
+use crate::light::Light;
+use crate::material::{Bsdf, TransportMode};
+use crate::sampling::Sampler;
+use crate::world::{Scene, SurfaceHit};
+use glam::{Vec2, Vec3A};
+
+/// A vertex of a light subpath at a surface that is not purely specular.
+#[derive(Debug, Clone, Copy)]
+pub struct LightVertex {
+    /// Where it is.
+    pub hit: SurfaceHit,
+    /// The BSDF there.
+    pub bsdf: Bsdf,
+    /// Unit direction towards the previous vertex (where the light came from).
+    pub w_light: Vec3A,
+    /// Throughput: the power the subpath carries here, over its density.
+    pub beta: Color,
+    /// Segments from the light to here.
+    pub length: u32,
+    /// The MIS quantities here.
+    pub mis: SubpathMis,
+}
+
+/// f at `hit` for light leaving towards `wo` that arrived from `wi` (radiance) or
+/// the adjoint (importance), with the shading normal on the side of `wo`.
+#[inline]
+pub fn eval_at(bsdf: &Bsdf, hit: &SurfaceHit, wo: Vec3A, wi: Vec3A, mode: TransportMode) -> Color {
+    let (ns, ng, front) = side_of(hit, wo);
+    bsdf.eval_mode(wo, wi, ns, ng, front, mode)
+}
+
+/// The solid-angle density with which a walk in `mode` that arrived along `wo` samples
+/// `wi` at `hit`.
+#[inline]
+pub fn pdf_at(bsdf: &Bsdf, hit: &SurfaceHit, wo: Vec3A, wi: Vec3A, mode: TransportMode) -> f32 {
+    let (ns, _, front) = side_of(hit, wo);
+    bsdf.pdf_mode(wo, wi, ns, front, mode)
+}
+
+/// The shading and geometric normals on the side of `w`, and whether that is the
+/// surface's outside.
+#[inline]
+fn side_of(hit: &SurfaceHit, w: Vec3A) -> (Vec3A, Vec3A, bool) {
+    if w.dot(hit.n) >= 0.0 {
+        (hit.ns, hit.n, hit.front_face)
+    } else {
+        (-hit.ns, -hit.n, !hit.front_face)
+    }
+}
+
+/// What light `light` emits at its point `point` in direction `dir`: radiance for an
+/// emissive surface (with its emission texture), intensity for a point or spot light,
+/// irradiance for a directional light.
+#[inline]
+pub fn emitted(scene: &Scene, index: usize, point: Vec3A, dir: Vec3A) -> Color {
+    match &scene.lights[index] {
+        Light::Triangle { emission, .. } => *emission * scene.emission_scale(index, point),
+        Light::Sphere { emission, .. } => *emission,
+        Light::Directional { irradiance, .. } => *irradiance,
+        l => l.intensity_towards(dir),
+    }
+}
+
+/// A splat of light tracing: the film pixel (row-major) and its contribution.
+pub type Splat = (u32, Color);
+
+/// Traces light subpath number `path` of the pass (its numbers from `sampler`):
+/// appends its vertices to `vertices` and the light-tracing contributions to `splats`.
+pub(super) fn trace_light_path(
+    vcm: &Vcm,
+    scene: &Scene,
+    f: &MisFactors,
+    sampler: &mut Sampler,
+    vertices: &mut Vec<LightVertex>,
+    splats: &mut Vec<Splat>,
+    stats: &mut TraceStats,
+) {
+    let [u_light, ua, ub, _] = sampler.next_4d();
+    let [uc, ud, _, _] = sampler.next_4d();
+    let Some((index, pick)) = scene.light_sampler.choose(u_light) else {
+        return;
+    };
+    let light = &scene.lights[index];
+    let e = light.sample_le(Vec2::new(ua, ub), Vec2::new(uc, ud));
+    let (pdf_pos, pdf_dir) = light.pdf_le(e.normal, e.dir);
+    let emission_pdf_w = pick * pdf_pos * pdf_dir;
+    let area = !light.is_delta();
+    let cos_light = if area { e.normal.dot(e.dir).abs() } else { 1.0 };
+    if emission_pdf_w <= 0.0 || cos_light <= 0.0 {
+        return;
+    }
+    let mut beta = emitted(scene, index, e.point, e.dir) * (cos_light / emission_pdf_w);
+    // Area lights: the direct-sampling density depends on the first hit (cone sampling of
+    // spheres), so dVCM is set there.
+    let mut mis = SubpathMis::light(emission_pdf_w, pick, cos_light, light.is_delta(), f);
+    let finite = !matches!(light, Light::Directional { .. });
+    let mut ray = if area {
+        spawn_ray(e.point, e.point_error, e.normal, e.dir)
+    } else {
+        Ray::new(e.point, e.dir)
+    };
+    let max_length = vcm.max_depth.map_or(u32::MAX, |d| d.saturating_add(1));
+    let mut length = 0u32;
+    let mut prev = e.point;
+    loop {
+        stats.rays += 1;
+        let Some((hit, bsdf)) = scene.next_surface(&ray, &mut beta) else {
+            return; // light leaving the scene reaches no camera
+        };
+        length += 1;
+        let w_light = -ray.dir.normalize();
+        let dist2 = (hit.p - prev).length_squared();
+        if length == 1 && area {
+            let direct_pdf_a =
+                pick * light.pdf_li(hit.p, e.point, e.normal) * cos_light / dist2.max(1e-30);
+            mis.d_vcm = super::mis::mis(direct_pdf_a / emission_pdf_w);
+        }
+        mis.hit(dist2, w_light.dot(hit.n).abs(), length > 1 || finite);
+        if bsdf.is_black() {
+            return;
+        }
+        if !bsdf.is_delta() {
+            let v = LightVertex {
+                hit,
+                bsdf,
+                w_light,
+                beta,
+                length,
+                mis,
+            };
+            // Light tracing makes paths one segment longer.
+            if length < max_length {
+                splat_to_camera(vcm, scene, f, &v, splats, stats);
+            }
+            vertices.push(v);
+        }
+        // Connections add at least two segments: no use going further.
+        if length + 1 >= max_length {
+            return;
+        }
+        let [u_lobe, ux, uy, u_rr] = sampler.next_4d();
+        let mode = TransportMode::Importance;
+        let u = Vec2::new(ux, uy);
+        let Some(bs) = bsdf.sample_mode(w_light, hit.ns, hit.n, hit.front_face, u_lobe, u, mode)
+        else {
+            return;
+        };
+        if bs.weight == Color::ZERO || bs.pdf <= 0.0 {
+            return;
+        }
+        let pdf_rev = if bs.delta {
+            bs.pdf
+        } else {
+            pdf_at(&bsdf, &hit, bs.wi, w_light, TransportMode::Radiance)
+        };
+        mis.scatter(bs.wi.dot(hit.n).abs(), bs.pdf, pdf_rev, bs.delta, f);
+        beta *= bs.weight;
+        let Some(q) = survival_weight(vcm, bs.weight, length, u_rr) else {
+            return;
+        };
+        beta *= q;
+        prev = hit.p;
+        ray = spawn_ray(hit.p, hit.p_error, hit.n, bs.wi);
+    }
+}
+
+/// Light tracing (the strategy with one camera vertex): the vertex `v` connected to the
+/// pinhole, splatted at the pixel it projects to, MIS-weighted against the other
+/// strategies (Georgiev 2012, sec. 5; Veach 1997, sec. 10.2).
+fn splat_to_camera(
+    vcm: &Vcm,
+    scene: &Scene,
+    f: &MisFactors,
+    v: &LightVertex,
+    splats: &mut Vec<Splat>,
+    stats: &mut TraceStats,
+) {
+    let camera = &scene.camera;
+    let Some(film) = camera.project(v.hit.p) else {
+        return;
+    };
+    let to_camera = camera.position() - v.hit.p;
+    let dist2 = to_camera.length_squared();
+    if dist2 <= 0.0 {
+        return;
+    }
+    let d = to_camera / dist2.sqrt();
+    let fl = eval_at(&v.bsdf, &v.hit, v.w_light, d, TransportMode::Importance);
+    if fl == Color::ZERO {
+        return;
+    }
+    let camera_pdf_w = camera.pixel_pdf_w(-d);
+    let cos_geometric = d.dot(v.hit.n).abs();
+    let camera_pdf_a = camera_pdf_w * cos_geometric / dist2;
+    let weight = if vcm.light_tracing_only {
+        1.0
+    } else {
+        let rev = pdf_at(&v.bsdf, &v.hit, d, v.w_light, TransportMode::Radiance);
+        weight_light_tracing(&v.mis, f, camera_pdf_a, rev)
+    };
+    // We cos_camera G / n_light: the pixel's importance carried to the vertex.
+    let cos_shading = d.dot(v.hit.ns).abs();
+    let contribution = v.beta * fl * (weight * cos_shading * camera_pdf_w / (dist2 * f.n_light));
+    if contribution == Color::ZERO {
+        return;
+    }
+    stats.rays += 1;
+    let shadow = spawn_ray_to(
+        v.hit.p,
+        v.hit.p_error,
+        v.hit.n,
+        camera.position(),
+        Vec3A::ZERO,
+        Vec3A::ZERO,
+    );
+    if scene.occluded(&shadow) {
+        return;
+    }
+    let (x, y) = (film.x as u32, film.y as u32);
+    let pixel = y.min(camera.height() - 1) * camera.width() + x.min(camera.width() - 1);
+    splats.push((pixel, contribution));
+}
