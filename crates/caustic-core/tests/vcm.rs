@@ -283,3 +283,398 @@ fn weights_match_the_power_heuristic_of_the_path_densities() {
         }
     }
 }
+
+// ---------------------------------------------------------------- emission densities
+
+#[test]
+fn emission_densities_match_the_emission_sampler() {
+    use caustic_core::light::Light;
+    // E[1 / pdf] over the sampler's own draws is the measure of its support: the area of
+    // the light for the point, the solid angle of the directions it emits into.
+    let desc = {
+        let mut d = common::cornell(true, 4, 4);
+        d.point_lights
+            .push(common::point_light([0.2, 1.0, 0.1], [1.0, 1.0, 1.0]));
+        d.spot_lights.push(caustic_core::desc::SpotLightDesc {
+            position: caustic_core::Vec3::new(0.0, 1.5, 0.0),
+            direction: caustic_core::Vec3::new(0.0, -1.0, 0.0),
+            intensity: Color::ONE,
+            inner_angle: 0.2,
+            outer_angle: 0.6,
+        });
+        d
+    };
+    let scene = Scene::build(&desc);
+    let n = 40_000u32;
+    let mut checked = 0;
+    for light in &scene.lights {
+        let (area, solid_angle) = match light {
+            Light::Triangle { tri, .. } => (Some(tri.area()), 2.0 * std::f32::consts::PI),
+            Light::Point { .. } => (None, 4.0 * std::f32::consts::PI),
+            Light::Spot { cos_outer, .. } => (None, 2.0 * std::f32::consts::PI * (1.0 - cos_outer)),
+            _ => continue,
+        };
+        let (mut s_pos, mut s_dir, mut s_dir2) = (0.0f64, 0.0f64, 0.0f64);
+        for i in 0..n {
+            let u = |k: u32| {
+                ((i as f64 + 0.5) / n as f64 * (k as f64 * 0.618_034 + 1.0)).fract() as f32
+            };
+            let ua = glam::Vec2::new(u(1), u(2));
+            let ud = glam::Vec2::new(u(3), u(5));
+            let e = light.sample_le(ua, ud);
+            let (pos, dir) = light.pdf_le(e.normal, e.dir);
+            assert!(pos > 0.0 && dir > 0.0, "{light:?}: {pos} {dir}");
+            s_pos += 1.0 / f64::from(pos);
+            let x = 1.0 / f64::from(dir);
+            s_dir += x;
+            s_dir2 += x * x;
+        }
+        let mean = s_dir / f64::from(n);
+        let se = ((s_dir2 / f64::from(n) - mean * mean).max(0.0) / f64::from(n)).sqrt();
+        assert!(
+            (mean - f64::from(solid_angle)).abs() < 5.0 * se + 2e-3 * f64::from(solid_angle),
+            "{light:?}: {mean} +- {se}, expected {solid_angle}"
+        );
+        if let Some(a) = area {
+            let mean_pos = s_pos / f64::from(n);
+            assert!((mean_pos - f64::from(a)).abs() < 1e-4 * f64::from(a).max(1.0));
+        }
+        checked += 1;
+    }
+    assert!(checked >= 4, "{checked}");
+}
+
+// ---------------------------------------------------------------- renders
+
+/// A render of `passes` passes (bdpt or vcm) or samples (path) of `desc` with `seed`.
+fn render_image(desc: &SceneDesc, kind: IntegratorKind, spp: u32, seed: u64) -> Film {
+    render_with(desc, kind, spp, seed, |_| {})
+}
+
+fn render_with(
+    desc: &SceneDesc,
+    kind: IntegratorKind,
+    spp: u32,
+    seed: u64,
+    tweak: impl FnOnce(&mut Integrator),
+) -> Film {
+    let scene = Scene::build(desc);
+    let mut integrator = Integrator::new(&scene, kind).unwrap();
+    tweak(&mut integrator);
+    let mut film = Film::new(desc.camera.width, desc.camera.height);
+    let request = RenderRequest {
+        spp,
+        samples: 0..spp,
+        seed,
+        threads: None,
+    };
+    render(&scene, &integrator, &request, &mut film, &|_| {}).unwrap();
+    film
+}
+
+/// Per region (a `regions` x `regions` grid) and channel, the mean over `seeds`
+/// independent renders and the standard error of that mean.
+fn region_stats(
+    desc: &SceneDesc,
+    kind: IntegratorKind,
+    spp: u32,
+    seeds: u64,
+    regions: u32,
+    tweak: impl Fn(&mut Integrator),
+) -> Vec<[(f64, f64); 3]> {
+    let (w, h) = (desc.camera.width, desc.camera.height);
+    let per_seed: Vec<Vec<[f64; 3]>> = (0..seeds)
+        .map(|seed| {
+            let film = render_with(desc, kind, spp, 100 + seed, &tweak);
+            let mut sums = vec![[0.0f64; 3]; (regions * regions) as usize];
+            for y in 0..h {
+                for x in 0..w {
+                    let r = (y * regions / h * regions + x * regions / w) as usize;
+                    let p = film.pixel_f64(x, y);
+                    for c in 0..3 {
+                        sums[r][c] += p[c] / f64::from(w * h / (regions * regions));
+                    }
+                }
+            }
+            sums
+        })
+        .collect();
+    (0..(regions * regions) as usize)
+        .map(|r| {
+            [0, 1, 2].map(|c| {
+                let n = seeds as f64;
+                let mean = per_seed.iter().map(|s| s[r][c]).sum::<f64>() / n;
+                let var = per_seed
+                    .iter()
+                    .map(|s| (s[r][c] - mean).powi(2))
+                    .sum::<f64>()
+                    / (n - 1.0);
+                (mean, (var / n).sqrt())
+            })
+        })
+        .collect()
+}
+
+/// Asserts that `a` and `b` agree per region and channel within `k` combined standard
+/// errors, and that the test could see a `sensitivity` relative error of the mean.
+fn assert_agree(name: &str, a: &[[(f64, f64); 3]], b: &[[(f64, f64); 3]], sensitivity: f64) {
+    let mut worst = 0.0f64;
+    for (r, (ra, rb)) in a.iter().zip(b).enumerate() {
+        for c in 0..3 {
+            let ((ma, sa), (mb, sb)) = (ra[c], rb[c]);
+            let se = (sa * sa + sb * sb).sqrt();
+            let z = (ma - mb) / se.max(1e-12);
+            worst = worst.max(z.abs());
+            assert!(
+                z.abs() < 5.0,
+                "{name}: region {r} channel {c}: {ma} +- {sa} against {mb} +- {sb} (z = {z:.2})"
+            );
+            if mb > 0.05 {
+                assert!(
+                    5.0 * se < sensitivity * mb,
+                    "{name}: region {r} channel {c}: too noisy to see {sensitivity}: {se} of {mb}"
+                );
+            }
+        }
+    }
+    eprintln!("{name}: worst |z| {worst:.2}");
+}
+
+#[test]
+fn bdpt_agrees_with_the_path_tracer_on_the_diffuse_box() {
+    let desc = common::cornell(false, 16, 16);
+    let path = region_stats(&desc, IntegratorKind::Path, 256, 12, 2, |_| {});
+    let bdpt = region_stats(&desc, IntegratorKind::Bdpt, 64, 12, 2, |_| {});
+    assert_agree("bdpt, cornell-diffuse", &bdpt, &path, 0.03);
+}
+
+#[test]
+fn bdpt_agrees_with_the_path_tracer_on_the_box_with_mirror_and_glass() {
+    let desc = common::cornell(true, 16, 16);
+    let path = region_stats(&desc, IntegratorKind::Path, 512, 12, 2, |_| {});
+    let bdpt = region_stats(&desc, IntegratorKind::Bdpt, 64, 12, 2, |_| {});
+    // The caustic region is the path tracer's noisiest: 8 % is what 512 spp can see there.
+    assert_agree("bdpt, cornell-spheres", &bdpt, &path, 0.08);
+}
+
+#[test]
+fn light_tracing_alone_agrees_with_the_path_tracer_on_the_diffuse_box() {
+    let desc = common::cornell(false, 16, 16);
+    let path = region_stats(&desc, IntegratorKind::Path, 256, 12, 2, |_| {});
+    let only_light_tracing = |i: &mut Integrator| {
+        if let Integrator::Vcm(v) = i {
+            v.light_tracing_only = true;
+        }
+    };
+    let lt = region_stats(&desc, IntegratorKind::Bdpt, 128, 12, 2, only_light_tracing);
+    assert_agree("light tracing, cornell-diffuse", &lt, &path, 0.05);
+    // The switch changes the estimate (it is not the full bidirectional one).
+    let full = render_image(&desc, IntegratorKind::Bdpt, 4, 1);
+    let alone = render_with(&desc, IntegratorKind::Bdpt, 4, 1, only_light_tracing);
+    assert_ne!(raw(&full), raw(&alone));
+}
+
+fn raw(film: &Film) -> Vec<u8> {
+    let mut out = Vec::new();
+    film.write_raw(&mut out).unwrap();
+    out
+}
+
+/// The mean of `film` over the pixel rectangle of fractions `x0..x1`, `y0..y1`.
+fn rect_mean(film: &Film, x: (f32, f32), y: (f32, f32)) -> f64 {
+    let (w, h) = (film.width() as f32, film.height() as f32);
+    let (mut sum, mut n) = (0.0, 0);
+    for py in (y.0 * h) as u32..(y.1 * h) as u32 {
+        for px in (x.0 * w) as u32..(x.1 * w) as u32 {
+            sum += film.pixel_f64(px, py).iter().sum::<f64>() / 3.0;
+            n += 1;
+        }
+    }
+    sum / f64::from(n)
+}
+
+#[test]
+fn vcm_converges_to_the_path_tracers_mean_on_the_box_with_mirror_and_glass() {
+    let desc = common::cornell(true, 16, 16);
+    // The caustic of the glass sphere on the floor, as the 128 x 128 BDPT render shows it.
+    let caustic = ((0.625, 0.8125), (0.8125, 1.0));
+    let whole = ((0.0, 1.0), (0.0, 1.0));
+    let path: Vec<Film> = (0..4)
+        .map(|s| render_image(&desc, IntegratorKind::Path, 2048, 10 + s))
+        .collect();
+    let mean_of = |films: &[Film], r: ((f32, f32), (f32, f32))| {
+        films.iter().map(|f| rect_mean(f, r.0, r.1)).sum::<f64>() / films.len() as f64
+    };
+    let (ref_mean, ref_caustic) = (mean_of(&path, whole), mean_of(&path, caustic));
+    let errors: Vec<(u32, f64, f64)> = [16u32, 256]
+        .into_iter()
+        .map(|passes| {
+            let vcm: Vec<Film> = (0..2)
+                .map(|s| render_image(&desc, IntegratorKind::Vcm, passes, 20 + s))
+                .collect();
+            let e_mean = mean_of(&vcm, whole) / ref_mean - 1.0;
+            let e_caustic = mean_of(&vcm, caustic) / ref_caustic - 1.0;
+            eprintln!("vcm, {passes} passes: image mean {e_mean:+.4}, caustic {e_caustic:+.4}");
+            (passes, e_mean, e_caustic)
+        })
+        .collect();
+    let (_, m16, c16) = errors[0];
+    let (_, m256, c256) = errors[1];
+    assert!(m256.abs() < 0.01, "image mean off by {m256}");
+    assert!(c256.abs() < 0.05, "caustic off by {c256}");
+    assert!(
+        c256.abs() <= c16.abs() + 0.005 && m256.abs() <= m16.abs() + 0.005,
+        "{errors:?}"
+    );
+}
+
+/// Passes `passes` of a render of `total` into `film`, for one part, on `threads`.
+fn passes_into(
+    scene: &Scene,
+    integrator: &Integrator,
+    total: u32,
+    passes: std::ops::Range<u32>,
+    part: Part,
+    threads: usize,
+    film: &mut Film,
+) {
+    let pool = thread_pool(Some(threads)).unwrap();
+    let never = AtomicBool::new(false);
+    for pass in integrator.passes(total, 0) {
+        let samples = pass.start.max(passes.start)..pass.end.min(passes.end);
+        if samples.is_empty() {
+            continue;
+        }
+        let job = PassJob {
+            spp: total,
+            seed: 5,
+            samples,
+            part,
+        };
+        render_pass(&pool, scene, integrator, &job, film, &never, &|_| {})
+            .unwrap()
+            .unwrap();
+    }
+}
+
+#[test]
+fn renders_are_the_same_bits_on_any_threads_resumed_and_split() {
+    // 40 x 36: three columns of tiles and a ragged edge.
+    let (w, h) = (40, 36);
+    let desc = common::cornell(true, w, h);
+    let scene = Scene::build(&desc);
+    for kind in [IntegratorKind::Bdpt, IntegratorKind::Vcm] {
+        let integrator = Integrator::new(&scene, kind).unwrap();
+        let total = 6;
+        let mut whole = Film::new(w, h);
+        passes_into(
+            &scene,
+            &integrator,
+            total,
+            0..total,
+            Part::WHOLE,
+            1,
+            &mut whole,
+        );
+        let mut three = Film::new(w, h);
+        passes_into(
+            &scene,
+            &integrator,
+            total,
+            0..total,
+            Part::WHOLE,
+            3,
+            &mut three,
+        );
+        assert_eq!(raw(&whole), raw(&three), "{kind:?}: threads");
+
+        // Stopped after two passes, stored, read back and finished.
+        let mut first = Film::new(w, h);
+        passes_into(&scene, &integrator, total, 0..2, Part::WHOLE, 2, &mut first);
+        let mut resumed = Film::read_raw(w, h, &raw(&first)).unwrap();
+        passes_into(
+            &scene,
+            &integrator,
+            total,
+            2..total,
+            Part::WHOLE,
+            2,
+            &mut resumed,
+        );
+        assert_eq!(raw(&resumed), raw(&whole), "{kind:?}: resumed");
+
+        // Three parts, assembled tile by tile and added as films.
+        let count = 3;
+        let parts: Vec<Film> = (0..count)
+            .map(|index| {
+                let mut film = Film::new(w, h);
+                let part = Part { index, count };
+                passes_into(&scene, &integrator, total, 0..total, part, 2, &mut film);
+                film
+            })
+            .collect();
+        let mut assembled = Film::new(w, h);
+        for (i, tile) in assembled.tiles(TILE_SIZE).iter().enumerate() {
+            let src = &parts[i % count as usize];
+            assembled.copy_rect_from(src, tile.x0(), tile.y0(), tile.width(), tile.height());
+        }
+        assert_eq!(raw(&assembled), raw(&whole), "{kind:?}: parts assembled");
+        let mut added = parts[0].clone();
+        for p in &parts[1..] {
+            added.merge(p).unwrap();
+        }
+        assert_eq!(raw(&added), raw(&whole), "{kind:?}: parts added");
+        // The splats reached the film: light tracing is on.
+        assert!(whole.mean_color().max_element() > 0.0);
+    }
+}
+
+#[test]
+fn bdpt_agrees_with_the_path_tracer_with_every_kind_of_light_and_glossy_surfaces() {
+    use caustic_core::Vec3;
+    use caustic_core::desc::{DirectionalLightDesc, SpotLightDesc};
+    use caustic_core::material::Bsdf;
+    // The Cornell box without its spheres (point-like lights and smooth specular surfaces
+    // make caustics the path tracer cannot find), a plastic red wall and a glossy green
+    // one, a point, a spot and a directional light (through the open front) and a
+    // background that is not black.
+    let mut d = common::cornell(false, 16, 16);
+    d.materials[1].bsdf = Bsdf::Plastic {
+        kd: Color::new(0.5, 0.1, 0.1),
+        ks: Color::splat(0.3),
+        exponent: 30.0,
+    };
+    d.materials[2].bsdf = Bsdf::Reflective {
+        tint: Color::new(0.2, 0.6, 0.2),
+        exponent: Some(20.0),
+    };
+    d.point_lights
+        .push(common::point_light([0.5, 1.5, 0.3], [0.6, 0.6, 0.6]));
+    d.spot_lights.push(SpotLightDesc {
+        position: Vec3::new(-0.6, 1.8, 0.5),
+        direction: Vec3::new(0.3, -1.0, -0.2),
+        intensity: Color::new(1.0, 1.5, 2.0),
+        inner_angle: 0.3,
+        outer_angle: 0.5,
+    });
+    d.directional_lights.push(DirectionalLightDesc {
+        direction: Vec3::new(0.2, -0.4, -1.0),
+        irradiance: Color::new(0.5, 0.4, 0.3),
+    });
+    d.background = Color::new(0.1, 0.15, 0.2);
+    // And a small emissive sphere (sampled by the cone it subtends).
+    let mut glow = caustic_core::material::Material::new("glow", Bsdf::BLACK);
+    glow.emission = Color::new(8.0, 12.0, 4.0);
+    d.materials.push(glow);
+    d.objects.push(common::object(
+        "glow",
+        caustic_core::desc::ShapeDesc::Sphere {
+            center: Vec3::new(-0.5, 0.2, 0.45),
+            radius: 0.12,
+        },
+        d.materials.len() as u32 - 1,
+    ));
+    let path = region_stats(&d, IntegratorKind::Path, 256, 12, 2, |_| {});
+    let bdpt = region_stats(&d, IntegratorKind::Bdpt, 64, 12, 2, |_| {});
+    assert_agree("bdpt, every light", &bdpt, &path, 0.05);
+}

@@ -41,7 +41,7 @@ pub(super) fn camera_path(
         let Some((hit, bsdf)) = scene.next_surface(&ray, &mut beta) else {
             // Only the camera's walk finds the background: it is no light of the light
             // subpaths, so this strategy has weight 1.
-            if !vcm.light_tracing_only {
+            if !vcm.light_tracing_only || length == 0 {
                 l += beta * escaped_radiance(scene, ray.dir.normalize());
             }
             break;
@@ -52,7 +52,9 @@ pub(super) fn camera_path(
 
         // ---- no light vertex: the walk found an emitter
         let le = scene.emitted(&hit);
-        if le != Color::ZERO && !vcm.light_tracing_only {
+        // (Light tracing alone keeps the emitters seen directly: no light subpath makes
+        // those paths.)
+        if le != Color::ZERO && (!vcm.light_tracing_only || length == 1) {
             let w = if length == 1 {
                 1.0
             } else {

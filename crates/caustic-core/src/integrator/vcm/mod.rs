@@ -78,7 +78,8 @@ pub struct Vcm {
     pub initial_radius: Option<f32>,
     /// The radius shrinks as `(pass + 1)^((alpha - 1) / 2)`.
     pub alpha: f32,
-    /// Debugging: only light tracing (every other strategy off, its weight 1).
+    /// Debugging: only light tracing (every other strategy off, its weight 1), and the
+    /// emitters and background the camera sees directly (which no light subpath reaches).
     pub light_tracing_only: bool,
     /// The per-ray estimate for [`Vcm::li`].
     path: PathTracer,
