@@ -575,3 +575,73 @@ fn photon_maps_that_cannot_fit_are_refused_before_tracing() {
     );
     assert!(!dir.join("caustic.png").exists());
 }
+
+#[test]
+fn bdpt_and_vcm_resumed_and_merged_equal_the_whole_render_bit_for_bit() {
+    for integrator in ["bdpt", "vcm"] {
+        let dir = temp_dir(&format!("prog-{integrator}"));
+        let render = |extra: &[&str]| -> Vec<String> {
+            let mut v: Vec<String> = ["render", "--width", "24", "--height", "20"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
+            v.extend(["--integrator", integrator, "--spp", "5"].map(String::from));
+            v.extend(extra.iter().map(|s| s.to_string()));
+            v
+        };
+        let run = |args: Vec<String>| {
+            let args: Vec<&str> = args.iter().map(String::as_str).collect();
+            let o = caustic(&dir, &args);
+            assert!(o.status.success(), "{integrator}: {}", stderr(&o));
+            o
+        };
+        run(render(&["-o", "whole.cstate", "-o", "whole.pfm"]));
+        // Stopped after its first pass, then resumed.
+        let cut = run(render(&[
+            "--time-limit",
+            "1ms",
+            "-o",
+            "cut.pfm",
+            "--checkpoint",
+            "cut.cstate",
+        ]));
+        assert!(stderr(&cut).contains("resume with"), "{}", stderr(&cut));
+        run(vec![
+            "render".into(),
+            "--resume".into(),
+            "cut.cstate".into(),
+        ]);
+        let whole_bits = film_bits(&dir.join("whole.cstate"));
+        assert_eq!(
+            film_bits(&dir.join("cut.cstate")),
+            whole_bits,
+            "{integrator}"
+        );
+        // Two parts, each tracing every light path but keeping its own pixels' splats.
+        for i in 1..=2 {
+            run(render(&[
+                "--part",
+                &format!("{i}/2"),
+                "-o",
+                &format!("p{i}.cstate"),
+            ]));
+        }
+        run([
+            "merge",
+            "p2.cstate",
+            "p1.cstate",
+            "-o",
+            "m.cstate",
+            "-o",
+            "m.pfm",
+        ]
+        .map(String::from)
+        .to_vec());
+        assert_eq!(film_bits(&dir.join("m.cstate")), whole_bits, "{integrator}");
+        assert_eq!(
+            std::fs::read(dir.join("m.pfm")).unwrap(),
+            std::fs::read(dir.join("whole.pfm")).unwrap(),
+            "{integrator}"
+        );
+    }
+}

@@ -243,7 +243,8 @@ impl Vcm {
         // ---- 3. camera subpaths of this part's pixels, tile by tile
         let tiles = crate::render::part_tiles(film, &job.part);
         let camera = &scene.camera;
-        let traced: Vec<Option<(Vec<(u32, u32, Color)>, u64)>> = tiles
+        type TileResult = (Vec<(u32, u32, Color)>, u64);
+        let traced: Vec<Option<TileResult>> = tiles
             .par_iter()
             .map(|tile| {
                 if stopped() {
