@@ -10,6 +10,8 @@
 //!   2,4,8,16,32,64,128): the budgets measured.
 //! - `--sppm-spp A,B,..` (default none): SPPM pass counts to measure too, with the scene's
 //!   `[sppm]` settings (the whole image; each count is a render of its own).
+//! - `--bdpt-spp A,B,..` and `--vcm-spp A,B,..` (default none): the same for
+//!   bidirectional path tracing and VCM (passes, the scene's `[vcm]` settings).
 //! - `--runs R` (default 3): each time is the median of R runs (the images are identical).
 //! - `--region-only`: render only the region's pixels (the photon pass is still the whole
 //!   scene's), a quick check while tuning; the default renders the whole image, as a user
@@ -53,6 +55,8 @@ struct Options {
     path_spp: Vec<u32>,
     photon_spp: Vec<u32>,
     sppm_spp: Vec<u32>,
+    bdpt_spp: Vec<u32>,
+    vcm_spp: Vec<u32>,
     runs: usize,
     region_only: bool,
     settings: Vec<(String, String)>,
@@ -76,6 +80,8 @@ fn options() -> Options {
         path_spp: vec![64, 256, 1024, 4096],
         photon_spp: vec![2, 4, 8, 16, 32, 64, 128],
         sppm_spp: Vec::new(),
+        bdpt_spp: Vec::new(),
+        vcm_spp: Vec::new(),
         runs: 3,
         region_only: false,
         settings: Vec::new(),
@@ -93,6 +99,8 @@ fn options() -> Options {
             "--path-spp" => o.path_spp = parse_list(&value()),
             "--photon-spp" => o.photon_spp = parse_list(&value()),
             "--sppm-spp" => o.sppm_spp = parse_list(&value()),
+            "--bdpt-spp" => o.bdpt_spp = parse_list(&value()),
+            "--vcm-spp" => o.vcm_spp = parse_list(&value()),
             "--runs" => o.runs = parse_list(&value())[0].max(1) as usize,
             "--region-only" => o.region_only = true,
             "--scene" => o.scene = value().into(),
@@ -427,24 +435,35 @@ fn main() {
             tc / p.cpu.max(1e-9)
         );
     }
-    for &passes in &o.sppm_spp {
-        let (p, _) = measure(o.runs, || {
-            let sppm = Integrator::new(&scene, IntegratorKind::Sppm).unwrap();
-            (error(&render_image(&scene, &sppm, passes, false), &r), 0.0)
-        });
-        let (tw, xw) = path_time(&path, p.error, |p| p.wall);
-        let (tc, xc) = path_time(&path, p.error, |p| p.cpu);
-        let mark = |x: bool| if x { "~" } else { "" };
-        println!(
-            "sppm   {passes:5} passes: {:8.3} s wall, {:8.3} s cpu, error {:.4}; path needs \
-             {}{tw:.2} s wall / {}{tc:.2} s cpu: {:.1}x / {:.1}x",
-            p.wall,
-            p.cpu,
-            p.error,
-            mark(xw),
-            mark(xc),
-            tw / p.wall,
-            tc / p.cpu.max(1e-9)
-        );
+    let progressive = [
+        (IntegratorKind::Sppm, &o.sppm_spp),
+        (IntegratorKind::Bdpt, &o.bdpt_spp),
+        (IntegratorKind::Vcm, &o.vcm_spp),
+    ];
+    for (kind, counts) in progressive {
+        for &passes in counts {
+            let (p, _) = measure(o.runs, || {
+                let integrator = Integrator::new(&scene, kind).unwrap();
+                (
+                    error(&render_image(&scene, &integrator, passes, false), &r),
+                    0.0,
+                )
+            });
+            let (tw, xw) = path_time(&path, p.error, |p| p.wall);
+            let (tc, xc) = path_time(&path, p.error, |p| p.cpu);
+            let mark = |x: bool| if x { "~" } else { "" };
+            println!(
+                "{:6} {passes:5} passes: {:8.3} s wall, {:8.3} s cpu, error {:.4}; path needs \
+                 {}{tw:.2} s wall / {}{tc:.2} s cpu: {:.1}x / {:.1}x",
+                kind.name(),
+                p.wall,
+                p.cpu,
+                p.error,
+                mark(xw),
+                mark(xc),
+                tw / p.wall,
+                tc / p.cpu.max(1e-9)
+            );
+        }
     }
 }

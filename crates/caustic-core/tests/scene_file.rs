@@ -1919,6 +1919,45 @@ fn sppm_settings() {
 }
 
 #[test]
+fn vcm_settings() {
+    for (name, kind) in [("bdpt", IntegratorKind::Bdpt), ("vcm", IntegratorKind::Vcm)] {
+        let d = parse(&format!(
+            "{CAMERA}[render]\nintegrator = \"{name}\"\n[vcm]\nmax_depth = 7\nrr_start = 2\n\
+             initial_radius = 0.03\nalpha = 0.75\n"
+        ))
+        .unwrap();
+        assert_eq!(d.render.integrator, kind);
+        let v = &d.render.vcm;
+        assert_eq!((v.max_depth, v.rr_start), (Some(7), 2));
+        assert_eq!((v.initial_radius, v.alpha), (Some(0.03), 0.75));
+    }
+    let defaults = parse(CAMERA).unwrap().render.vcm;
+    assert_eq!(defaults, caustic_core::desc::VcmSettings::default());
+    // Scenes without the table hash as before it existed.
+    assert!(!format!("{:?}", parse(CAMERA).unwrap().render).contains("vcm"));
+    fails_at(
+        &format!("{CAMERA}[vcm]\nalpha = 1\n"),
+        "alpha = |1",
+        "vcm.alpha must be > 0 and < 1, found 1",
+    );
+    fails_at(
+        &format!("{CAMERA}[vcm]\ninitial_radius = -1\n"),
+        "initial_radius = |-1",
+        "vcm.initial_radius must be a finite number > 0",
+    );
+    fails_at(
+        &format!("{CAMERA}[vcm]\nmax_depth = -1\n"),
+        "max_depth = |-1",
+        "vcm.max_depth",
+    );
+    fails_at(
+        &format!("{CAMERA}[vcm]\nradius = 1\n"),
+        "radius",
+        "vcm: unknown field `radius`, expected one of `max_depth`",
+    );
+}
+
+#[test]
 fn outside_medium_nests_media() {
     let media = "[media.fog]\ntype = \"homogeneous\"\nsigma_s = 0.1\n\n\
                  [media.milk]\ntype = \"homogeneous\"\nsigma_s = 5\n\n";
