@@ -289,15 +289,18 @@ fn weights_match_the_power_heuristic_of_the_path_densities() {
 #[test]
 fn emission_densities_match_the_emission_sampler() {
     use caustic_core::light::Light;
-    // E[1 / pdf] over the sampler's own draws is the measure of its support: the area of
-    // the light for the point, the solid angle of the directions it emits into.
+    use caustic_core::sampling::uniform_sphere;
+    // For each light: (1) the direction density integrates to one over the sphere (the
+    // mean of 4 pi pdf over uniform directions), and (2) it is the density the sampler
+    // draws from: the mean of a test function g over the sampler's draws equals the mean
+    // of 4 pi g pdf over uniform directions, g(w) = (w . a + 1)^2 for an axis a.
     let desc = {
         let mut d = common::cornell(true, 4, 4);
         d.point_lights
             .push(common::point_light([0.2, 1.0, 0.1], [1.0, 1.0, 1.0]));
         d.spot_lights.push(caustic_core::desc::SpotLightDesc {
             position: caustic_core::Vec3::new(0.0, 1.5, 0.0),
-            direction: caustic_core::Vec3::new(0.0, -1.0, 0.0),
+            direction: caustic_core::Vec3::new(0.3, -1.0, 0.2),
             intensity: Color::ONE,
             inner_angle: 0.2,
             outer_angle: 0.6,
@@ -305,39 +308,57 @@ fn emission_densities_match_the_emission_sampler() {
         d
     };
     let scene = Scene::build(&desc);
-    let n = 40_000u32;
+    let n = 200_000;
+    let mut rng = Rng(5);
     let mut checked = 0;
+    let mean_se = |xs: &[f64]| {
+        let m = xs.iter().sum::<f64>() / xs.len() as f64;
+        let v = xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (xs.len() as f64 - 1.0);
+        (m, (v / xs.len() as f64).sqrt())
+    };
     for light in &scene.lights {
-        let (area, solid_angle) = match light {
-            Light::Triangle { tri, .. } => (Some(tri.area()), 2.0 * std::f32::consts::PI),
-            Light::Point { .. } => (None, 4.0 * std::f32::consts::PI),
-            Light::Spot { cos_outer, .. } => (None, 2.0 * std::f32::consts::PI * (1.0 - cos_outer)),
+        let mut u2 = || glam::Vec2::new(rng.next(), rng.next());
+        let normal = light.sample_le(u2(), u2()).normal;
+        let axis = match light {
+            Light::Spot { direction, .. } => *direction,
+            Light::Point { .. } => glam::Vec3A::Y,
+            Light::Triangle { .. } => normal,
             _ => continue,
         };
-        let (mut s_pos, mut s_dir, mut s_dir2) = (0.0f64, 0.0f64, 0.0f64);
-        for i in 0..n {
-            let u = |k: u32| {
-                ((i as f64 + 0.5) / n as f64 * (k as f64 * 0.618_034 + 1.0)).fract() as f32
-            };
-            let ua = glam::Vec2::new(u(1), u(2));
-            let ud = glam::Vec2::new(u(3), u(5));
-            let e = light.sample_le(ua, ud);
+        let g = |w: glam::Vec3A| f64::from((w.dot(axis) + 1.0).powi(2));
+        let four_pi = 4.0 * std::f64::consts::PI;
+        let (mut total, mut expected, mut drawn) = (Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..n {
+            let w = uniform_sphere(u2());
+            let pdf = f64::from(light.pdf_le(normal, w).1);
+            total.push(four_pi * pdf);
+            expected.push(four_pi * pdf * g(w));
+            let e = light.sample_le(u2(), u2());
             let (pos, dir) = light.pdf_le(e.normal, e.dir);
             assert!(pos > 0.0 && dir > 0.0, "{light:?}: {pos} {dir}");
-            s_pos += 1.0 / f64::from(pos);
-            let x = 1.0 / f64::from(dir);
-            s_dir += x;
-            s_dir2 += x * x;
+            drawn.push(g(e.dir));
         }
-        let mean = s_dir / f64::from(n);
-        let se = ((s_dir2 / f64::from(n) - mean * mean).max(0.0) / f64::from(n)).sqrt();
+        let (t, st) = mean_se(&total);
         assert!(
-            (mean - f64::from(solid_angle)).abs() < 5.0 * se + 2e-3 * f64::from(solid_angle),
-            "{light:?}: {mean} +- {se}, expected {solid_angle}"
+            (t - 1.0).abs() < 5.0 * st + 1e-6,
+            "{light:?}: integrates to {t} +- {st}"
         );
-        if let Some(a) = area {
-            let mean_pos = s_pos / f64::from(n);
-            assert!((mean_pos - f64::from(a)).abs() < 1e-4 * f64::from(a).max(1.0));
+        let ((a, sa), (b, sb)) = (mean_se(&expected), mean_se(&drawn));
+        let se = (sa * sa + sb * sb).sqrt();
+        assert!(
+            (a - b).abs() < 5.0 * se,
+            "{light:?}: {a} +- {sa} against {b} +- {sb}"
+        );
+        // The test sees a wrong density: a uniform hemisphere instead of the cosine.
+        if matches!(light, Light::Triangle { .. }) {
+            let wrong: Vec<f64> = (0..n)
+                .map(|_| {
+                    let w = uniform_sphere(u2());
+                    if w.dot(normal) > 0.0 { 2.0 * g(w) } else { 0.0 }
+                })
+                .collect();
+            let (c, sc) = mean_se(&wrong);
+            assert!((c - b).abs() > 5.0 * (sc * sc + sb * sb).sqrt(), "{c} {b}");
         }
         checked += 1;
     }
