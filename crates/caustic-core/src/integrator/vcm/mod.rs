@@ -53,6 +53,8 @@ use subpath::{LightVertex, Splat, trace_light_path};
 
 /// Light subpaths traced per parallel task.
 const CHUNK: u64 = 256;
+/// Chunks traced before their vertices are appended to the pass's.
+const BATCH: u64 = 64;
 /// Key of the light subpaths' numbers, apart from the camera's.
 const LIGHT_KEY: u64 = 0x2545_f491_4f6c_dd1d;
 /// Bounces after which Russian roulette kills at least 5 % of the paths (as the path
@@ -194,46 +196,53 @@ impl Vcm {
         // ---- 1. light subpaths, in chunks, with their splats
         let key = mix64(mix64(job.seed ^ LIGHT_KEY) ^ u64::from(pass));
         type Chunk = (Vec<LightVertex>, Vec<u32>, Vec<Splat>, u64);
-        let chunks: Vec<Option<Chunk>> = (0..n_light.div_ceil(CHUNK))
-            .into_par_iter()
-            .map(|c| {
-                if stopped() {
-                    return None;
-                }
-                let mut stats = TraceStats::default();
-                let (mut vertices, mut ends, mut splats) = (Vec::new(), Vec::new(), Vec::new());
-                for path in c * CHUNK..((c + 1) * CHUNK).min(n_light) {
-                    let mut sampler = Sampler::new(key, path, pass, job.spp);
-                    trace_light_path(
-                        self,
-                        scene,
-                        &factors,
-                        &mut sampler,
-                        &mut vertices,
-                        &mut splats,
-                        &mut stats,
-                    );
-                    ends.push(vertices.len() as u32);
-                }
-                Some((vertices, ends, splats, stats.rays))
-            })
-            .collect();
-        if stopped() || chunks.iter().any(Option::is_none) {
-            return None;
-        }
+        let trace_chunk = |c: u64| -> Option<Chunk> {
+            if stopped() {
+                return None;
+            }
+            let mut stats = TraceStats::default();
+            let (mut vertices, mut ends, mut splats) = (Vec::new(), Vec::new(), Vec::new());
+            for path in c * CHUNK..((c + 1) * CHUNK).min(n_light) {
+                let mut sampler = Sampler::new(key, path, pass, job.spp);
+                trace_light_path(
+                    self,
+                    scene,
+                    &factors,
+                    &mut sampler,
+                    &mut vertices,
+                    &mut splats,
+                    &mut stats,
+                );
+                ends.push(vertices.len() as u32);
+            }
+            Some((vertices, ends, splats, stats.rays))
+        };
         let mut rays = 0;
         let mut vertices = Vec::new();
         let mut path_ends = Vec::with_capacity(n_light as usize);
         let mut splat_image = vec![Color::ZERO; n_light as usize];
-        for (v, ends, splats, r) in chunks.into_iter().flatten() {
-            let base = vertices.len() as u32;
-            vertices.extend_from_slice(&v);
-            path_ends.extend(ends.iter().map(|e| base + e));
-            // In path order: the same sums on any number of threads.
-            for (pixel, c) in splats {
-                splat_image[pixel as usize] += c;
+        // Batches of chunks, appended in order as they finish: the pass holds its light
+        // vertices once, and one batch twice.
+        let chunks = n_light.div_ceil(CHUNK);
+        let mut first = 0;
+        while first < chunks {
+            let last = (first + BATCH).min(chunks);
+            let batch: Vec<Option<Chunk>> =
+                (first..last).into_par_iter().map(trace_chunk).collect();
+            if stopped() || batch.iter().any(Option::is_none) {
+                return None;
             }
-            rays += r;
+            for (v, ends, splats, r) in batch.into_iter().flatten() {
+                let base = vertices.len() as u32;
+                vertices.extend_from_slice(&v);
+                path_ends.extend(ends.iter().map(|e| base + e));
+                // In path order: the same sums on any number of threads.
+                for (pixel, c) in splats {
+                    splat_image[pixel as usize] += c;
+                }
+                rays += r;
+            }
+            first = last;
         }
 
         // ---- 2. the merging grid
