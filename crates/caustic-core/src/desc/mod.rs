@@ -85,7 +85,7 @@ pub const VCM_MEDIA_UNSUPPORTED: &str = "the vcm integrator does not support \
 /// Why bidirectional path tracing and VCM refuse a thin-lens camera: light tracing
 /// connects light vertices to a pinhole.
 pub const VCM_LENS_UNSUPPORTED: &str = "the bdpt and vcm integrators need a pinhole camera \
-     (aperture_radius = 0): light tracing connects to a single camera point";
+     (aperture = 0): light tracing connects to a single camera point";
 
 /// Settings of bidirectional path tracing and VCM (`[vcm]`, read by both).
 #[derive(Debug, Clone, PartialEq)]
