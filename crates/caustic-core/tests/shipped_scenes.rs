@@ -41,13 +41,26 @@ fn every_shipped_scene_renders_with_every_integrator() {
             IntegratorKind::Path,
             IntegratorKind::Photon,
             IntegratorKind::Sppm,
+            IntegratorKind::Bdpt,
+            IntegratorKind::Vcm,
         ] {
             desc.render.integrator = kind;
             let scene = Scene::build(&desc);
-            if kind == IntegratorKind::Sppm && desc.uses_media() {
-                // No volumetric SPPM: refused, never rendered without the media.
+            let no_media = matches!(
+                kind,
+                IntegratorKind::Sppm | IntegratorKind::Bdpt | IntegratorKind::Vcm
+            );
+            if no_media && desc.uses_media() {
+                // No volumetric SPPM, BDPT or VCM: refused, never rendered without the media.
                 let err = Integrator::new(&scene, kind).unwrap_err();
                 assert!(err.to_string().contains("participating media"), "{err}");
+                continue;
+            }
+            let bidirectional = matches!(kind, IntegratorKind::Bdpt | IntegratorKind::Vcm);
+            if bidirectional && scene.has_environment() {
+                // Light paths from an environment map are future work: refused.
+                let err = Integrator::new(&scene, kind).unwrap_err();
+                assert!(err.to_string().contains("environment maps"), "{err}");
                 continue;
             }
             let integrator = Integrator::new(&scene, kind).unwrap();

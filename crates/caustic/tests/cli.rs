@@ -256,8 +256,7 @@ fn sppm_refuses_a_scene_with_media_and_the_others_render_it() {
         let o = caustic(&dir, &args);
         assert!(o.status.success(), "{integrator}: {}", stderr(&o));
     }
-    {
-        let integrator = "sppm";
+    for integrator in ["sppm", "bdpt", "vcm"] {
         let mut args = vec!["render", scene, "--integrator", integrator, "-o", "fog.png"];
         args.extend(small);
         let o = caustic(&dir, &args);

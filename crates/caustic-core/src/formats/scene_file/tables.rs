@@ -24,6 +24,8 @@ pub(super) struct SettingsIn {
     #[serde(default)]
     pub(super) sppm: SppmIn,
     pub(super) environment: Option<EnvironmentIn>,
+    #[serde(default)]
+    pub(super) vcm: VcmIn,
     #[serde(rename = "materials")]
     _materials: Option<IgnoredAny>,
     #[serde(rename = "objects")]
@@ -107,6 +109,15 @@ pub(super) struct SppmIn {
     pub(super) initial_radius: Option<Spanned<Num>>,
     pub(super) alpha: Option<Spanned<Num>>,
     pub(super) max_depth: Option<Spanned<Int>>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub(super) struct VcmIn {
+    pub(super) max_depth: Option<Spanned<Int>>,
+    pub(super) rr_start: Option<Spanned<Int>>,
+    pub(super) initial_radius: Option<Spanned<Num>>,
+    pub(super) alpha: Option<Spanned<Num>>,
 }
 
 /// Material types, as written after `type =`.
