@@ -196,6 +196,45 @@ pub fn part_tiles(film: &Film, part: &Part) -> Vec<FilmTile> {
         .collect()
 }
 
+/// Runs the whole-image passes `job.samples` of a pass-based integrator (SPPM, BDPT/VCM)
+/// into `film`, one after another, each by `pass(pass, film)`: the pixels it finished and
+/// its rays, or `None` when it was stopped. Several passes commit together (they work on a
+/// copy), so a stop leaves `film` as it was and gives `Ok(None)`. `progress` gets the
+/// samples done so far.
+pub(crate) fn run_passes(
+    pool: &rayon::ThreadPool,
+    scene: &Scene,
+    job: &PassJob,
+    film: &mut Film,
+    progress: &(dyn Fn(u64) + Sync),
+    pass: impl Fn(u32, &mut Film) -> Option<(u64, u64)> + Sync,
+) -> Result<Option<RenderReport>> {
+    let start = Instant::now();
+    if film.width() != scene.camera.width() || film.height() != scene.camera.height() {
+        return Err(Error::Internal(
+            "the film and the camera differ in size".into(),
+        ));
+    }
+    let mut copy = (job.samples.len() > 1).then(|| film.clone());
+    let target = copy.as_mut().unwrap_or(film);
+    let dropped_before = target.dropped_samples();
+    let mut report = RenderReport::default();
+    for k in job.samples.clone() {
+        let Some((samples, rays)) = pool.install(|| pass(k, target)) else {
+            return Ok(None);
+        };
+        report.samples += samples;
+        report.rays += rays;
+        progress(report.samples);
+    }
+    report.dropped_samples = target.dropped_samples() - dropped_before;
+    if let Some(copy) = copy {
+        *film = copy;
+    }
+    report.elapsed = start.elapsed();
+    Ok(Some(report))
+}
+
 /// Renders one pass into `film` (for SPPM, passes `job.samples` of
 /// [`crate::integrator::sppm::Sppm::render_pass`]). When `stop` becomes true the pass is abandoned: `film` is
 /// left as it was and `Ok(None)` is returned. `progress` gets the samples done in the pass.

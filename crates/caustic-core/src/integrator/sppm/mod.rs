@@ -34,6 +34,7 @@ pub mod visible;
 use super::TraceStats;
 use super::path::PathTracer;
 use crate::Color;
+use crate::Result;
 use crate::desc::{PathSettings, SppmSettings};
 use crate::film::{Film, PhotonPixel, is_valid_sample};
 use crate::geometry::Ray;
@@ -41,13 +42,11 @@ use crate::integrator::photon::emit::EmissionPlan;
 use crate::render::{PassJob, RenderReport};
 use crate::sampling::{Sampler, mix64};
 use crate::world::Scene;
-use crate::{Error, Result};
 use glam::Vec2;
 use grid::Grid;
 use photons::{Gatherers, Record, trace_photon};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
 use visible::{VisiblePoint, camera_path};
 
 /// Photons traced per parallel task.
@@ -127,32 +126,9 @@ impl Sppm {
         stop: &AtomicBool,
         progress: &(dyn Fn(u64) + Sync),
     ) -> Result<Option<RenderReport>> {
-        let start = Instant::now();
-        if film.width() != scene.camera.width() || film.height() != scene.camera.height() {
-            return Err(Error::Internal(
-                "the film and the camera differ in size".into(),
-            ));
-        }
-        // Several passes at once commit together: work on a copy.
-        let mut copy = (job.samples.len() > 1).then(|| film.clone());
-        let target = copy.as_mut().unwrap_or(film);
-        let dropped_before = target.dropped_samples();
-        let mut report = RenderReport::default();
-        for pass in job.samples.clone() {
-            let Some((samples, rays)) = pool.install(|| self.pass(scene, job, pass, target, stop))
-            else {
-                return Ok(None);
-            };
-            report.samples += samples;
-            report.rays += rays;
-            progress(report.samples);
-        }
-        report.dropped_samples = target.dropped_samples() - dropped_before;
-        if let Some(copy) = copy {
-            *film = copy;
-        }
-        report.elapsed = start.elapsed();
-        Ok(Some(report))
+        crate::render::run_passes(pool, scene, job, film, progress, |pass, target| {
+            self.pass(scene, job, pass, target, stop)
+        })
     }
 
     /// One pass; `None` (film untouched) when stopped. Returns pixels done and rays.

@@ -36,19 +36,18 @@ pub mod subpath;
 use super::TraceStats;
 use super::path::PathTracer;
 use crate::Color;
+use crate::Result;
 use crate::desc::{PathSettings, VcmSettings};
 use crate::film::Film;
 use crate::geometry::Ray;
 use crate::render::{PassJob, RenderReport};
 use crate::sampling::{Sampler, mix64};
 use crate::world::Scene;
-use crate::{Error, Result};
 use glam::{Vec2, Vec3A};
 use merge::MergeGrid;
 use mis::MisFactors;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
 use subpath::{LightVertex, Splat, trace_light_path};
 
 /// Light subpaths traced per parallel task.
@@ -152,31 +151,9 @@ impl Vcm {
         stop: &AtomicBool,
         progress: &(dyn Fn(u64) + Sync),
     ) -> Result<Option<RenderReport>> {
-        let start = Instant::now();
-        if film.width() != scene.camera.width() || film.height() != scene.camera.height() {
-            return Err(Error::Internal(
-                "the film and the camera differ in size".into(),
-            ));
-        }
-        let mut copy = (job.samples.len() > 1).then(|| film.clone());
-        let target = copy.as_mut().unwrap_or(film);
-        let dropped_before = target.dropped_samples();
-        let mut report = RenderReport::default();
-        for pass in job.samples.clone() {
-            let Some((samples, rays)) = pool.install(|| self.pass(scene, job, pass, target, stop))
-            else {
-                return Ok(None);
-            };
-            report.samples += samples;
-            report.rays += rays;
-            progress(report.samples);
-        }
-        report.dropped_samples = target.dropped_samples() - dropped_before;
-        if let Some(copy) = copy {
-            *film = copy;
-        }
-        report.elapsed = start.elapsed();
-        Ok(Some(report))
+        crate::render::run_passes(pool, scene, job, film, progress, |pass, target| {
+            self.pass(scene, job, pass, target, stop)
+        })
     }
 
     /// One pass; `None` (film untouched) when stopped. Returns pixels done and rays.
