@@ -6,10 +6,10 @@ use super::merge::merge_at;
 use super::mis::{
     MisFactors, SubpathMis, weight_connection, weight_emission_hit, weight_light_sample,
 };
-use super::subpath::{LightVertex, eval_at, pdf_at};
-use super::{Pass, Vcm, escaped_radiance, survival_weight};
+use super::subpath::{LightVertex, Walk, eval_at, pdf_at};
+use super::{Pass, Vcm, escaped_radiance};
 use crate::Color;
-use crate::geometry::{Ray, spawn_ray, spawn_ray_to};
+use crate::geometry::{Ray, spawn_ray_to};
 use crate::integrator::TraceStats;
 use crate::light::Light;
 use crate::material::{Bsdf, TransportMode};
@@ -65,7 +65,7 @@ pub(super) fn camera_path(
         if bsdf.is_black() || length >= max_length {
             break;
         }
-        let [u_lobe, ux, uy, u_rr] = sampler.next_4d();
+        let u_walk = sampler.next_4d();
         let [u_light, lx, ly, _] = sampler.next_4d();
         if !bsdf.is_delta() && !vcm.light_tracing_only {
             let v = CameraVertex {
@@ -88,26 +88,15 @@ pub(super) fn camera_path(
                 l += beta * merge_at(grid, f, &v, max_length);
             }
         }
-        let u = Vec2::new(ux, uy);
-        let Some(bs) = bsdf.sample(wo, hit.ns, hit.front_face, u_lobe, u) else {
+        let walk = Walk {
+            mode: TransportMode::Radiance,
+            length,
+        };
+        let Some(next) = walk.scatter(vcm, f, &bsdf, &hit, wo, u_walk, &mut mis, &mut beta) else {
             break;
         };
-        if bs.weight == Color::ZERO || bs.pdf <= 0.0 {
-            break;
-        }
-        let pdf_rev = if bs.delta {
-            bs.pdf
-        } else {
-            pdf_at(&bsdf, &hit, bs.wi, wo, TransportMode::Importance)
-        };
-        mis.scatter(bs.wi.dot(hit.n).abs(), bs.pdf, pdf_rev, bs.delta, f);
-        beta *= bs.weight;
-        let Some(q) = survival_weight(vcm, bs.weight, length, u_rr) else {
-            break;
-        };
-        beta *= q;
         prev = hit.p;
-        ray = spawn_ray(hit.p, hit.p_error, hit.n, bs.wi);
+        ray = next;
     }
     l
 }

@@ -147,29 +147,64 @@ pub(super) fn trace_light_path(
         if length + 1 >= max_length {
             return;
         }
-        let [u_lobe, ux, uy, u_rr] = sampler.next_4d();
-        let mode = TransportMode::Importance;
-        let u = Vec2::new(ux, uy);
-        let Some(bs) = bsdf.sample_mode(w_light, hit.ns, hit.n, hit.front_face, u_lobe, u, mode)
-        else {
+        let u = sampler.next_4d();
+        let walk = Walk {
+            mode: TransportMode::Importance,
+            length,
+        };
+        let Some(next) = walk.scatter(vcm, f, &bsdf, &hit, w_light, u, &mut mis, &mut beta) else {
             return;
         };
+        prev = hit.p;
+        ray = next;
+    }
+}
+
+/// A subpath's walk: its transport (importance from a light, radiance from the camera)
+/// and its vertices so far.
+pub(super) struct Walk {
+    /// How it transports light.
+    pub mode: TransportMode,
+    /// Vertices so far (for Russian roulette).
+    pub length: u32,
+}
+
+impl Walk {
+    /// Continues the walk from `hit`, reached along `w` (unit, away from the surface), by
+    /// a BSDF sample with the numbers `[u_lobe, ux, uy, u_rr]`: the subpath's MIS
+    /// quantities scatter (the reverse density is the other walk's), `beta` takes the
+    /// BSDF weight and then Russian roulette's. The next ray, or `None` where the path ends.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub fn scatter(
+        &self,
+        vcm: &Vcm,
+        f: &MisFactors,
+        bsdf: &Bsdf,
+        hit: &SurfaceHit,
+        w: Vec3A,
+        [u_lobe, ux, uy, u_rr]: [f32; 4],
+        mis: &mut SubpathMis,
+        beta: &mut Color,
+    ) -> Option<Ray> {
+        let u = Vec2::new(ux, uy);
+        let bs = bsdf.sample_mode(w, hit.ns, hit.n, hit.front_face, u_lobe, u, self.mode)?;
         if bs.weight == Color::ZERO || bs.pdf <= 0.0 {
-            return;
+            return None;
         }
+        let reverse = match self.mode {
+            TransportMode::Importance => TransportMode::Radiance,
+            TransportMode::Radiance => TransportMode::Importance,
+        };
         let pdf_rev = if bs.delta {
             bs.pdf
         } else {
-            pdf_at(&bsdf, &hit, bs.wi, w_light, TransportMode::Radiance)
+            pdf_at(bsdf, hit, bs.wi, w, reverse)
         };
         mis.scatter(bs.wi.dot(hit.n).abs(), bs.pdf, pdf_rev, bs.delta, f);
-        beta *= bs.weight;
-        let Some(q) = survival_weight(vcm, bs.weight, length, u_rr) else {
-            return;
-        };
-        beta *= q;
-        prev = hit.p;
-        ray = spawn_ray(hit.p, hit.p_error, hit.n, bs.wi);
+        *beta *= bs.weight;
+        *beta *= survival_weight(vcm, bs.weight, self.length, u_rr)?;
+        Some(spawn_ray(hit.p, hit.p_error, hit.n, bs.wi))
     }
 }
 
