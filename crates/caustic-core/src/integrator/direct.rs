@@ -2,7 +2,8 @@
 //! choose a light by power, sample a point on it, and weigh it against BSDF sampling.
 
 use crate::Color;
-use crate::geometry::{Ray, spawn_ray_to};
+use crate::geometry::offset::SHADOW_EPSILON;
+use crate::geometry::{Ray, offset_ray_origin, spawn_ray_to};
 use crate::material::Bsdf;
 use crate::world::{Scene, SurfaceHit};
 use glam::{Vec2, Vec3A};
@@ -84,6 +85,54 @@ pub fn sample_light(
             ls.normal,
         ),
         delta: light.is_delta(),
+    })
+}
+
+/// A light sample seen from a point in a medium, before the phase function and the
+/// transmittance of its shadow ray, which its callers weigh in their own ways.
+pub struct MediumLightSample {
+    /// The light's index in `Scene::lights`.
+    pub light: usize,
+    /// Unit direction from the point towards the light.
+    pub wi: Vec3A,
+    /// Radiance (or intensity, irradiance) arriving, before transmittance.
+    pub le: Color,
+    /// Density of the sample, the light's choice included (per solid angle, or 1 for a
+    /// delta light).
+    pub pdf: f32,
+    /// The segment from the point to the light: a point in a medium has no error box to
+    /// leave, so only the light's end is offset.
+    pub shadow: Ray,
+}
+
+/// One light chosen by `u_light` and sampled by `u` from the point `p` in a medium:
+/// `None` when the sample carries nothing (no light, zero density or radiance).
+#[inline]
+pub fn sample_light_from_medium(
+    scene: &Scene,
+    p: Vec3A,
+    u_light: f32,
+    u: Vec2,
+) -> Option<MediumLightSample> {
+    let (light, pmf) = scene.light_sampler.choose(u_light)?;
+    let ls = scene.lights[light].sample_li(p, u)?;
+    let le = scene.light_sample_radiance(light, &ls);
+    let pdf = pmf * ls.pdf;
+    if pdf.is_nan() || pdf <= 0.0 || le == Color::ZERO {
+        return None;
+    }
+    let target = offset_ray_origin(ls.point, ls.point_error, ls.normal, p - ls.point);
+    let shadow = Ray {
+        origin: p,
+        dir: target - p,
+        t_max: 1.0 - SHADOW_EPSILON,
+    };
+    Some(MediumLightSample {
+        light,
+        wi: ls.wi,
+        le,
+        pdf,
+        shadow,
     })
 }
 

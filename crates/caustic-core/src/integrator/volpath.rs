@@ -17,11 +17,10 @@
 //! [`Medium::sample_free_flight`]: crate::medium::Medium::sample_free_flight
 
 use super::TraceStats;
-use super::direct::power_heuristic;
+use super::direct::{power_heuristic, sample_light_from_medium};
 use super::path::PathTracer;
 use crate::Color;
-use crate::geometry::offset::SHADOW_EPSILON;
-use crate::geometry::{Ray, offset_ray_origin, spawn_ray};
+use crate::geometry::{Ray, spawn_ray};
 use crate::material::Bsdf;
 use crate::medium::{FreeFlight, HenyeyGreenstein};
 use crate::sampling::Sampler;
@@ -191,37 +190,24 @@ impl PathTracer {
         let mut sum = Color::ZERO;
         for _ in 0..self.shadow_rays {
             let [u_light, u_x, u_y, _] = sampler.next_4d();
-            let Some((index, pmf)) = scene.light_sampler.choose(u_light) else {
-                continue;
-            };
-            let light = &scene.lights[index];
-            let Some(ls) = light.sample_li(p, Vec2::new(u_x, u_y)) else {
+            let Some(ls) = sample_light_from_medium(scene, p, u_light, Vec2::new(u_x, u_y)) else {
                 continue;
             };
             let f = phase.p(d_in, ls.wi);
-            let le = scene.light_sample_radiance(index, &ls);
-            let p_light = pmf * ls.pdf;
-            if !(f > 0.0 && p_light > 0.0) || le == Color::ZERO {
+            if f.is_nan() || f <= 0.0 {
                 continue;
             }
-            // A point in a medium has no error box to leave; the light's end is offset.
-            let target = offset_ray_origin(ls.point, ls.point_error, ls.normal, p - ls.point);
-            let shadow = Ray {
-                origin: p,
-                dir: target - p,
-                t_max: 1.0 - SHADOW_EPSILON,
-            };
             stats.rays += 1;
-            let tr = scene.transmittance(&shadow, medium, &mut || sampler.next_1d());
+            let tr = scene.transmittance(&ls.shadow, medium, &mut || sampler.next_1d());
             if tr == Color::ZERO {
                 continue;
             }
-            let w = if light.is_delta() {
+            let w = if scene.lights[ls.light].is_delta() {
                 1.0
             } else {
-                power_heuristic(self.shadow_rays as f32 * p_light, phase.pdf(d_in, ls.wi))
+                power_heuristic(self.shadow_rays as f32 * ls.pdf, phase.pdf(d_in, ls.wi))
             };
-            sum += le * tr * (f * w / p_light);
+            sum += ls.le * tr * (f * w / ls.pdf);
         }
         sum / self.shadow_rays as f32
     }

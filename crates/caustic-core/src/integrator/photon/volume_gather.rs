@@ -15,9 +15,9 @@ use super::kdtree::KnnHeap;
 use super::volume::VolumePhotons;
 use crate::Color;
 use crate::desc::VolumeEstimate;
-use crate::geometry::offset::SHADOW_EPSILON;
-use crate::geometry::{Ray, offset_ray_origin};
+use crate::geometry::Ray;
 use crate::integrator::TraceStats;
+use crate::integrator::direct::sample_light_from_medium;
 use crate::medium::{FreeFlight, Homogeneous, Medium};
 use crate::world::Scene;
 use glam::{Vec2, Vec3A};
@@ -210,26 +210,14 @@ fn direct_in_scattering<R: WalkRng>(
     rng: &mut R,
     stats: &mut TraceStats,
 ) -> Color {
-    let Some((index, pmf)) = scene.light_sampler.choose(u_light) else {
-        return Color::ZERO;
-    };
-    let light = &scene.lights[index];
-    let Some(ls) = light.sample_li(p, u) else {
+    let Some(ls) = sample_light_from_medium(scene, p, u_light, u) else {
         return Color::ZERO;
     };
     let f = scene.media[m as usize].phase().p(-ls.wi, -w);
-    let le = scene.light_sample_radiance(index, &ls);
-    let p_light = pmf * ls.pdf;
-    if !(f > 0.0 && p_light > 0.0) || le == Color::ZERO {
+    if f.is_nan() || f <= 0.0 {
         return Color::ZERO;
     }
-    let target = offset_ray_origin(ls.point, ls.point_error, ls.normal, p - ls.point);
-    let shadow = Ray {
-        origin: p,
-        dir: target - p,
-        t_max: 1.0 - SHADOW_EPSILON,
-    };
     stats.rays += 1;
-    let tr = scene.transmittance(&shadow, Some(m), &mut || rng.next_1d());
-    le * tr * (f / p_light)
+    let tr = scene.transmittance(&ls.shadow, Some(m), &mut || rng.next_1d());
+    ls.le * tr * (f / ls.pdf)
 }
