@@ -4,10 +4,10 @@
 //!
 //! Loading a million-triangle mesh touches about 750 MB of fresh memory (the file, its
 //! scan, the mesh, the BVH build's buffers, the tree), and on 4 KiB pages each page is a
-//! fault for the kernel to serve and zero: 187 000 faults and 0.56 s of system time of
-//! the 1.7 s to the first pixel of the 1.1M-triangle bunny. With large blocks on 2 MiB
-//! pages it was 59 000 faults and 0.31 s (glibc's `glibc.malloc.hugetlb=1` tunable, which
-//! does the same; `perf stat -e page-faults`).
+//! fault for the kernel to serve and zero: 189 000 faults to the first pixel of the
+//! 1.1M-triangle bunny, 71 000 with this allocator (`perf stat -e page-faults`; glibc's
+//! `glibc.malloc.hugetlb=1` tunable, which also advises the heap, gets 58 000). System
+//! time, on a loaded machine and so only roughly: 0.56-1.03 s before, 0.29-0.68 s after.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 
