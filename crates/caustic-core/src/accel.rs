@@ -197,6 +197,14 @@ impl Accel {
         }
     }
 
+    /// The wide tree's nodes and packets (all zero for a flat or empty structure).
+    pub fn bvh_layout(&self) -> wide::BvhLayout {
+        match &self.tree {
+            Tree::Bvh(bvh) => bvh.layout(),
+            _ => wide::BvhLayout::default(),
+        }
+    }
+
     /// Bounds of everything.
     pub fn bounds(&self) -> Bounds {
         self.bounds

@@ -48,6 +48,7 @@ struct PrimSpan {
 /// Per-vertex shading data of a mesh.
 #[derive(Debug, Clone, Default)]
 struct MeshShading {
+    /// Corner indices per triangle; empty when the other arrays are.
     indices: Vec<[u32; 3]>,
     normals: Vec<Vec3A>,
     uvs: Vec<Vec2>,
@@ -233,8 +234,17 @@ impl Scene {
                         }
                     }
                     triangles += mesh.indices.len();
+                    // Without per-vertex data nothing reads a triangle's corner indices
+                    // after the build (the hit carries its triangle): 12 bytes per
+                    // triangle saved on bare meshes.
+                    let per_vertex =
+                        !(mesh.normals.is_empty() && mesh.uvs.is_empty() && mesh.colors.is_empty());
                     meshes.push(MeshShading {
-                        indices: mesh.indices.clone(),
+                        indices: if per_vertex {
+                            mesh.indices.clone()
+                        } else {
+                            Vec::new()
+                        },
                         normals: mesh.normals.iter().map(|&n| n.into()).collect(),
                         uvs: mesh.uvs.clone(),
                         colors: mesh.colors.clone(),
@@ -407,9 +417,14 @@ impl Scene {
         let Some(mask) = &self.materials[info.material as usize].textures.alpha else {
             return true;
         };
-        let uv = match self.accel_shape(prim) {
-            Shape::Sphere(s) => sphere_uv((ray.at(t) - s.center).normalize_or_zero()),
-            Shape::Triangle(_) => self.mesh_uv(info, b),
+        // A sphere's shape is read back from the tree; a triangle needs only `b`.
+        let uv = if info.mesh == u32::MAX {
+            match self.accel_shape(prim) {
+                Shape::Sphere(s) => sphere_uv((ray.at(t) - s.center).normalize_or_zero()),
+                Shape::Triangle(_) => self.mesh_uv(info, b),
+            }
+        } else {
+            self.mesh_uv(info, b)
         };
         mask.opaque_at(uv)
     }
@@ -619,7 +634,12 @@ impl Scene {
                 let (p, err) = tri.surface_point(hit.b);
                 let ng = tri.cross().normalize_or_zero();
                 let mesh = &self.meshes[info.mesh as usize];
-                let idx = mesh.indices[info.tri as usize];
+                // Read only where some per-vertex array below is not empty.
+                let idx = mesh
+                    .indices
+                    .get(info.tri as usize)
+                    .copied()
+                    .unwrap_or_default();
                 let interpolate_n = |v: &[Vec3A]| {
                     (v[idx[0] as usize] * hit.b[0]
                         + v[idx[1] as usize] * hit.b[1]

@@ -99,7 +99,7 @@ pub fn bounce_rays(accel: &Accel, primary: &[Ray]) -> Vec<Ray> {
         .enumerate()
         .filter_map(|(i, r)| {
             let hit = accel.closest_hit(r)?;
-            let Shape::Triangle(tri) = accel.shape(hit.prim) else {
+            let Shape::Triangle(tri) = hit.shape else {
                 return None;
             };
             let (p, err) = tri.surface_point(hit.b);

@@ -68,3 +68,35 @@ unsafe impl GlobalAlloc for HugePageAlloc {
         q
     }
 }
+
+/// Hands the pages of freed blocks back to the kernel (glibc's `malloc_trim`), for a
+/// long-lived process after a phase that allocated and freed much: the BVH build's
+/// buffers are freed into the heap, where glibc keeps them (blocks below its mmap
+/// threshold, which rises to 32 MiB as large blocks are freed). Elsewhere a no-op.
+pub fn release_free_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: `malloc_trim` only returns free pages of the heap to the kernel; no block
+    // in use moves or changes.
+    unsafe {
+        libc::malloc_trim(0);
+    }
+}
+
+/// The size from which glibc serves a block by its own mapping, returned to the kernel
+/// when freed. glibc's default starts at 128 KiB and rises, as large blocks are freed, up
+/// to 32 MiB; blocks below the risen threshold then live in the per-thread heaps, which
+/// keep their pages after the load's buffers are freed. Rendering the 1.1M-triangle bunny,
+/// resident memory during the render (VmRSS): 102-116 MB with the default, 81 MB with
+/// this; the peak (VmHWM) 396-406 MB, 363 MB.
+#[cfg(target_env = "gnu")]
+const MMAP_THRESHOLD: libc::c_int = 1 << 20;
+
+/// Sets the allocator's parameters; called once, first thing in `main`.
+pub fn configure() {
+    #[cfg(target_env = "gnu")]
+    // SAFETY: `mallopt` changes a parameter of glibc's allocator; a fixed threshold also
+    // stops its dynamic adjustment, which is the point. No block moves.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, MMAP_THRESHOLD);
+    }
+}

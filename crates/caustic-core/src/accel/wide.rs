@@ -20,6 +20,7 @@ use obvhs::bvh2::builder::build_bvh2;
 use obvhs::{Boundable, BvhBuildParams};
 use rayon::prelude::*;
 use std::mem::MaybeUninit;
+use std::sync::OnceLock;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::Duration;
 
@@ -156,14 +157,29 @@ impl BoxRay {
     }
 }
 
+/// What a tree is made of, for `caustic check` and for tuning the build.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct BvhLayout {
+    /// Inner nodes.
+    pub nodes: usize,
+    /// Triangle packets.
+    pub packets: usize,
+    /// Triangles in them (at most four per packet).
+    pub packed_triangles: usize,
+}
+
 /// The tree.
 pub struct Bvh8 {
     nodes: Vec<Node8>,
     packets: Vec<Tri4>,
     spheres: Vec<(Sphere, u32)>,
     /// Per primitive (the caller's index), where it is stored: packet * 4 + lane for a
-    /// triangle, [`LEAF_SPHERES`] | index for a sphere.
-    locations: Vec<u32>,
+    /// triangle, [`LEAF_SPHERES`] | index for a sphere. Made on the first call of
+    /// [`Bvh8::shape`]: tracing never reads it (a hit carries its shape), and it costs 4
+    /// bytes a triangle.
+    locations: OnceLock<Vec<u32>>,
+    /// Primitives in the tree.
+    len: usize,
     /// Stack entries a traversal can need (seven per level, plus one).
     stack_need: usize,
 }
@@ -259,29 +275,42 @@ impl Bvh8 {
             top.nodes[wide].children[slot] = top.nodes.len() as ChildRef;
             top.append(part);
         }
-        let mut tree = Bvh8 {
+        // Appending the parts grew the arrays by doubling: up to half of each unused.
+        top.nodes.shrink_to_fit();
+        top.packets.shrink_to_fit();
+        top.spheres.shrink_to_fit();
+        Bvh8 {
             stack_need: top.stack_need + if top.mixed_leaves { WIDTH - 1 } else { 0 },
             nodes: top.nodes,
             packets: top.packets,
             spheres: top.spheres,
-            locations: vec![0; shapes.len()],
-        };
-        for (p, packet) in tree.packets.iter().enumerate() {
+            locations: OnceLock::new(),
+            len: shapes.len(),
+        }
+    }
+
+    /// Where each primitive is stored (see [`Bvh8::locations`]).
+    fn make_locations(&self) -> Vec<u32> {
+        let mut locations = vec![0; self.len];
+        for (p, packet) in self.packets.iter().enumerate() {
             for (lane, &prim) in packet.prims.iter().enumerate() {
                 if prim != u32::MAX {
-                    tree.locations[prim as usize] = (p * LANES + lane) as u32;
+                    locations[prim as usize] = (p * LANES + lane) as u32;
                 }
             }
         }
-        for (i, &(_, prim)) in tree.spheres.iter().enumerate() {
-            tree.locations[prim as usize] = LEAF_SPHERES | i as u32;
+        for (i, &(_, prim)) in self.spheres.iter().enumerate() {
+            locations[prim as usize] = LEAF_SPHERES | i as u32;
         }
-        tree
+        locations
     }
+
     /// The shape of primitive `prim` (the caller's index), from where the tree stores it.
+    /// The first call makes the table of locations (4 bytes a primitive).
     #[inline]
     pub fn shape(&self, prim: u32) -> Shape {
-        self.shape_at(self.locations[prim as usize])
+        let locations = self.locations.get_or_init(|| self.make_locations());
+        self.shape_at(locations[prim as usize])
     }
 
     /// The shape stored at `at` (a value of `locations`).
@@ -295,9 +324,22 @@ impl Bvh8 {
         }
     }
 
+    /// Its nodes, packets and the triangles they hold.
+    pub fn layout(&self) -> BvhLayout {
+        BvhLayout {
+            nodes: self.nodes.len(),
+            packets: self.packets.len(),
+            packed_triangles: self
+                .packets
+                .iter()
+                .map(|p| p.prims.iter().filter(|&&prim| prim != u32::MAX).count())
+                .sum(),
+        }
+    }
+
     /// Bytes held.
     pub fn memory_bytes(&self) -> usize {
-        self.locations.capacity() * 4
+        self.locations.get().map_or(0, |l| l.capacity() * 4)
             + self.nodes.capacity() * size_of::<Node8>()
             + self.packets.capacity() * size_of::<Tri4>()
             + self.spheres.capacity() * size_of::<(Sphere, u32)>()

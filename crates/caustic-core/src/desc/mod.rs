@@ -710,6 +710,18 @@ impl SceneDesc {
     pub fn uses_media(&self) -> bool {
         self.medium.is_some() || self.materials.iter().any(|m| m.medium.is_some())
     }
+
+    /// Frees every mesh's arrays, leaving empty meshes: for a render that has built its
+    /// [`Scene`](crate::world::Scene) (which holds what it needs of them) and hashed the
+    /// description, so that a large model is not held twice while it renders. The
+    /// description no longer describes the scene's geometry afterwards.
+    pub fn release_meshes(&mut self) {
+        for object in &mut self.objects {
+            if let ShapeDesc::Mesh(mesh) = &mut object.shape {
+                *mesh = MeshDesc::default();
+            }
+        }
+    }
 }
 
 impl MeshDesc {

@@ -63,6 +63,16 @@ pub fn run(path: &Path) -> Result<()> {
             String::new()
         }
     );
+    let layout = scene.accel().bvh_layout();
+    if layout.packets > 0 {
+        outln!(
+            out,
+            "  bvh        {} nodes, {} packets ({:.2} triangles each)",
+            layout.nodes,
+            layout.packets,
+            layout.packed_triangles as f64 / layout.packets as f64
+        );
+    }
     outln!(out, "  spheres    {}", s.spheres);
     outln!(
         out,

@@ -408,18 +408,24 @@ impl Interrupts {
 /// Runs `caustic render`; returns the exit code (0, or 130/143 after an interrupt).
 pub fn run(args: &RenderArgs) -> Result<u8> {
     let interrupts = Interrupts::install()?;
-    let plan = plan(args)?;
-    let desc = &plan.desc;
-    let (width, height) = (desc.camera.width, desc.camera.height);
-    let spp = desc.render.spp;
+    let mut plan = plan(args)?;
+    let (width, height) = (plan.desc.camera.width, plan.desc.camera.height);
+    let spp = plan.desc.render.spp;
     let pool = thread_pool(args.threads.map(|t| t as usize))?;
 
     let build_start = Instant::now();
-    let scene = pool.install(|| Scene::build(desc));
+    let scene = pool.install(|| Scene::build(&plan.desc));
+    // The scene holds what it needs of the meshes and the plan has hashed them: the
+    // description's copies are freed, and after the photon pass the build's buffers are
+    // handed back, before the render's long run.
+    plan.desc.release_meshes();
+    let desc = &plan.desc;
     // The photon pass watches the stop flag as the render passes do: an interrupt during
     // it leaves no integrator, and the render goes straight to writing what it has.
     let integrator =
         pool.install(|| Integrator::new_until(&scene, desc.render.integrator, &interrupts.stop))?;
+    #[cfg(target_os = "linux")]
+    crate::alloc::release_free_memory();
     let build_time = build_start.elapsed();
 
     let mut film = plan
