@@ -19,15 +19,34 @@ pub(super) fn utf8<'a>(bytes: &'a [u8], path: &Path, what: &str) -> Result<&'a s
     })
 }
 
-/// Lines of `text` with the byte offset where each starts, `\r` and comments removed.
+/// Lines of `text` with the byte offset where each starts, `\r` and comments removed:
+/// the lines `text.split('\n')` gives, found by `memchr` (SIMD), as is each line's `#`. The
+/// `char` searches of `str::split` and `str::find` were a fifth of the instructions of
+/// loading a million-triangle OBJ (callgrind).
 pub(super) fn lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
+    let bytes = text.as_bytes();
     let mut start = 0;
-    text.split('\n').map(move |raw| {
+    let mut done = false;
+    std::iter::from_fn(move || {
+        if done {
+            return None;
+        }
         let at = start;
-        start += raw.len() + 1;
+        let end = match memchr::memchr(b'\n', &bytes[at..]) {
+            Some(i) => {
+                start = at + i + 1;
+                at + i
+            }
+            None => {
+                done = true;
+                bytes.len()
+            }
+        };
+        // `\n` and `#` are never inside a multi-byte character: the cuts are boundaries.
+        let raw = &text[at..end];
         let line = raw.strip_suffix('\r').unwrap_or(raw);
-        let line = line.find('#').map_or(line, |i| &line[..i]);
-        (at, line)
+        let line = memchr::memchr(b'#', line.as_bytes()).map_or(line, |i| &line[..i]);
+        Some((at, line))
     })
 }
 
@@ -59,9 +78,8 @@ impl<'a> Line<'a> {
     ) -> std::result::Result<Self, Vec<(usize, &'a str)>> {
         args.clear();
         let offset = |t: &str| at + (t.as_ptr() as usize - text.as_ptr() as usize);
-        if text.is_ascii() {
-            ascii_words(text, |t| args.push((offset(t), t)));
-        } else {
+        if !ascii_words(text, |t| args.push((offset(t), t))) {
+            args.clear();
             args.extend(text.split_whitespace().map(|t| (offset(t), t)));
         }
         if args.is_empty() {
@@ -92,12 +110,13 @@ impl<'a> Line<'a> {
     }
 }
 
-/// Calls `word` with each word of the ASCII text `text`, split where `str::split_whitespace`
-/// splits ASCII text (space, tab, line feed, vertical tab, form feed, carriage return),
-/// byte by byte: the `char` decoding of the general split was a tenth of loading a
-/// million-triangle OBJ.
+/// Calls `word` with each word of `text`, split where `str::split_whitespace` splits ASCII
+/// text (space, tab, line feed, vertical tab, form feed, carriage return), byte by byte:
+/// the `char` decoding of the general split was a tenth of loading a million-triangle
+/// OBJ. False, part way, if `text` is not ASCII (a byte of another character is never a
+/// space, so it shows up in a word): the caller then splits it the general way.
 #[inline]
-fn ascii_words<'a>(text: &'a str, mut word: impl FnMut(&'a str)) {
+fn ascii_words<'a>(text: &'a str, mut word: impl FnMut(&'a str)) -> bool {
     let is_space = |b: u8| matches!(b, b' ' | b'\t' | b'\n' | b'\x0b' | b'\x0c' | b'\r');
     let bytes = text.as_bytes();
     let mut i = 0;
@@ -106,14 +125,20 @@ fn ascii_words<'a>(text: &'a str, mut word: impl FnMut(&'a str)) {
             i += 1;
         }
         let start = i;
+        let mut high = 0u8;
         while i < bytes.len() && !is_space(bytes[i]) {
+            high |= bytes[i];
             i += 1;
+        }
+        if high >= 0x80 {
+            return false;
         }
         if i > start {
             // Both ends are ASCII bytes, so character boundaries.
             word(&text[start..i]);
         }
     }
+    true
 }
 
 /// Parses every token of `args` as a finite `f32`; `err` makes the error at a token.
@@ -188,6 +213,31 @@ mod tests {
             ] {
                 assert_eq!(words(&text), general(&text), "byte {b:#04x} in {text:?}");
             }
+        }
+    }
+
+    #[test]
+    fn lines_are_those_of_split_with_comments_and_returns_removed() {
+        let texts = [
+            "",
+            "\n",
+            "v 1 2 3",
+            "v 1 2 3\n",
+            "v 1 2 3\r\nf 1 2 3 # a face\n\n#only\r\n\u{e9}# x\r",
+            "a\r\r\nb#c#d\n#\n",
+        ];
+        for text in texts {
+            let mut start = 0;
+            let expected: Vec<(usize, &str)> = text
+                .split('\n')
+                .map(|raw| {
+                    let at = start;
+                    start += raw.len() + 1;
+                    let line = raw.strip_suffix('\r').unwrap_or(raw);
+                    (at, line.find('#').map_or(line, |i| &line[..i]))
+                })
+                .collect();
+            assert_eq!(lines(text).collect::<Vec<_>>(), expected, "{text:?}");
         }
     }
 
