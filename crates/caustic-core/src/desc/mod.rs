@@ -57,12 +57,6 @@ impl IntegratorKind {
     pub const NAMES: [&'static str; 6] = ["whitted", "path", "photon", "sppm", "bdpt", "vcm"];
 }
 
-/// Why stochastic progressive photon mapping refuses a scene with participating media: its
-/// photons and visible points live on surfaces only (volumetric SPPM is future work).
-pub const SPPM_MEDIA_UNSUPPORTED: &str = "the sppm integrator does not support \
-     participating media yet (its photons and visible points lie on surfaces only); render \
-     this scene with the photon (volume photon maps), path or whitted integrator";
-
 /// Why bidirectional path tracing refuses a scene with participating media: its subpaths
 /// scatter on surfaces only (volumetric BDPT is future work).
 pub const BDPT_MEDIA_UNSUPPORTED: &str = "the bdpt integrator does not support \

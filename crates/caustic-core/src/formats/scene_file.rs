@@ -31,8 +31,8 @@ use toml::de::{DeTable, DeValue, ValueDeserializer};
 use crate::desc::limits::*;
 use crate::desc::{
     BDPT_MEDIA_UNSUPPORTED, CameraDesc, IntegratorKind, PathSettings, PhotonFilter, PhotonSettings,
-    RenderSettings, SPPM_MEDIA_UNSUPPORTED, SceneDesc, SppmSettings, VCM_MEDIA_UNSUPPORTED,
-    VcmSettings, VolumeEstimate, WhittedSettings,
+    RenderSettings, SceneDesc, SppmSettings, VCM_MEDIA_UNSUPPORTED, VcmSettings, VolumeEstimate,
+    WhittedSettings,
 };
 use crate::files::read_input_file;
 use crate::{Color, Diagnostic, Error, Result, Vec3};
@@ -275,7 +275,6 @@ impl<'a> Parser<'a> {
             && scene.uses_media()
         {
             let why = match scene.render.integrator {
-                IntegratorKind::Sppm => Some(SPPM_MEDIA_UNSUPPORTED),
                 IntegratorKind::Bdpt => Some(BDPT_MEDIA_UNSUPPORTED),
                 IntegratorKind::Vcm => Some(VCM_MEDIA_UNSUPPORTED),
                 _ => None,

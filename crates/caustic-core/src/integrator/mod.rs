@@ -69,9 +69,6 @@ impl Integrator {
                         .map(Integrator::Photon),
                 )
             }
-            IntegratorKind::Sppm if scene.has_media() => {
-                Err(crate::Diagnostic::command_line(crate::desc::SPPM_MEDIA_UNSUPPORTED).into())
-            }
             IntegratorKind::Sppm => Ok(Some(Integrator::Sppm(sppm::Sppm::new(
                 scene,
                 &scene.render.sppm,

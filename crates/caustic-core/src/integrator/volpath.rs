@@ -152,7 +152,7 @@ impl PathTracer {
     /// Light-sampled direct light at `hit` (the ray arrived in `medium`), with the
     /// transmittance of each shadow ray, MIS-weighted against BSDF sampling.
     #[allow(clippy::too_many_arguments)]
-    fn surface_light(
+    pub(super) fn surface_light(
         &self,
         scene: &Scene,
         hit: &SurfaceHit,
@@ -177,7 +177,7 @@ impl PathTracer {
     /// the direction opposite to `d_in` (the ray's direction there), MIS-weighted against
     /// phase sampling; averaged over `shadow_rays` samples.
     #[allow(clippy::too_many_arguments)]
-    fn medium_light(
+    pub(super) fn medium_light(
         &self,
         scene: &Scene,
         p: Vec3A,

@@ -629,7 +629,7 @@ fn trace_global(
 /// weight). Chromatic media weigh the one channel sampled against all three
 /// ([`crate::medium::Homogeneous`]), so each channel's power stays unbiased.
 #[inline]
-fn flight(
+pub(crate) fn flight(
     scene: &Scene,
     ray: &Ray,
     hit: Option<&crate::world::SurfaceHit>,
@@ -656,7 +656,7 @@ fn flight(
 /// medium: the power of a surviving photon is then unchanged), then a direction from the
 /// phase function. `None` when the photon is absorbed.
 #[inline]
-fn scatter_in_medium(
+pub(crate) fn scatter_in_medium(
     scene: &Scene,
     m: u32,
     dir: Vec3A,

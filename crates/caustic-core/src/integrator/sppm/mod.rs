@@ -28,6 +28,7 @@
 //! bit (`caustic merge`). Every part pays for all of the photons.
 
 pub mod grid;
+pub mod media;
 pub mod photons;
 pub mod visible;
 

@@ -16,7 +16,8 @@ use crate::Color;
 use crate::geometry::{Ray, spawn_ray};
 use crate::integrator::photon::emit::{EmissionPlan, scatter, stored_power};
 use crate::sampling::Sampler;
-use crate::world::Scene;
+use crate::world::{Scene, SurfaceHit};
+use glam::Vec3A;
 
 /// One photon's gift to one visible point: `power * f`, before the point's throughput.
 #[derive(Debug, Clone, Copy)]
@@ -50,6 +51,18 @@ pub fn trace_photon(
 ) -> u64 {
     let (emitter, ray, power, mut sampler) = plan.photon(scene, key, i);
     let from_environment = emitter >= scene.lights.len();
+    if scene.has_media() {
+        return super::media::trace_photon(
+            scene,
+            ray,
+            power,
+            from_environment,
+            &mut sampler,
+            max_depth,
+            gatherers,
+            records,
+        );
+    }
     trace(
         scene,
         ray,
@@ -81,22 +94,7 @@ fn trace(
         };
         let dir = ray.dir.normalize();
         if !bsdf.is_delta() && !bsdf.is_black() && (bounce > 0 || from_environment) {
-            let wi = -dir;
-            let flux = stored_power(power, wi, &hit);
-            g.grid.for_each_candidate(hit.p, |k| {
-                let vp = &g.points[k as usize];
-                if vp.p.distance_squared(hit.p) <= g.radius2[k as usize]
-                    && vp.accepts(hit.material, hit.n)
-                {
-                    let gift = flux * vp.f(wi);
-                    if gift != Color::ZERO && gift.is_finite() {
-                        records.push(Record {
-                            point: k,
-                            flux: gift,
-                        });
-                    }
-                }
-            });
+            deposit(g, &hit, power, -dir, records);
         }
         if bounce == max_depth {
             break;
@@ -108,4 +106,30 @@ fn trace(
         ray = spawn_ray(hit.p, hit.p_error, hit.n, wi);
     }
     rays
+}
+
+/// A photon of `power` that arrived at `hit` from `wi` (unit, away from the surface): its
+/// records for every visible point whose ball holds it and that accepts its surface.
+#[inline]
+pub(super) fn deposit(
+    g: &Gatherers<'_>,
+    hit: &SurfaceHit,
+    power: Color,
+    wi: Vec3A,
+    records: &mut Vec<Record>,
+) {
+    let flux = stored_power(power, wi, hit);
+    g.grid.for_each_candidate(hit.p, |k| {
+        let vp = &g.points[k as usize];
+        if vp.p.distance_squared(hit.p) <= g.radius2[k as usize] && vp.accepts(hit.material, hit.n)
+        {
+            let gift = flux * vp.f(wi);
+            if gift != Color::ZERO && gift.is_finite() {
+                records.push(Record {
+                    point: k,
+                    flux: gift,
+                });
+            }
+        }
+    });
 }

@@ -78,6 +78,9 @@ pub fn camera_path(
     sampler: &mut Sampler,
     stats: &mut TraceStats,
 ) -> (Color, Option<VisiblePoint>) {
+    if scene.has_media() {
+        return super::media::camera_path(direct, max_depth, scene, camera_ray, sampler, stats);
+    }
     let mut l = Color::ZERO;
     let mut beta = Color::ONE;
     let mut ray = *camera_ray;
