@@ -73,12 +73,6 @@ impl Integrator {
                 scene,
                 &scene.render.sppm,
             )))),
-            IntegratorKind::Bdpt if scene.has_media() => {
-                Err(crate::Diagnostic::command_line(crate::desc::BDPT_MEDIA_UNSUPPORTED).into())
-            }
-            IntegratorKind::Vcm if scene.has_media() => {
-                Err(crate::Diagnostic::command_line(crate::desc::VCM_MEDIA_UNSUPPORTED).into())
-            }
             IntegratorKind::Bdpt | IntegratorKind::Vcm if scene.camera.has_lens() => {
                 Err(crate::Diagnostic::command_line(crate::desc::VCM_LENS_UNSUPPORTED).into())
             }

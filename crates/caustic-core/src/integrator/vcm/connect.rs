@@ -2,11 +2,12 @@
 //! by the walk (no light vertex), a light sample (one), a connection to each vertex of the
 //! pixel's light subpath (more), and merging with nearby light vertices ([`super::merge`]).
 
+use super::media::{Scatterer, Step, next_vertex, visibility};
 use super::merge::merge_at;
 use super::mis::{
     MisFactors, SubpathMis, weight_connection, weight_emission_hit, weight_light_sample,
 };
-use super::subpath::{LightVertex, Walk, eval_at, pdf_at};
+use super::subpath::{LightVertex, Walk};
 use super::{Pass, Vcm, escaped_radiance};
 use crate::Color;
 use crate::geometry::{Ray, spawn_ray_to};
@@ -36,55 +37,79 @@ pub(super) fn camera_path(
     let mut prev = ray.origin;
     let max_length = vcm.max_depth.map_or(u32::MAX, |d| d.saturating_add(1));
     let mut length = 0u32;
+    let mut medium = scene.medium;
     loop {
         stats.rays += 1;
-        let Some((hit, bsdf)) = scene.next_surface(&ray, &mut beta) else {
-            // Only the camera's walk finds the background: it is no light of the light
-            // subpaths, so this strategy has weight 1.
-            if !vcm.light_tracing_only || length == 0 {
-                l += beta * escaped_radiance(scene, ray.dir.normalize());
-            }
-            break;
-        };
+        let (hit, bsdf, phase, flight) =
+            match next_vertex(scene, &ray, &mut medium, &mut beta, sampler, stats) {
+                Step::Escaped => {
+                    // Only the camera's walk finds the background: it is no light of the
+                    // light subpaths, so this strategy has weight 1.
+                    if !vcm.light_tracing_only || length == 0 {
+                        l += beta * escaped_radiance(scene, ray.dir.normalize());
+                    }
+                    break;
+                }
+                Step::Surface(hit, bsdf) => (hit, bsdf, None, Color::ONE),
+                Step::Medium(hit, m, weight) => (
+                    hit,
+                    Bsdf::BLACK,
+                    Some(scene.media[m as usize].phase()),
+                    weight,
+                ),
+            };
         length += 1;
         let wo = -ray.dir.normalize();
-        mis.hit((hit.p - prev).length_squared(), wo.dot(hit.n).abs(), true);
+        let dist2 = (hit.p - prev).length_squared();
+        if phase.is_some() {
+            mis.hit_medium(dist2, true);
+            if beta == Color::ZERO || length >= max_length {
+                break;
+            }
+        } else {
+            mis.hit(dist2, wo.dot(hit.n).abs(), true);
 
-        // ---- no light vertex: the walk found an emitter
-        let le = scene.emitted(&hit);
-        // (Light tracing alone keeps the emitters seen directly: no light subpath makes
-        // those paths.)
-        if le != Color::ZERO && (!vcm.light_tracing_only || length == 1) {
-            let w = if length == 1 {
-                1.0
-            } else {
-                emission_weight(scene, &mis, prev, &hit, wo)
-            };
-            l += beta * le * w;
-        }
-        if bsdf.is_black() || length >= max_length {
-            break;
+            // ---- no light vertex: the walk found an emitter
+            let le = scene.emitted(&hit);
+            // (Light tracing alone keeps the emitters seen directly: no light subpath
+            // makes those paths.)
+            if le != Color::ZERO && (!vcm.light_tracing_only || length == 1) {
+                let w = if length == 1 {
+                    1.0
+                } else {
+                    emission_weight(scene, &mis, prev, &hit, wo)
+                };
+                l += beta * le * w;
+            }
+            if bsdf.is_black() || length >= max_length {
+                break;
+            }
         }
         let u_walk = sampler.next_4d();
         let [u_light, lx, ly, _] = sampler.next_4d();
-        if !bsdf.is_delta() && !vcm.light_tracing_only {
+        let at = Scatterer {
+            hit: &hit,
+            bsdf: &bsdf,
+            phase,
+        };
+        if (phase.is_some() || !bsdf.is_delta()) && !vcm.light_tracing_only {
             let v = CameraVertex {
-                hit: &hit,
-                bsdf: &bsdf,
+                at,
                 wo,
+                medium,
                 mis: &mis,
                 length,
             };
             // ---- one light vertex: a light sample
-            l += beta * light_sample(scene, f, &v, u_light, Vec2::new(lx, ly), stats);
+            l += beta * light_sample(scene, f, &v, u_light, Vec2::new(lx, ly), sampler, stats);
             // ---- more: connect to the pixel's light subpath
             for lv in light_path {
                 if lv.length + length < max_length {
-                    l += beta * connect(scene, f, &v, lv, stats);
+                    l += beta * connect(scene, f, &v, lv, sampler, stats);
                 }
             }
-            // ---- merging with the light vertices nearby
-            if let Some(grid) = &pass.merging {
+            // ---- merging with the light vertices nearby (on surfaces only)
+            if let (Some(grid), None) = (&pass.merging, phase) {
                 l += beta * merge_at(grid, f, &v, max_length);
             }
         }
@@ -92,9 +117,12 @@ pub(super) fn camera_path(
             mode: TransportMode::Radiance,
             length,
         };
-        let Some(next) = walk.scatter(vcm, f, &bsdf, &hit, wo, u_walk, &mut mis, &mut beta) else {
+        let Some(next) = walk.scatter(vcm, f, &at, wo, flight, u_walk, &mut mis, &mut beta) else {
             break;
         };
+        if phase.is_none() && next.dir.dot(hit.n) < 0.0 {
+            medium = scene.medium_across(scene.material(&hit), &hit, medium);
+        }
         prev = hit.p;
         ray = next;
     }
@@ -103,12 +131,13 @@ pub(super) fn camera_path(
 
 /// A vertex of a camera subpath, as the strategies see it.
 pub(super) struct CameraVertex<'a> {
-    /// Where it is.
-    pub hit: &'a SurfaceHit,
-    /// Its BSDF (not purely specular).
-    pub bsdf: &'a Bsdf,
+    /// Where it is and what scatters there (a BSDF that is not purely specular, or a
+    /// phase function).
+    pub at: Scatterer<'a>,
     /// Unit direction towards the previous vertex (towards the camera).
     pub wo: Vec3A,
+    /// The medium the walk arrived in.
+    pub medium: Option<u32>,
     /// The MIS quantities here.
     pub mis: &'a SubpathMis,
     /// Segments from the camera to here.
@@ -142,23 +171,25 @@ fn light_sample(
     v: &CameraVertex,
     u_light: f32,
     u: Vec2,
+    sampler: &mut Sampler,
     stats: &mut TraceStats,
 ) -> Color {
     let Some((index, pick)) = scene.light_sampler.choose(u_light) else {
         return Color::ZERO;
     };
     let light = &scene.lights[index];
-    let Some(ls) = light.sample_li(v.hit.p, u) else {
+    let hit = v.at.hit;
+    let Some(ls) = light.sample_li(hit.p, u) else {
         return Color::ZERO;
     };
     if ls.pdf <= 0.0 {
         return Color::ZERO;
     }
-    let fc = eval_at(v.bsdf, v.hit, v.wo, ls.wi, TransportMode::Radiance);
+    let fc = v.at.f(v.wo, ls.wi, TransportMode::Radiance);
     if fc == Color::ZERO {
         return Color::ZERO;
     }
-    let dist2 = (ls.point - v.hit.p).length_squared();
+    let dist2 = (ls.point - hit.p).length_squared();
     let to_vertex = -ls.wi;
     let (direct_pdf_w, cos_light, emission_normal) = match light {
         Light::Point { .. } | Light::Spot { .. } => (dist2, 1.0, Vec3A::ZERO),
@@ -173,8 +204,8 @@ fn light_sample(
         }
     };
     let (pdf_pos, pdf_dir) = light.pdf_le(emission_normal, to_vertex);
-    let bsdf_fwd = pdf_at(v.bsdf, v.hit, v.wo, ls.wi, TransportMode::Radiance);
-    let bsdf_rev = pdf_at(v.bsdf, v.hit, ls.wi, v.wo, TransportMode::Importance);
+    let bsdf_fwd = v.at.pdf(v.wo, ls.wi, TransportMode::Radiance);
+    let bsdf_rev = v.at.pdf(ls.wi, v.wo, TransportMode::Importance);
     let w = weight_light_sample(
         v.mis,
         f,
@@ -182,29 +213,31 @@ fn light_sample(
         bsdf_rev,
         pick * direct_pdf_w,
         pick * pdf_pos * pdf_dir,
-        ls.wi.dot(v.hit.n).abs(),
+        v.at.cos(ls.wi),
         cos_light,
         light.is_delta(),
     );
     let contribution = fc
         * scene.light_sample_radiance(index, &ls)
-        * (w * ls.wi.dot(v.hit.ns).abs() / (pick * ls.pdf));
+        * (w * v.at.cos_shading(ls.wi) / (pick * ls.pdf));
     if contribution == Color::ZERO {
         return Color::ZERO;
     }
     stats.rays += 1;
     let shadow = spawn_ray_to(
-        v.hit.p,
-        v.hit.p_error,
-        v.hit.n,
+        hit.p,
+        hit.p_error,
+        hit.n,
         ls.point,
         ls.point_error,
         ls.normal,
     );
-    if scene.occluded(&shadow) {
+    let start = v.at.medium_towards(scene, v.medium, ls.wi);
+    let tr = visibility(scene, &shadow, start, sampler);
+    if tr == Color::ZERO {
         Color::ZERO
     } else {
-        contribution
+        contribution * tr
     }
 }
 
@@ -215,27 +248,29 @@ fn connect(
     f: &MisFactors,
     v: &CameraVertex,
     lv: &LightVertex,
+    sampler: &mut Sampler,
     stats: &mut TraceStats,
 ) -> Color {
-    let d = lv.hit.p - v.hit.p;
+    let (hit, light_at) = (v.at.hit, lv.scatterer());
+    let d = lv.hit.p - hit.p;
     let dist2 = d.length_squared();
     if dist2 <= 0.0 {
         return Color::ZERO;
     }
     let d = d / dist2.sqrt();
-    let fc = eval_at(v.bsdf, v.hit, v.wo, d, TransportMode::Radiance);
+    let fc = v.at.f(v.wo, d, TransportMode::Radiance);
     if fc == Color::ZERO {
         return Color::ZERO;
     }
-    let fl = eval_at(&lv.bsdf, &lv.hit, lv.w_light, -d, TransportMode::Importance);
+    let fl = light_at.f(lv.w_light, -d, TransportMode::Importance);
     if fl == Color::ZERO {
         return Color::ZERO;
     }
-    let (cos_c, cos_l) = (d.dot(v.hit.n).abs(), d.dot(lv.hit.n).abs());
-    let cam_fwd = pdf_at(v.bsdf, v.hit, v.wo, d, TransportMode::Radiance);
-    let cam_rev = pdf_at(v.bsdf, v.hit, d, v.wo, TransportMode::Importance);
-    let light_fwd = pdf_at(&lv.bsdf, &lv.hit, lv.w_light, -d, TransportMode::Importance);
-    let light_rev = pdf_at(&lv.bsdf, &lv.hit, -d, lv.w_light, TransportMode::Radiance);
+    let (cos_c, cos_l) = (v.at.cos(d), light_at.cos(d));
+    let cam_fwd = v.at.pdf(v.wo, d, TransportMode::Radiance);
+    let cam_rev = v.at.pdf(d, v.wo, TransportMode::Importance);
+    let light_fwd = light_at.pdf(lv.w_light, -d, TransportMode::Importance);
+    let light_rev = light_at.pdf(-d, lv.w_light, TransportMode::Radiance);
     let w = weight_connection(
         v.mis,
         &lv.mis,
@@ -245,23 +280,25 @@ fn connect(
         light_fwd * cos_c / dist2,
         light_rev,
     );
-    let g = d.dot(v.hit.ns).abs() * d.dot(lv.hit.ns).abs() / dist2;
+    let g = v.at.cos_shading(d) * light_at.cos_shading(d) / dist2;
     let contribution = fc * fl * lv.beta * (w * g);
     if contribution == Color::ZERO {
         return Color::ZERO;
     }
     stats.rays += 1;
     let shadow = spawn_ray_to(
-        v.hit.p,
-        v.hit.p_error,
-        v.hit.n,
+        hit.p,
+        hit.p_error,
+        hit.n,
         lv.hit.p,
         lv.hit.p_error,
         lv.hit.n,
     );
-    if scene.occluded(&shadow) {
+    let start = v.at.medium_towards(scene, v.medium, d);
+    let tr = visibility(scene, &shadow, start, sampler);
+    if tr == Color::ZERO {
         Color::ZERO
     } else {
-        contribution
+        contribution * tr
     }
 }

@@ -51,22 +51,25 @@ pub(super) fn merge_at(
 ) -> Color {
     let r2 = grid.radius * grid.radius;
     let mut sum = Color::ZERO;
-    grid.grid.for_each_candidate(v.hit.p, |i| {
+    grid.grid.for_each_candidate(v.at.hit.p, |i| {
         let lv = &grid.vertices[i as usize];
-        if lv.length.saturating_add(v.length) > max_length
-            || (lv.hit.p - v.hit.p).length_squared() > r2
-            || lv.hit.n.dot(v.hit.n) < MIN_NORMAL_COS
+        let (hit, bsdf) = (v.at.hit, v.at.bsdf);
+        // Merging is done on surfaces only (`vcm::media`).
+        if lv.phase.is_some()
+            || lv.length.saturating_add(v.length) > max_length
+            || (lv.hit.p - hit.p).length_squared() > r2
+            || lv.hit.n.dot(hit.n) < MIN_NORMAL_COS
         {
             return;
         }
-        let fc = eval_at(v.bsdf, v.hit, v.wo, lv.w_light, TransportMode::Radiance);
+        let fc = eval_at(bsdf, hit, v.wo, lv.w_light, TransportMode::Radiance);
         if fc == Color::ZERO {
             return;
         }
-        let cam_fwd = pdf_at(v.bsdf, v.hit, v.wo, lv.w_light, TransportMode::Radiance);
-        let cam_rev = pdf_at(v.bsdf, v.hit, lv.w_light, v.wo, TransportMode::Importance);
+        let cam_fwd = pdf_at(bsdf, hit, v.wo, lv.w_light, TransportMode::Radiance);
+        let cam_rev = pdf_at(bsdf, hit, lv.w_light, v.wo, TransportMode::Importance);
         let w = weight_merge(v.mis, &lv.mis, f, cam_fwd, cam_rev);
-        sum += fc * stored_power(lv.beta, lv.w_light, v.hit) * w;
+        sum += fc * stored_power(lv.beta, lv.w_light, hit) * w;
     });
     let eta = std::f32::consts::PI * r2 * f.n_light;
     sum / eta

@@ -61,6 +61,9 @@ pub struct SubpathMis {
     pub d_vc: f32,
     /// dVM: the merges further along this subpath.
     pub d_vm: f32,
+    /// Whether the vertex lies in a medium ([`SubpathMis::hit_medium`]): no cosines, and
+    /// no merging there.
+    pub in_medium: bool,
 }
 
 impl SubpathMis {
@@ -87,6 +90,7 @@ impl SubpathMis {
             d_vcm: mis(direct_pdf_a / emission_pdf_w),
             d_vc,
             d_vm: d_vc * f.vc,
+            in_medium: false,
         }
     }
 
@@ -98,6 +102,7 @@ impl SubpathMis {
             d_vcm: mis(f.n_light / camera_pdf_w),
             d_vc: 0.0,
             d_vm: 0.0,
+            in_medium: false,
         }
     }
 
@@ -113,6 +118,25 @@ impl SubpathMis {
         self.d_vcm /= c;
         self.d_vc /= c;
         self.d_vm /= c;
+        self.in_medium = false;
+    }
+
+    /// [`SubpathMis::hit`] at a vertex in a medium: the density converts to volume measure
+    /// without a cosine (pbrt-v3's `ConvertDensity`; the free-flight density is left out
+    /// by every strategy alike, see [`super::media`]), and the vertex has no merging.
+    #[inline]
+    pub fn hit_medium(&mut self, dist2: f32, by_distance: bool) {
+        if by_distance {
+            self.d_vcm *= mis(dist2);
+        }
+        self.in_medium = true;
+    }
+
+    /// `mis(eta)` of merging at this vertex against a connection: zero in a medium, where
+    /// no merging is done.
+    #[inline]
+    fn vm_here(&self, f: &MisFactors) -> f32 {
+        if self.in_medium { 0.0 } else { f.vm }
     }
 
     /// The subpath scattered at its vertex into a direction of density `pdf_fwd`, leaving
@@ -136,8 +160,11 @@ impl SubpathMis {
         }
         let g = mis(cos_out / pdf_fwd);
         let rev = mis(pdf_rev);
-        let d_vc = g * (self.d_vc * rev + self.d_vcm + f.vm);
-        let d_vm = g * (self.d_vm * rev + self.d_vcm * f.vc + 1.0);
+        // The merge at this vertex: against the connections (vm) and the later merges
+        // (1); a medium vertex has none.
+        let merge_here = if self.in_medium { 0.0 } else { 1.0 };
+        let d_vc = g * (self.d_vc * rev + self.d_vcm + self.vm_here(f));
+        let d_vm = g * (self.d_vm * rev + self.d_vcm * f.vc + merge_here);
         self.d_vc = d_vc;
         self.d_vm = d_vm;
         self.d_vcm = mis(1.0 / pdf_fwd);
@@ -186,7 +213,7 @@ pub fn weight_light_sample(
         mis(bsdf_fwd / direct_pdf_w)
     };
     let w_camera = mis(emission_pdf_w * cos_at_vertex / (direct_pdf_w * cos_at_light))
-        * (f.vm + cam.d_vcm + cam.d_vc * mis(bsdf_rev));
+        * (cam.vm_here(f) + cam.d_vcm + cam.d_vc * mis(bsdf_rev));
     finite(1.0 / (w_light + 1.0 + w_camera))
 }
 
@@ -204,8 +231,8 @@ pub fn weight_connection(
     light_fwd_a: f32,
     light_rev: f32,
 ) -> f32 {
-    let w_light = mis(cam_fwd_a) * (f.vm + light.d_vcm + light.d_vc * mis(light_rev));
-    let w_camera = mis(light_fwd_a) * (f.vm + cam.d_vcm + cam.d_vc * mis(cam_rev));
+    let w_light = mis(cam_fwd_a) * (light.vm_here(f) + light.d_vcm + light.d_vc * mis(light_rev));
+    let w_camera = mis(light_fwd_a) * (cam.vm_here(f) + cam.d_vcm + cam.d_vc * mis(cam_rev));
     finite(1.0 / (w_light + 1.0 + w_camera))
 }
 
@@ -220,8 +247,8 @@ pub fn weight_light_tracing(
     camera_pdf_a: f32,
     light_rev: f32,
 ) -> f32 {
-    let w_light =
-        mis(camera_pdf_a / f.n_light) * (f.vm + light.d_vcm + light.d_vc * mis(light_rev));
+    let w_light = mis(camera_pdf_a / f.n_light)
+        * (light.vm_here(f) + light.d_vcm + light.d_vc * mis(light_rev));
     finite(1.0 / (1.0 + w_light))
 }
 

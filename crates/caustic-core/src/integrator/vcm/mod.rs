@@ -29,6 +29,7 @@
 //! path tracer finds it.
 
 pub mod connect;
+pub mod media;
 pub mod merge;
 pub mod mis;
 pub mod subpath;

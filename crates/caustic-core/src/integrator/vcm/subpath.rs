@@ -2,6 +2,7 @@
 //! transport, the vertices that camera subpaths connect to and merge with, and light
 //! tracing (each vertex connected to the pinhole and splatted where it lands on the film).
 
+use super::media::{Scatterer, Step, next_vertex, visibility};
 use super::mis::{MisFactors, SubpathMis, weight_light_tracing};
 use super::{Vcm, survival_weight};
 use crate::Color;
@@ -9,17 +10,22 @@ use crate::geometry::{Ray, spawn_ray, spawn_ray_to};
 use crate::integrator::TraceStats;
 use crate::light::Light;
 use crate::material::{Bsdf, TransportMode};
+use crate::medium::HenyeyGreenstein;
 use crate::sampling::Sampler;
 use crate::world::{Scene, SurfaceHit};
 use glam::{Vec2, Vec3A};
 
-/// A vertex of a light subpath at a surface that is not purely specular.
+/// A vertex of a light subpath at a surface that is not purely specular, or in a medium.
 #[derive(Debug, Clone, Copy)]
 pub struct LightVertex {
-    /// Where it is.
+    /// Where it is (in a medium: a point without normal, see `vcm::media`).
     pub hit: SurfaceHit,
-    /// The BSDF there.
+    /// The BSDF there (unused in a medium).
     pub bsdf: Bsdf,
+    /// The phase function, at a vertex in a medium.
+    pub phase: Option<HenyeyGreenstein>,
+    /// The medium the light arrived in.
+    pub medium: Option<u32>,
     /// Unit direction towards the previous vertex (where the light came from).
     pub w_light: Vec3A,
     /// Throughput: the power the subpath carries here, over its density.
@@ -28,6 +34,18 @@ pub struct LightVertex {
     pub length: u32,
     /// The MIS quantities here.
     pub mis: SubpathMis,
+}
+
+impl LightVertex {
+    /// What scatters here.
+    #[inline]
+    pub(super) fn scatterer(&self) -> Scatterer<'_> {
+        Scatterer {
+            hit: &self.hit,
+            bsdf: &self.bsdf,
+            phase: self.phase,
+        }
+    }
 }
 
 /// f at `hit` for light leaving towards `wo` that arrived from `wi` (radiance) or
@@ -111,11 +129,21 @@ pub(super) fn trace_light_path(
     let max_length = vcm.max_depth.map_or(u32::MAX, |d| d.saturating_add(1));
     let mut length = 0u32;
     let mut prev = e.point;
+    // Photons leave the lights in the scene's medium.
+    let mut medium = scene.medium;
     loop {
         stats.rays += 1;
-        let Some((hit, bsdf)) = scene.next_surface(&ray, &mut beta) else {
-            return; // light leaving the scene reaches no camera
-        };
+        let (hit, bsdf, phase, flight) =
+            match next_vertex(scene, &ray, &mut medium, &mut beta, sampler, stats) {
+                Step::Escaped => return, // light leaving the scene reaches no camera
+                Step::Surface(hit, bsdf) => (hit, bsdf, None, Color::ONE),
+                Step::Medium(hit, m, weight) => (
+                    hit,
+                    Bsdf::BLACK,
+                    Some(scene.media[m as usize].phase()),
+                    weight,
+                ),
+            };
         length += 1;
         let w_light = -ray.dir.normalize();
         let dist2 = (hit.p - prev).length_squared();
@@ -124,14 +152,24 @@ pub(super) fn trace_light_path(
                 pick * light.pdf_li(hit.p, e.point, e.normal) * cos_light / dist2.max(1e-30);
             mis.d_vcm = super::mis::mis(direct_pdf_a / emission_pdf_w);
         }
-        mis.hit(dist2, w_light.dot(hit.n).abs(), length > 1 || finite);
-        if bsdf.is_black() {
+        if phase.is_some() {
+            mis.hit_medium(dist2, length > 1 || finite);
+        } else {
+            mis.hit(dist2, w_light.dot(hit.n).abs(), length > 1 || finite);
+        }
+        let ends = match phase {
+            Some(_) => beta == Color::ZERO, // absorbed
+            None => bsdf.is_black(),
+        };
+        if ends {
             return;
         }
-        if !bsdf.is_delta() {
+        if phase.is_some() || !bsdf.is_delta() {
             let v = LightVertex {
                 hit,
                 bsdf,
+                phase,
+                medium,
                 w_light,
                 beta,
                 length,
@@ -139,7 +177,7 @@ pub(super) fn trace_light_path(
             };
             // Light tracing makes paths one segment longer.
             if length < max_length {
-                splat_to_camera(vcm, scene, f, &v, splats, stats);
+                splat_to_camera(vcm, scene, f, &v, splats, sampler, stats);
             }
             vertices.push(v);
         }
@@ -152,9 +190,17 @@ pub(super) fn trace_light_path(
             mode: TransportMode::Importance,
             length,
         };
-        let Some(next) = walk.scatter(vcm, f, &bsdf, &hit, w_light, u, &mut mis, &mut beta) else {
+        let at = Scatterer {
+            hit: &hit,
+            bsdf: &bsdf,
+            phase,
+        };
+        let Some(next) = walk.scatter(vcm, f, &at, w_light, flight, u, &mut mis, &mut beta) else {
             return;
         };
+        if phase.is_none() && next.dir.dot(hit.n) < 0.0 {
+            medium = scene.medium_across(scene.material(&hit), &hit, medium);
+        }
         prev = hit.p;
         ray = next;
     }
@@ -170,24 +216,39 @@ pub(super) struct Walk {
 }
 
 impl Walk {
-    /// Continues the walk from `hit`, reached along `w` (unit, away from the surface), by
-    /// a BSDF sample with the numbers `[u_lobe, ux, uy, u_rr]`: the subpath's MIS
-    /// quantities scatter (the reverse density is the other walk's), `beta` takes the
-    /// BSDF weight and then Russian roulette's. The next ray, or `None` where the path ends.
+    /// Continues the walk from the vertex `at`, reached along `w` (unit, away from the
+    /// vertex), by a BSDF (or phase-function) sample with the numbers `[u_lobe, ux, uy,
+    /// u_rr]`: the subpath's MIS quantities scatter (the reverse density is the other
+    /// walk's), `beta` takes the sample's weight and then Russian roulette's, on the
+    /// sample's weight times `flight` (the free flight's weight that led to a medium
+    /// vertex, one at a surface). The next ray, or `None` where the path ends.
     #[allow(clippy::too_many_arguments)]
     #[inline]
     pub fn scatter(
         &self,
         vcm: &Vcm,
         f: &MisFactors,
-        bsdf: &Bsdf,
-        hit: &SurfaceHit,
+        at: &Scatterer,
         w: Vec3A,
+        flight: Color,
         [u_lobe, ux, uy, u_rr]: [f32; 4],
         mis: &mut SubpathMis,
         beta: &mut Color,
     ) -> Option<Ray> {
         let u = Vec2::new(ux, uy);
+        let hit = at.hit;
+        if let Some(phase) = at.phase {
+            // The phase function is symmetric: the reverse density is the forward one.
+            let ps = phase.sample(-w, u);
+            if ps.pdf <= 0.0 {
+                return None;
+            }
+            mis.scatter(1.0, ps.pdf, ps.pdf, false, f);
+            *beta *= ps.weight;
+            *beta *= survival_weight(vcm, flight * ps.weight, self.length, u_rr)?;
+            return Some(Ray::new(hit.p, ps.wi));
+        }
+        let bsdf = at.bsdf;
         let bs = bsdf.sample_mode(w, hit.ns, hit.n, hit.front_face, u_lobe, u, self.mode)?;
         if bs.weight == Color::ZERO || bs.pdf <= 0.0 {
             return None;
@@ -217,6 +278,7 @@ fn splat_to_camera(
     f: &MisFactors,
     v: &LightVertex,
     splats: &mut Vec<Splat>,
+    sampler: &mut Sampler,
     stats: &mut TraceStats,
 ) {
     let camera = &scene.camera;
@@ -229,21 +291,22 @@ fn splat_to_camera(
         return;
     }
     let d = to_camera / dist2.sqrt();
-    let fl = eval_at(&v.bsdf, &v.hit, v.w_light, d, TransportMode::Importance);
+    let at = v.scatterer();
+    let fl = at.f(v.w_light, d, TransportMode::Importance);
     if fl == Color::ZERO {
         return;
     }
     let camera_pdf_w = camera.pixel_pdf_w(-d);
-    let cos_geometric = d.dot(v.hit.n).abs();
+    let cos_geometric = at.cos(d);
     let camera_pdf_a = camera_pdf_w * cos_geometric / dist2;
     let weight = if vcm.light_tracing_only {
         1.0
     } else {
-        let rev = pdf_at(&v.bsdf, &v.hit, d, v.w_light, TransportMode::Radiance);
+        let rev = at.pdf(d, v.w_light, TransportMode::Radiance);
         weight_light_tracing(&v.mis, f, camera_pdf_a, rev)
     };
     // We cos_camera G / n_light: the pixel's importance carried to the vertex.
-    let cos_shading = d.dot(v.hit.ns).abs();
+    let cos_shading = at.cos_shading(d);
     let contribution = v.beta * fl * (weight * cos_shading * camera_pdf_w / (dist2 * f.n_light));
     if contribution == Color::ZERO {
         return;
@@ -257,10 +320,12 @@ fn splat_to_camera(
         Vec3A::ZERO,
         Vec3A::ZERO,
     );
-    if scene.occluded(&shadow) {
+    let start = at.medium_towards(scene, v.medium, d);
+    let tr = visibility(scene, &shadow, start, sampler);
+    if tr == Color::ZERO {
         return;
     }
     let (x, y) = (film.x as u32, film.y as u32);
     let pixel = y.min(camera.height() - 1) * camera.width() + x.min(camera.width() - 1);
-    splats.push((pixel, contribution));
+    splats.push((pixel, contribution * tr));
 }
