@@ -21,11 +21,8 @@ render() { # name, scene (or empty), extra flags...
   local name=$1 scene=$2
   shift 2
   local integrators="whitted path photon sppm bdpt vcm"
-  # sppm, bdpt and vcm refuse participating media (surfaces only); bdpt and vcm refuse
-  # environment maps.
-  if [ -n "$scene" ] && grep -q '^\[media\.' "$scene"; then
-    integrators="whitted path photon"
-  elif [ -n "$scene" ] && grep -q '^\[environment\]' "$scene"; then
+  # bdpt and vcm refuse environment maps.
+  if [ -n "$scene" ] && grep -q '^\[environment\]' "$scene"; then
     integrators="whitted path photon sppm"
   fi
   for integ in $integrators; do

@@ -16,7 +16,8 @@
 //! - a floor in absorbing fog is lit by a point light through it (shadow rays carry the
 //!   transmittance; Whitted exactly, the path tracer on average);
 //! - scenes without media keep their render-state hash;
-//! - SPPM refuses media (the photon mapper's volume photon maps: `volume_photons.rs`).
+//! - every integrator takes media (the photon mapper's volume photon maps:
+//!   `volume_photons.rs`; SPPM, BDPT and VCM against the path tracer: `media_bidir.rs`).
 //!
 //! # Tolerances
 //!
@@ -595,14 +596,20 @@ fn free_flight_weights_are_unbiased_per_channel() {
 }
 
 #[test]
-fn sppm_refuses_media_and_the_photon_mapper_takes_them() {
+fn every_integrator_takes_media() {
     let mut desc = slab(homogeneous([0.1; 3], [0.1; 3], 0.0));
     desc.render.photon.global_photons = 1000;
     let scene = Scene::build(&desc);
-    let err = Integrator::new(&scene, IntegratorKind::Sppm).unwrap_err();
-    assert_eq!(err.exit_code(), 2);
-    assert!(err.to_string().contains("participating media"), "{err}");
-    assert!(Integrator::new(&scene, IntegratorKind::Photon).is_ok());
+    for kind in [
+        IntegratorKind::Whitted,
+        IntegratorKind::Path,
+        IntegratorKind::Photon,
+        IntegratorKind::Sppm,
+        IntegratorKind::Bdpt,
+        IntegratorKind::Vcm,
+    ] {
+        assert!(Integrator::new(&scene, kind).is_ok(), "{kind:?}");
+    }
 }
 
 // ---------------------------------------------------------------- a heterogeneous medium

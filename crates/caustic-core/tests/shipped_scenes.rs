@@ -1,6 +1,5 @@
-//! Every scene shipped in `scenes/` parses and renders with every integrator that exists
-//! (SPPM refuses the scenes with participating media; Jensen's photon mapper renders them
-//! with volume photon maps).
+//! Every scene shipped in `scenes/` parses and renders with every integrator that exists,
+//! the scenes with participating media included (BDPT and VCM refuse environment maps).
 
 use caustic_core::desc::IntegratorKind;
 use caustic_core::film::Film;
@@ -46,16 +45,6 @@ fn every_shipped_scene_renders_with_every_integrator() {
         ] {
             desc.render.integrator = kind;
             let scene = Scene::build(&desc);
-            let no_media = matches!(
-                kind,
-                IntegratorKind::Sppm | IntegratorKind::Bdpt | IntegratorKind::Vcm
-            );
-            if no_media && desc.uses_media() {
-                // No volumetric SPPM, BDPT or VCM: refused, never rendered without the media.
-                let err = Integrator::new(&scene, kind).unwrap_err();
-                assert!(err.to_string().contains("participating media"), "{err}");
-                continue;
-            }
             let bidirectional = matches!(kind, IntegratorKind::Bdpt | IntegratorKind::Vcm);
             if bidirectional && scene.has_environment() {
                 // Light paths from an environment map are future work: refused.

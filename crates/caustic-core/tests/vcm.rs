@@ -40,6 +40,7 @@ impl Rng {
 
 /// The numbers that fix every strategy's density for one path z_0 (on an area light) ..
 /// z_k (the pinhole), k segments, no specular vertex.
+#[derive(Clone)]
 struct RandomPath {
     k: usize,
     /// Squared length of segment (z_i, z_i+1).
@@ -54,6 +55,8 @@ struct RandomPath {
     emission_pdf_w: f32,
     direct_pdf_a: f32,
     camera_pdf_w: f32,
+    /// Whether interior vertex z_i lies in a medium (no cosines there, no merging).
+    medium: Vec<bool>,
 }
 
 impl RandomPath {
@@ -74,6 +77,30 @@ impl RandomPath {
             emission_pdf_w: rng.range(0.01, 2.0),
             direct_pdf_a: rng.range(0.01, 2.0),
             camera_pdf_w: rng.range(1.0, 500.0),
+            medium: vec![false; k + 1],
+        }
+    }
+
+    /// A random path whose interior vertices lie in a medium with probability one half:
+    /// their cosines (towards both neighbours) are one.
+    fn with_media(rng: &mut Rng, k: usize) -> RandomPath {
+        let mut p = RandomPath::new(rng, k);
+        for i in 1..k {
+            if rng.next() < 0.5 {
+                p.medium[i] = true;
+                p.cos_back[i - 1] = 1.0;
+                p.cos_fwd[i] = 1.0;
+            }
+        }
+        p
+    }
+
+    /// The quantities reaching z_i across `dist2` at cosine `cos`.
+    fn arrive(&self, m: &mut SubpathMis, i: usize, dist2: f32, cos: f32) {
+        if self.medium[i] {
+            m.hit_medium(dist2, true);
+        } else {
+            m.hit(dist2, cos, true);
         }
     }
 
@@ -87,7 +114,7 @@ impl RandomPath {
             f,
         );
         for i in 1..=j {
-            m.hit(self.dist2[i - 1], self.cos_back[i - 1], true);
+            self.arrive(&mut m, i, self.dist2[i - 1], self.cos_back[i - 1]);
             if i < j {
                 m.scatter(
                     self.cos_fwd[i],
@@ -105,7 +132,7 @@ impl RandomPath {
     fn camera_at(&self, m: usize, f: &MisFactors) -> SubpathMis {
         let mut s = SubpathMis::camera(self.camera_pdf_w, f);
         for i in (m..self.k).rev() {
-            s.hit(self.dist2[i], self.cos_fwd[i], true);
+            self.arrive(&mut s, i, self.dist2[i], self.cos_fwd[i]);
             if i > m {
                 s.scatter(
                     self.cos_back[i - 1],
@@ -175,7 +202,8 @@ impl RandomPath {
             ));
         }
         if merging {
-            for j in 1..k {
+            // No merging at medium vertices.
+            for j in (1..k).filter(|&j| !self.medium[j]) {
                 let (light, cam) = (self.light_at(j, f), self.camera_at(j, f));
                 out.push((
                     format!("merge {j}"),
@@ -208,6 +236,59 @@ fn the_weights_of_every_strategy_sum_to_one_on_random_paths() {
 }
 
 #[test]
+fn the_weights_sum_to_one_on_random_paths_with_medium_vertices() {
+    let mut rng = Rng(17);
+    let mut with_medium = 0;
+    for trial in 0..600 {
+        let k = 2 + trial % 7;
+        let path = RandomPath::with_media(&mut rng, k);
+        with_medium += usize::from(path.medium.iter().any(|&m| m));
+        let n_light = rng.range(10.0, 5000.0);
+        for radius in [None, Some(rng.range(0.005, 0.2))] {
+            let f = MisFactors::new(n_light, radius);
+            let w = path.weights(&f, radius.is_some());
+            let sum: f64 = w.iter().map(|(_, w)| f64::from(*w)).sum();
+            assert!(
+                (sum - 1.0).abs() < 1e-3,
+                "k = {k}, media {:?}, radius {radius:?}: weights sum to {sum}: {w:?}",
+                path.medium
+            );
+            assert!(w.iter().all(|(_, w)| (0.0..=1.0).contains(w)), "{w:?}");
+        }
+    }
+    assert!(with_medium > 300, "{with_medium}");
+}
+
+#[test]
+fn medium_vertices_that_kept_their_merges_would_not_sum_to_one() {
+    // A medium vertex updated as a surface (cosine one, but its merging kept in the
+    // recursion) while no merge happens there: with merging on, the sums miss one.
+    let mut rng = Rng(23);
+    let mut worst = 0.0f64;
+    for _ in 0..50 {
+        let mut path = RandomPath::with_media(&mut rng, 5);
+        path.medium[2] = true;
+        path.cos_back[1] = 1.0;
+        path.cos_fwd[2] = 1.0;
+        let f = MisFactors::new(1000.0, Some(0.05));
+        let right: f64 = path.weights(&f, true).iter().map(|w| f64::from(w.1)).sum();
+        assert!((right - 1.0).abs() < 1e-3, "{right}");
+        // The same numbers with z_2's recursion as a surface's, its merge still excluded.
+        let wrong = {
+            let mut as_surface = RandomPath { ..path.clone() };
+            as_surface.medium[2] = false;
+            let w = as_surface.weights(&f, true);
+            w.iter()
+                .filter(|(name, _)| name != "merge 2")
+                .map(|w| f64::from(w.1))
+                .sum::<f64>()
+        };
+        worst = worst.max((wrong - 1.0).abs());
+    }
+    assert!(worst > 1e-2, "{worst}");
+}
+
+#[test]
 fn the_weight_test_fails_on_a_wrong_recursion() {
     // A camera start that forgets the light paths' count: the sums are no longer one.
     let mut rng = Rng(11);
@@ -230,8 +311,13 @@ fn weights_match_the_power_heuristic_of_the_path_densities() {
     // area densities of its vertices, times n_light for light tracing (that many samples
     // per pixel); the weight is p_s^2 / sum p^2.
     let mut rng = Rng(3);
-    for k in 2..8 {
-        let p = RandomPath::new(&mut rng, k);
+    for k in (2..8).chain(2..8) {
+        // Surfaces only, then with medium vertices (their cosines one).
+        let p = if rng.next() < 0.5 {
+            RandomPath::new(&mut rng, k)
+        } else {
+            RandomPath::with_media(&mut rng, k)
+        };
         let n_light = 300.0;
         let g = |x: f32| f64::from(x);
         // z_i from z_(i+1) by the camera walk.

@@ -245,29 +245,16 @@ fn photons_draws_the_photon_maps() {
 }
 
 #[test]
-fn sppm_refuses_a_scene_with_media_and_the_others_render_it() {
+fn every_integrator_renders_a_scene_with_media() {
     let dir = temp_dir("cli-media");
     let scene = scenes_dir().join("fog-cornell.toml");
     let scene = scene.to_str().unwrap();
     let small = ["--width", "8", "--height", "8", "--spp", "1"];
-    for integrator in ["whitted", "path", "photon"] {
+    for integrator in ["whitted", "path", "photon", "sppm", "bdpt", "vcm"] {
         let mut args = vec!["render", scene, "--integrator", integrator, "-o", "fog.png"];
         args.extend(small);
         let o = caustic(&dir, &args);
         assert!(o.status.success(), "{integrator}: {}", stderr(&o));
-    }
-    for integrator in ["sppm", "bdpt", "vcm"] {
-        let mut args = vec!["render", scene, "--integrator", integrator, "-o", "fog.png"];
-        args.extend(small);
-        let o = caustic(&dir, &args);
-        assert_eq!(o.status.code(), Some(2), "{integrator}: {}", stderr(&o));
-        assert!(
-            stderr(&o).contains(&format!(
-                "the {integrator} integrator does not support participating media"
-            )),
-            "{}",
-            stderr(&o)
-        );
     }
     let o = caustic(&dir, &["photons", scene, "-o", "photons.png"]);
     assert!(o.status.success(), "{}", stderr(&o));

@@ -57,18 +57,6 @@ impl IntegratorKind {
     pub const NAMES: [&'static str; 6] = ["whitted", "path", "photon", "sppm", "bdpt", "vcm"];
 }
 
-/// Why bidirectional path tracing refuses a scene with participating media: its subpaths
-/// scatter on surfaces only (volumetric BDPT is future work).
-pub const BDPT_MEDIA_UNSUPPORTED: &str = "the bdpt integrator does not support \
-     participating media yet (its subpaths scatter on surfaces only); render this scene \
-     with the path or whitted integrator";
-
-/// Why vertex connection and merging refuses a scene with participating media, as
-/// [`BDPT_MEDIA_UNSUPPORTED`].
-pub const VCM_MEDIA_UNSUPPORTED: &str = "the vcm integrator does not support \
-     participating media yet (its subpaths scatter on surfaces only); render this scene \
-     with the path or whitted integrator";
-
 /// Why bidirectional path tracing and VCM refuse a thin-lens camera: light tracing
 /// connects light vertices to a pinhole.
 pub const VCM_LENS_UNSUPPORTED: &str = "the bdpt and vcm integrators need a pinhole camera \

@@ -30,9 +30,8 @@ use toml::de::{DeTable, DeValue, ValueDeserializer};
 
 use crate::desc::limits::*;
 use crate::desc::{
-    BDPT_MEDIA_UNSUPPORTED, CameraDesc, IntegratorKind, PathSettings, PhotonFilter, PhotonSettings,
-    RenderSettings, SceneDesc, SppmSettings, VCM_MEDIA_UNSUPPORTED, VcmSettings, VolumeEstimate,
-    WhittedSettings,
+    CameraDesc, IntegratorKind, PathSettings, PhotonFilter, PhotonSettings, RenderSettings,
+    SceneDesc, SppmSettings, VcmSettings, VolumeEstimate, WhittedSettings,
 };
 use crate::files::read_input_file;
 use crate::{Color, Diagnostic, Error, Result, Vec3};
@@ -269,19 +268,6 @@ impl<'a> Parser<'a> {
         if let Some(l) = lights {
             for (i, value) in self.array_of_tables(l, "lights")?.into_iter().enumerate() {
                 scene.point_lights.push(self.light(i, value)?);
-            }
-        }
-        if let Some(name) = &settings.render.integrator
-            && scene.uses_media()
-        {
-            let why = match scene.render.integrator {
-                IntegratorKind::Bdpt => Some(BDPT_MEDIA_UNSUPPORTED),
-                IntegratorKind::Vcm => Some(VCM_MEDIA_UNSUPPORTED),
-                _ => None,
-            };
-            if let Some(why) = why {
-                let msg = format!("render.integrator: {why}");
-                return Err(self.error(&name.span(), msg));
             }
         }
         Ok(scene)

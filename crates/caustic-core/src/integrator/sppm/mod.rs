@@ -20,6 +20,10 @@
 //! (consistent; the error of an alpha = 2/3 render falls about as `P^(-1/3)` in RMS,
 //! Knaus & Zwicker 2011), unlike the photon mapper's fixed blur.
 //!
+//! In a scene with participating media the camera paths scatter in the media on their way
+//! to a surface, and the photons fly through them; photons are gathered on surfaces only
+//! ([`media`], which says why this is consistent).
+//!
 //! The state between passes is per pixel ([`crate::film::PhotonPixel`] in the film, which
 //! checkpoints store): memory is bounded by the pixels, not by the photons traced. Each
 //! pixel's statistics depend only on its own visible points and on the photons, which every

@@ -24,9 +24,11 @@
 //! so resume and merge are bit-exact. With merging off (`bdpt`) this is an unbiased
 //! bidirectional path tracer with every connection strategy (s, t), t = 1 included.
 //!
-//! Only a pinhole camera is supported (light tracing needs a point to connect to), and no
-//! media. The background is found by camera walks only ([`escaped_radiance`]), as the
-//! path tracer finds it.
+//! Participating media: both walks scatter in them, and every connection carries the
+//! transmittance of its segment; merging is done on surfaces only ([`media`]). Only a
+//! pinhole camera is supported (light tracing needs a point to connect to). The
+//! background is found by camera walks only ([`escaped_radiance`]), as the path tracer
+//! finds it.
 
 pub mod connect;
 pub mod media;
