@@ -4,7 +4,7 @@
 //!
 //! The media are handled by the camera paths, as the volumetric path tracer handles them
 //! (pbrt-v4 sec. 14.1): each segment in a medium is a free flight; where it scatters, the
-//! direct light there is light-sampled ([`sample_light_from_medium`], with the
+//! direct light there is light-sampled ([`crate::integrator::direct::sample_light_from_medium`], with the
 //! transmittance of the shadow ray) and the path goes on by a phase-function sample,
 //! MIS-weighted against the light sample where it finds an emitter. A scattering in a
 //! medium is treated like a non-diffuse event: the path continues through it, and visible

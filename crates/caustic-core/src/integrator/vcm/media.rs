@@ -4,7 +4,7 @@
 //!
 //! - **The walks**: each segment in a medium is a free flight
 //!   ([`crate::medium::Medium::sample_free_flight`]); where it scatters, the subpath gets
-//!   a vertex there ([`Step::Medium`]), whose "BSDF" is the phase function (its value,
+//!   a vertex there (`Step::Medium`), whose "BSDF" is the phase function (its value,
 //!   and its density for both directions: Henyey-Greenstein is symmetric). Invisible
 //!   boundaries are crossed and are no vertices.
 //! - **Connections** (light samples, vertex-vertex connections, light tracing) carry the
