@@ -214,7 +214,7 @@ fn a_floor_in_absorbing_fog_under_a_point_light_matches_the_closed_form() {
 // ---------------------------------------------------------------- against the path tracer
 
 #[test]
-fn bdpt_and_vcm_agree_with_the_path_tracer_in_the_foggy_box() {
+fn bdpt_vcm_and_sppm_agree_with_the_path_tracer_in_the_foggy_box() {
     let desc = foggy_cornell(false, 16, 16);
     let path = region_stats(&desc, IntegratorKind::Path, 256, 12, 2);
     let bdpt = region_stats(&desc, IntegratorKind::Bdpt, 32, 12, 2);
@@ -225,15 +225,9 @@ fn bdpt_and_vcm_agree_with_the_path_tracer_in_the_foggy_box() {
     // VCM merges on the surfaces: its bias shrinks with the radius, small after 32 passes.
     let vcm = region_stats(&desc, IntegratorKind::Vcm, 32, 12, 2);
     assert_agree("vcm, foggy box", &vcm, &path, 0.01, 0.12);
-}
-
-#[test]
-fn sppm_agrees_with_the_path_tracer_in_the_foggy_box_within_its_bias() {
     // SPPM is consistent, not unbiased: its surface estimate is blurred by the radius.
     // After 64 passes of 8192 photons at 16 x 16 its regions were within 1.5 % of the path
     // tracer's (|z| up to 4 without the allowance); the bound allows 2 %.
-    let desc = foggy_cornell(false, 16, 16);
-    let path = region_stats(&desc, IntegratorKind::Path, 256, 12, 2);
     let sppm = region_stats(&desc, IntegratorKind::Sppm, 64, 8, 2);
     assert_agree("sppm, foggy box", &sppm, &path, 0.02, 0.08);
 }
