@@ -69,19 +69,10 @@ impl Integrator {
                         .map(Integrator::Photon),
                 )
             }
-            IntegratorKind::Sppm if scene.has_media() => {
-                Err(crate::Diagnostic::command_line(crate::desc::SPPM_MEDIA_UNSUPPORTED).into())
-            }
             IntegratorKind::Sppm => Ok(Some(Integrator::Sppm(sppm::Sppm::new(
                 scene,
                 &scene.render.sppm,
             )))),
-            IntegratorKind::Bdpt if scene.has_media() => {
-                Err(crate::Diagnostic::command_line(crate::desc::BDPT_MEDIA_UNSUPPORTED).into())
-            }
-            IntegratorKind::Vcm if scene.has_media() => {
-                Err(crate::Diagnostic::command_line(crate::desc::VCM_MEDIA_UNSUPPORTED).into())
-            }
             IntegratorKind::Bdpt | IntegratorKind::Vcm if scene.camera.has_lens() => {
                 Err(crate::Diagnostic::command_line(crate::desc::VCM_LENS_UNSUPPORTED).into())
             }
