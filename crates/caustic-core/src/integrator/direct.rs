@@ -64,7 +64,7 @@ pub fn sample_light(
     let light = &scene.lights[index];
     let ls = light.sample_li(hit.p, u)?;
     let cos = ls.wi.dot(hit.ns);
-    if cos <= 0.0 && !matches!(bsdf, Bsdf::Transmissive { .. }) {
+    if cos <= 0.0 && !bsdf.transmits() {
         return None;
     }
     let f = bsdf.eval(wo, ls.wi, hit.ns, hit.front_face);

@@ -12,7 +12,7 @@ use super::TraceStats;
 use crate::Color;
 use crate::geometry::{Ray, spawn_ray, spawn_ray_to};
 use crate::light::Light;
-use crate::material::Bsdf;
+use crate::material::{Bsdf, conductor};
 use crate::material::dielectric::{fresnel_dielectric, reflect, refract};
 use crate::sampling::Sampler;
 use crate::world::{MAX_CROSSINGS, Scene, SurfaceHit};
@@ -103,7 +103,20 @@ impl Whitted {
         let mut l = scene.emitted(&hit);
         let bsdf = scene.bsdf_at(&hit);
         match &bsdf {
-            Bsdf::Diffuse { .. } | Bsdf::Plastic { .. } => {
+            Bsdf::Conductor(c) if c.is_smooth() => {
+                if depth < self.max_depth {
+                    let wi = reflect(wo, hit.ns);
+                    let next = spawn_ray(hit.p, hit.p_error, hit.n, wi);
+                    let li = self.trace::<MEDIA>(scene, &next, medium, depth + 1, sampler, stats);
+                    let fresnel = conductor::fresnel_conductor(wo.dot(hit.ns), c.eta, c.k);
+                    l += c.tint * fresnel * li;
+                }
+            }
+            // Rough surfaces are lit directly only, as Whitted's diffuse ones.
+            Bsdf::Diffuse { .. }
+            | Bsdf::Plastic { .. }
+            | Bsdf::Conductor(_)
+            | Bsdf::RoughDielectric { .. } => {
                 l += direct_light::<MEDIA>(scene, &hit, wo, &bsdf, medium, sampler, stats);
             }
             Bsdf::Reflective { tint, .. } => {

@@ -7,11 +7,16 @@ use crate::sampling::{cosine_hemisphere, cosine_hemisphere_pdf};
 use crate::texture::MaterialTextures;
 use glam::{Vec2, Vec3A};
 
+pub mod conductor;
 pub mod dielectric;
 pub mod diffuse;
 pub mod glossy;
+pub mod microfacet;
 pub mod plastic;
+pub mod rough_dielectric;
 pub mod transmissive;
+
+pub use conductor::Conductor;
 
 /// What a path carries, which decides the form of the BSDF it scatters by (Veach 1997,
 /// sec. 3.7 and 5.3; pbrt-v4's `TransportMode`, Mitsuba 3's `TransportMode`).
@@ -94,6 +99,16 @@ pub enum Bsdf {
         /// Phong exponent.
         exponent: f32,
     },
+    /// A metal: complex-index Fresnel on a smooth mirror or a GGX microfacet surface
+    /// ([`conductor`]).
+    Conductor(Conductor),
+    /// A rough dielectric interface: GGX reflection and refraction ([`rough_dielectric`]).
+    RoughDielectric {
+        /// Index of refraction inside (outside is 1).
+        ior: f32,
+        /// GGX roughness in (0, 1].
+        alpha: f32,
+    },
 }
 
 impl Bsdf {
@@ -114,7 +129,14 @@ impl Bsdf {
         matches!(
             self,
             Bsdf::Reflective { exponent: None, .. } | Bsdf::Transmissive { exponent: None, .. }
-        )
+        ) || matches!(self, Bsdf::Conductor(c) if c.is_smooth())
+    }
+
+    /// True for the models that let light through the surface (smooth, glossy and rough
+    /// dielectrics): light sampling looks behind them, and photons gather from both sides.
+    #[inline]
+    pub fn transmits(&self) -> bool {
+        matches!(self, Bsdf::Transmissive { .. } | Bsdf::RoughDielectric { .. })
     }
 
     /// The non-delta part of f(wo, wi) in radiance transport (camera paths; for light
@@ -133,6 +155,10 @@ impl Bsdf {
             Bsdf::Transmissive { ior, exponent, .. } => {
                 let outward = if front_face { n } else { -n };
                 Color::splat(transmissive::eval(*ior, *exponent, wo, wi, outward))
+            }
+            Bsdf::Conductor(c) => c.eval(wo, wi, n),
+            Bsdf::RoughDielectric { ior, alpha } => {
+                Color::splat(rough_dielectric::eval(*ior, *alpha, wo, wi, n, front_face))
             }
         }
     }
@@ -212,6 +238,10 @@ impl Bsdf {
                 let outward = if front_face { n } else { -n };
                 transmissive::pdf(*ior, *exponent, wo, wi, outward)
             }
+            Bsdf::Conductor(c) => c.pdf(wo, wi, n),
+            Bsdf::RoughDielectric { ior, alpha } => {
+                rough_dielectric::pdf(*ior, *alpha, wo, wi, n, front_face)
+            }
         }
     }
 
@@ -219,8 +249,8 @@ impl Bsdf {
     /// `wo`): for radiance, [`Bsdf::sample`]; for importance a direction weighted by
     /// f* |wi.ns| / pdf of the adjoint BSDF ([`Bsdf::eval_mode`], pdf [`Bsdf::pdf_mode`]).
     /// The reflectors are reciprocal, so they sample as for radiance and only the shading
-    /// correction changes their weight; smooth refraction loses its 1/eta^2; the glossy
-    /// dielectric samples its adjoint ([`transmissive::sample_importance`]).
+    /// correction changes their weight; smooth and rough refraction lose their 1/eta^2; the
+    /// glossy dielectric samples its adjoint ([`transmissive::sample_importance`]).
     #[allow(clippy::too_many_arguments)]
     #[inline]
     pub fn sample_mode(
@@ -239,6 +269,9 @@ impl Bsdf {
         let mut s = match self {
             Bsdf::Transmissive { ior, exponent, .. } => {
                 transmissive::sample(*ior, *exponent, wo, ns, front_face, u_lobe, u, mode)?
+            }
+            Bsdf::RoughDielectric { ior, alpha } => {
+                rough_dielectric::sample(*ior, *alpha, wo, ns, front_face, u_lobe, u, mode)?
             }
             _ => self.sample(wo, ns, front_face, u_lobe, u)?,
         };
@@ -312,6 +345,11 @@ impl Bsdf {
             Bsdf::Transmissive { ior, exponent, .. } => {
                 let mode = TransportMode::Radiance;
                 transmissive::sample(*ior, *exponent, wo, n, front_face, u_lobe, u, mode)
+            }
+            Bsdf::Conductor(c) => c.sample(wo, n, u),
+            Bsdf::RoughDielectric { ior, alpha } => {
+                let mode = TransportMode::Radiance;
+                rough_dielectric::sample(*ior, *alpha, wo, n, front_face, u_lobe, u, mode)
             }
         }
     }

@@ -2,7 +2,7 @@
 //! and the mean emission of a textured emitter.
 
 use crate::Color;
-use crate::material::Bsdf;
+use crate::material::{Bsdf, Conductor};
 use crate::sampling::uniform_triangle;
 use crate::texture::Texture;
 use glam::{Vec2, Vec3A};
@@ -32,7 +32,11 @@ pub(super) fn tinted(bsdf: Bsdf, c: Color) -> Bsdf {
             tint: tint * c,
             exponent,
         },
-        t @ Bsdf::Transmissive { .. } => t,
+        Bsdf::Conductor(m) => Bsdf::Conductor(Conductor {
+            tint: m.tint * c,
+            ..m
+        }),
+        t @ (Bsdf::Transmissive { .. } | Bsdf::RoughDielectric { .. }) => t,
     }
 }
 

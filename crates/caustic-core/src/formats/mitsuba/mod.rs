@@ -274,7 +274,7 @@ impl<'a> Builder<'_, 'a> {
                             m = Material::boundary(m.name, medium);
                             m.outside_medium = exterior;
                         }
-                        crate::material::Bsdf::Transmissive { .. } => {
+                        b if b.transmits() => {
                             m.medium = Some(medium);
                             m.outside_medium = exterior;
                         }

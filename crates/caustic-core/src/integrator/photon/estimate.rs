@@ -125,9 +125,10 @@ pub fn radiance(
     // that of the photons that landed on its other side (stored with the normal of their
     // side), so it gathers both sides, as SPPM's visible points do. One side only left out
     // all the refracted light of rough glass (the whole estimate at ior 1).
-    let sides = match q.bsdf {
-        Bsdf::Transmissive { .. } => Sides::Both,
-        _ => Sides::Front,
+    let sides = if q.bsdf.transmits() {
+        Sides::Both
+    } else {
+        Sides::Front
     };
     let disc = Disc {
         p: q.p,

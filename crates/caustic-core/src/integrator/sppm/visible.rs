@@ -55,9 +55,10 @@ impl VisiblePoint {
             return false;
         }
         let cos = self.n.dot(n);
-        match self.bsdf {
-            Bsdf::Transmissive { .. } => cos.abs() > 0.5,
-            _ => cos > 0.5,
+        if self.bsdf.transmits() {
+            cos.abs() > 0.5
+        } else {
+            cos > 0.5
         }
     }
 
