@@ -1440,3 +1440,104 @@ fn henyey_greenstein_test_rejects_a_slightly_wrong_g() {
     henyey_greenstein_case(0.3, 0.32, 310, false);
     henyey_greenstein_case(0.9, 0.89, 311, false);
 }
+
+// ---------------------------------------------------------------- microfacet (GGX)
+
+/// Edges for a GGX lobe of roughness `alpha`: fine bins out to a few alpha (the lobe's
+/// half-width in slope), coarse beyond.
+fn ggx_edges(alpha: f64) -> Vec<f64> {
+    concentrated_edges((6.0 * alpha).atan() * 2.0, 24, 12)
+}
+
+fn gold(alpha: f32) -> Bsdf {
+    let p = caustic_core::material::conductor::preset("gold").unwrap();
+    Bsdf::Conductor(caustic_core::material::Conductor {
+        alpha,
+        eta: Color::from(p.eta),
+        k: Color::from(p.k),
+        tint: Color::ONE,
+    })
+}
+
+/// The conductor's visible-normal sampling against its pdf, binned about the mirror
+/// direction, at incidences up to grazing (89 degrees loses most samples below the
+/// horizon: the lost bin checks that the pdf leaves out exactly those).
+fn conductor_case(alpha: f32, seed: u64) {
+    let n = tilted_normal();
+    for (i, theta) in [0.0, 45.0, 80.0, 89.0].into_iter().enumerate() {
+        let wo = outgoing(n, theta);
+        let bins = SphereBins::new(reflect(wo, n), ggx_edges(alpha as f64), 36);
+        bsdf_test(
+            &format!("ggx conductor alpha {alpha} theta_o {theta}"),
+            &gold(alpha),
+            n,
+            wo,
+            true,
+            &bins,
+            seed + i as u64,
+        );
+    }
+}
+
+#[test]
+fn ggx_conductor_sample_follows_pdf() {
+    conductor_case(0.05, 1000);
+    conductor_case(0.3, 1010);
+    conductor_case(1.0, 1020);
+}
+
+#[test]
+fn ggx_conductor_test_rejects_a_slightly_wrong_roughness() {
+    // Samples of alpha 0.3 against the pdf of alpha 0.31: a 3% error in the roughness
+    // (or a G1 left out of the visible density) must not pass.
+    let n = tilted_normal();
+    let wo = outgoing(n, 45.0);
+    let (bsdf, wrong) = (gold(0.3), gold(0.31));
+    let bins = SphereBins::new(reflect(wo, n), ggx_edges(0.3), 36);
+    direction_test(
+        "ggx alpha 0.3 vs pdf of alpha 0.31",
+        &bins,
+        N,
+        1050,
+        |r| {
+            let (ul, u) = (r.f32(), r.vec2());
+            bsdf.sample(wo, n, true, ul, u).map(|s| s.wi)
+        },
+        &|w| wrong.pdf(wo, w, n, true) as f64,
+        false,
+    );
+}
+
+/// The rough dielectric (ior 1.5) from outside and from inside (beyond the critical angle
+/// of 41.8 degrees at 60), bins about the normal with the horizon a bin edge, in both
+/// transport modes (they draw the same directions).
+fn rough_dielectric_case(alpha: f32, seed: u64) {
+    let n = tilted_normal();
+    let bsdf = Bsdf::RoughDielectric { ior: 1.5, alpha };
+    let mut seed = seed;
+    for (front_face, angles) in [(true, [0.0, 50.0, 85.0]), (false, [20.0, 40.0, 60.0])] {
+        for theta in angles {
+            let wo = outgoing(n, theta);
+            let eta = if front_face { 1.5 } else { 1.0 / 1.5 };
+            // Fine bins about the refracted direction where there is one.
+            let axis = refract(wo, n, eta).unwrap_or(n);
+            let bins = SphereBins::new(axis, ggx_edges(alpha as f64 * 1.5), 36);
+            seed += 1;
+            bsdf_test(
+                &format!("ggx dielectric alpha {alpha} front {front_face} theta_o {theta}"),
+                &bsdf,
+                n,
+                wo,
+                front_face,
+                &bins,
+                seed,
+            );
+        }
+    }
+}
+
+#[test]
+fn ggx_dielectric_sample_follows_pdf() {
+    rough_dielectric_case(0.1, 1100);
+    rough_dielectric_case(0.5, 1120);
+}
