@@ -136,7 +136,10 @@ impl Bsdf {
     /// dielectrics): light sampling looks behind them, and photons gather from both sides.
     #[inline]
     pub fn transmits(&self) -> bool {
-        matches!(self, Bsdf::Transmissive { .. } | Bsdf::RoughDielectric { .. })
+        matches!(
+            self,
+            Bsdf::Transmissive { .. } | Bsdf::RoughDielectric { .. }
+        )
     }
 
     /// The non-delta part of f(wo, wi) in radiance transport (camera paths; for light
