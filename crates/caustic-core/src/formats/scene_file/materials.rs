@@ -6,11 +6,13 @@ use toml::Spanned;
 use toml::de::DeValue;
 
 use super::tables::{
-    BoundaryIn, DiffuseIn, EmitterIn, GlassIn, GlossyIn, MATERIAL_TYPES, MirrorIn, PlasticIn,
+    BoundaryIn, ConductorIn, DiffuseIn, EmitterIn, GlassIn, GlossyIn, MATERIAL_TYPES, MirrorIn,
+    PlasticIn, RoughDielectricIn,
 };
-use super::values::Rgb;
-use super::{Named, Parser, key_repr};
-use crate::material::{Bsdf, Material};
+use super::values::{Num, Rgb};
+use super::{Named, Parser, Span, key_repr};
+use crate::material::conductor::{CONDUCTOR_PRESETS, preset};
+use crate::material::{Bsdf, Conductor, Material};
 use crate::{Color, Result};
 
 impl<'a> Parser<'a> {
@@ -47,19 +49,46 @@ impl<'a> Parser<'a> {
                 let exponent = Some(self.exponent(&m.exponent, p)?);
                 (Bsdf::Reflective { tint, exponent }, m.emission, m.two_sided)
             }
+            "conductor" | "rough_conductor" => {
+                let span = value.span();
+                let m: ConductorIn = self.de(value, p)?;
+                let (eta, k) = self.conductor_index(&m, &span, p)?;
+                let alpha = match (&m.alpha, ty.as_str()) {
+                    (Some(a), "rough_conductor") => self.alpha(a, p)?,
+                    (None, "rough_conductor") => {
+                        let msg = format!("{p}: a rough_conductor needs `alpha` in (0, 1]");
+                        return Err(self.error(&span, msg));
+                    }
+                    (Some(a), _) => {
+                        let msg = format!(
+                            "{p}.alpha: a smooth conductor has no roughness; use                              type = \"rough_conductor\""
+                        );
+                        return Err(self.error(&a.span(), msg));
+                    }
+                    (None, _) => 0.0,
+                };
+                let tint = self.reflectance(&m.reflectance, p)?;
+                let bsdf = Bsdf::Conductor(Conductor {
+                    alpha,
+                    eta,
+                    k,
+                    tint,
+                });
+                (bsdf, m.emission, m.two_sided)
+            }
+            "rough_dielectric" => {
+                let m: RoughDielectricIn = self.de(value, p)?;
+                let ior = self.ior(&m.ior, p)?;
+                let alpha = self.alpha(&m.alpha, p)?;
+                if let Some(name) = &m.medium {
+                    medium = Some(self.medium_index(name, media, &format!("{p}.medium"))?);
+                }
+                outside = self.outside_medium(&m.outside_medium, medium, media, p)?;
+                (Bsdf::RoughDielectric { ior, alpha }, m.emission, m.two_sided)
+            }
             "glass" => {
                 let m: GlassIn = self.de(value, p)?;
-                let ior = match &m.ior {
-                    Some(i) if i.get_ref().0 <= 0.0 => {
-                        let msg = format!(
-                            "{p}.ior (index of refraction) must be > 0, found {}",
-                            i.get_ref().0
-                        );
-                        return Err(self.error(&i.span(), msg));
-                    }
-                    Some(i) => i.get_ref().0,
-                    None => 1.5,
-                };
+                let ior = self.ior(&m.ior, p)?;
                 let exponent = match &m.exponent {
                     Some(e) => Some(self.exponent(e, p)?),
                     None => None,
@@ -151,6 +180,85 @@ impl<'a> Parser<'a> {
             )),
             Some(_) => Ok(Some(index)),
         }
+    }
+
+    /// An index of refraction: > 0 and finite, 1.5 when left out.
+    fn ior(&self, ior: &Option<Spanned<Num>>, p: &str) -> Result<f32> {
+        match ior {
+            Some(i) if !(i.get_ref().0 > 0.0 && i.get_ref().0.is_finite()) => {
+                let msg = format!(
+                    "{p}.ior (index of refraction) must be > 0, found {}",
+                    i.get_ref().0
+                );
+                Err(self.error(&i.span(), msg))
+            }
+            Some(i) => Ok(i.get_ref().0),
+            None => Ok(1.5),
+        }
+    }
+
+    /// A GGX roughness, in (0, 1].
+    fn alpha(&self, a: &Spanned<Num>, p: &str) -> Result<f32> {
+        let v = a.get_ref().0;
+        if !(v > 0.0 && v <= 1.0) {
+            let msg = format!("{p}.alpha (GGX roughness) must be in (0, 1], found {v}");
+            return Err(self.error(&a.span(), msg));
+        }
+        Ok(v)
+    }
+
+    /// A conductor's complex index: a named `metal`, or `eta` and `k` (finite, eta >= 0,
+    /// k >= 0), not both.
+    fn conductor_index(
+        &self,
+        m: &ConductorIn,
+        span: &Span,
+        p: &str,
+    ) -> Result<(Color, Color)> {
+        match (&m.metal, &m.eta, &m.k) {
+            (Some(name), None, None) => match preset(name.get_ref()) {
+                Some(preset) => Ok((Color::from(preset.eta), Color::from(preset.k))),
+                None => {
+                    let names: Vec<&str> = CONDUCTOR_PRESETS.iter().map(|c| c.name).collect();
+                    let msg = format!(
+                        "{p}.metal: unknown metal {:?}; expected one of {}",
+                        name.get_ref(),
+                        names.join(", ")
+                    );
+                    Err(self.error(&name.span(), msg))
+                }
+            },
+            (None, Some(eta), Some(k)) => {
+                let path_eta = format!("{p}.eta");
+                let path_k = format!("{p}.k");
+                Ok((self.finite_color(eta, &path_eta)?, self.finite_color(k, &path_k)?))
+            }
+            (Some(name), _, _) => {
+                let msg = format!("{p}: give either `metal` or `eta` and `k`, not both");
+                Err(self.error(&name.span(), msg))
+            }
+            _ => {
+                let msg = format!(
+                    "{p}: a conductor needs `metal` (a name) or both `eta` and `k` \
+                     (its complex index of refraction per channel)"
+                );
+                Err(self.error(span, msg))
+            }
+        }
+    }
+
+    /// A colour with finite, non-negative channels.
+    fn finite_color(&self, c: &Spanned<Rgb>, path: &str) -> Result<Color> {
+        let v = c.get_ref().0;
+        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+            let msg = format!(
+                "{path} must be finite; channel {} is {}",
+                ["red", "green", "blue"][i],
+                v[i]
+            );
+            return Err(self.error(&c.span(), msg));
+        }
+        self.nonneg_color(c, path)
     }
 
     fn reflectance(&self, r: &Option<Spanned<Rgb>>, path: &str) -> Result<Color> {

@@ -121,9 +121,46 @@ pub(super) struct VcmIn {
 }
 
 /// Material types, as written after `type =`.
-pub(super) const MATERIAL_TYPES: [&str; 7] = [
-    "diffuse", "mirror", "glossy", "glass", "plastic", "emitter", "boundary",
+pub(super) const MATERIAL_TYPES: [&str; 10] = [
+    "diffuse",
+    "mirror",
+    "glossy",
+    "glass",
+    "plastic",
+    "emitter",
+    "boundary",
+    "conductor",
+    "rough_conductor",
+    "rough_dielectric",
 ];
+
+/// `conductor` (smooth) and `rough_conductor` (with `alpha`).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct ConductorIn {
+    #[serde(rename = "type")]
+    _type: IgnoredAny,
+    pub(super) metal: Option<Spanned<String>>,
+    pub(super) eta: Option<Spanned<Rgb>>,
+    pub(super) k: Option<Spanned<Rgb>>,
+    pub(super) alpha: Option<Spanned<Num>>,
+    pub(super) reflectance: Option<Spanned<Rgb>>,
+    pub(super) emission: Option<Spanned<Rgb>>,
+    pub(super) two_sided: Option<bool>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RoughDielectricIn {
+    #[serde(rename = "type")]
+    _type: IgnoredAny,
+    pub(super) ior: Option<Spanned<Num>>,
+    pub(super) alpha: Spanned<Num>,
+    pub(super) medium: Option<Spanned<String>>,
+    pub(super) outside_medium: Option<Spanned<String>>,
+    pub(super) emission: Option<Spanned<Rgb>>,
+    pub(super) two_sided: Option<bool>,
+}
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
