@@ -9,7 +9,7 @@ use caustic_core::desc::{SceneDesc, ShapeDesc};
 use caustic_core::formats::load_mitsuba_scene;
 use caustic_core::formats::mitsuba::bsdf::phong_exponent;
 use caustic_core::formats::mitsuba::sensor::horizontal_fov;
-use caustic_core::material::Bsdf;
+use caustic_core::material::{Bsdf, Conductor};
 use caustic_core::{Color, Error, Vec3};
 
 fn temp_dir(name: &str) -> PathBuf {
@@ -341,10 +341,7 @@ fn includes_resolve_relative_paths() {
     );
     let d = load_mitsuba_scene(&main).unwrap();
     assert_eq!(d.objects.len(), 1);
-    assert!(matches!(
-        d.materials[0].bsdf,
-        Bsdf::Reflective { exponent: None, .. }
-    ));
+    assert!(matches!(d.materials[0].bsdf, Bsdf::Conductor(c) if c.is_smooth()));
     // A file that includes itself stops at the depth limit, located.
     let selfish = write(
         &dir,
@@ -424,68 +421,86 @@ fn each_bsdf_mapping() {
     );
     assert_eq!(
         b,
-        Bsdf::Transmissive {
+        Bsdf::RoughDielectric {
             ior: 1.5,
-            exponent: Some(phong_exponent(0.2)),
-            absorption: Color::ZERO
+            alpha: 0.2
         }
     );
-    assert!(warned(&d, "roughdielectric") && warned(&d, "glossy glass"));
+    // Mitsuba's default distribution is Beckmann: rendered as GGX, said.
+    assert!(warned(&d, "roughdielectric") && warned(&d, "\"beckmann\""));
+    let (b, d) = mapped(
+        "roughdielectric-ggx",
+        r#"<bsdf type="roughdielectric"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/></bsdf>"#,
+    );
+    assert!(
+        matches!(b, Bsdf::RoughDielectric { alpha: 0.3, .. }),
+        "{b:?}"
+    );
+    assert!(d.warnings.is_empty(), "{:?}", d.warnings);
 
     let (b, d) = mapped(
         "mirror",
         r#"<bsdf type="twosided"><bsdf type="conductor"/></bsdf>"#,
     );
+    // Mitsuba's default conductor is "none", index 0 + 1i: a perfect smooth mirror.
     assert_eq!(
         b,
-        Bsdf::Reflective {
-            tint: Color::ONE,
-            exponent: None
-        }
+        Bsdf::Conductor(Conductor {
+            alpha: 0.0,
+            eta: Color::ZERO,
+            k: Color::ONE,
+            tint: Color::ONE
+        })
     );
     assert!(d.warnings.is_empty(), "{:?}", d.warnings);
 
-    // eta/k: F0 = ((eta - 1)^2 + k^2) / ((eta + 1)^2 + k^2) per channel.
+    // eta/k are taken as they are, exactly (complex Fresnel).
     let (b, d) = mapped(
         "etak",
-        r#"<bsdf type="conductor"><rgb name="eta" value="0.2, 0.9, 1.1"/><rgb name="k" value="3.9, 2.4, 2.1"/></bsdf>"#,
+        r#"<bsdf type="twosided"><bsdf type="conductor"><rgb name="eta" value="0.2, 0.9, 1.1"/><rgb name="k" value="3.9, 2.4, 2.1"/></bsdf></bsdf>"#,
     );
-    let f = |e: f32, k: f32| ((e - 1.0).powi(2) + k * k) / ((e + 1.0).powi(2) + k * k);
-    let Bsdf::Reflective {
-        tint,
-        exponent: None,
-    } = b
-    else {
+    let Bsdf::Conductor(c) = b else {
         panic!("{b:?}")
     };
-    for (c, (e, k)) in [(0.2, 3.9), (0.9, 2.4), (1.1, 2.1)].into_iter().enumerate() {
-        assert!((tint[c] - f(e, k)).abs() < 1e-5);
-    }
-    assert!(warned(&d, "normal incidence"));
+    assert_eq!(
+        (c.eta, c.k),
+        (Color::new(0.2, 0.9, 1.1), Color::new(3.9, 2.4, 2.1))
+    );
+    assert!(c.is_smooth() && d.warnings.is_empty(), "{:?}", d.warnings);
 
+    // A named metal: Mitsuba's own RGB index; its normal-incidence reflectance is the
+    // one Mitsuba renders (bench/peers/mitsuba/conductor_f0.py: 0.9667 ... 0.3241).
     let (b, _) = mapped(
         "gold",
         r#"<bsdf type="conductor"><string name="material" value="Au"/></bsdf>"#,
     );
-    let Bsdf::Reflective { tint, .. } = b else {
+    let Bsdf::Conductor(c) = b else {
         panic!("{b:?}")
     };
-    assert!((tint.r() - 0.9667).abs() < 1e-4 && (tint.b() - 0.3241).abs() < 1e-4);
+    let f0 = caustic_core::material::conductor::fresnel_conductor(1.0, c.eta, c.k);
+    assert!(
+        (f0.r() - 0.9667).abs() < 1e-3 && (f0.b() - 0.3241).abs() < 1e-3,
+        "{f0}"
+    );
 
     let (b, d) = mapped(
         "roughconductor",
         r#"<bsdf type="roughconductor"><float name="alpha" value="0.1"/></bsdf>"#,
     );
-    assert_eq!(
-        b,
-        Bsdf::Reflective {
-            tint: Color::ONE,
-            exponent: Some(phong_exponent(0.1))
-        }
+    assert!(
+        matches!(b, Bsdf::Conductor(c) if c.alpha == 0.1 && c.k == Color::ONE),
+        "{b:?}"
     );
-    // Walter's 198 about the half vector, a quarter of it about the mirror direction.
+    assert!(warned(&d, "\"beckmann\""), "{:?}", d.warnings);
+    let (b, d) = mapped(
+        "roughconductor-ggx",
+        r#"<bsdf type="twosided"><bsdf type="roughconductor"><string name="distribution" value="ggx"/><float name="alpha" value="0.2"/><string name="material" value="Cu"/></bsdf></bsdf>"#,
+    );
+    assert!(matches!(b, Bsdf::Conductor(c) if c.alpha == 0.2), "{b:?}");
+    assert!(d.warnings.is_empty(), "{:?}", d.warnings);
+    // Walter's 198 about the half vector, a quarter of it about the mirror direction
+    // (still the plastic's mapping).
     assert!((phong_exponent(0.1) - 49.5).abs() < 1e-3);
-    assert!(warned(&d, "Phong exponent 49.5"), "{:?}", d.warnings);
 
     let (b, d) = mapped(
         "plastic",

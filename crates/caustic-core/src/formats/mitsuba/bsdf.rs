@@ -1,16 +1,16 @@
 //! Mitsuba 3 BSDFs as caustic's materials: the one place the mapping lives (docs/import.md,
 //! "Mitsuba 3 scene files", has it as a table). caustic's scattering models are Lambert,
-//! Phong-lobe glossy reflection, a Fresnel dielectric (smooth or Phong-glossy) and a
-//! Phong plastic; each Mitsuba BSDF becomes the nearest of them, with a warning naming the
-//! element wherever the result differs from what Mitsuba would render. A microfacet model
-//! added to caustic later replaces the `rough*` arms here.
+//! Phong-lobe glossy reflection, a Fresnel dielectric (smooth or Phong-glossy), a Phong
+//! plastic, GGX conductors (smooth or rough, complex Fresnel) and the GGX rough dielectric;
+//! each Mitsuba BSDF becomes the nearest of them, with a warning naming the element
+//! wherever the result differs from what Mitsuba would render.
 
 use std::sync::Arc;
 
 use super::props::{Ctx, Plugin, Value};
 use super::textures::{self, Tex};
 use super::xml::Node;
-use crate::material::Bsdf;
+use crate::material::{Bsdf, Conductor};
 use crate::texture::{AlphaMask, MaterialTextures, Texture};
 use crate::{Color, Result};
 
@@ -70,49 +70,149 @@ pub const NAMED_IORS: [(&str, f32); 23] = [
     ("diamond", 2.419),
 ];
 
-/// Reflectance at normal incidence of Mitsuba 3's named conductors, as Mitsuba 3.9.1's
-/// `scalar_rgb` variant evaluates `<bsdf type="conductor"><string name="material"
-/// value="..."/></bsdf>` for a ray along the normal (its spectral eta and k data turned
-/// into RGB by Mitsuba; `bench/peers/mitsuba/conductor_f0.py` prints this table).
+/// The complex index of refraction (eta, k per RGB channel) of Mitsuba 3's named
+/// conductors, as Mitsuba 3.9.1's `scalar_rgb` variant holds it (its spectral tables turned
+/// into RGB by Mitsuba; `bench/peers/mitsuba/conductor_ior.py` prints this table). "none" is
+/// Mitsuba's perfect mirror, 0 + 1i. AlSb is left out: its red channel comes out NaN.
 #[allow(clippy::approx_constant)]
-pub const CONDUCTOR_F0: [(&str, [f32; 3]); 37] = [
-    ("none", [1.0, 1.0, 1.0]),
-    ("a-C", [0.2794, 0.1940, 0.1691]),
-    ("Ag", [0.9748, 0.9575, 0.9063]),
-    ("Al", [0.9280, 0.9178, 0.9189]),
-    ("AlAs", [0.3200, 0.2783, 0.1430]),
-    ("Au", [0.9667, 0.8020, 0.3241]),
-    ("Be", [0.5975, 0.5206, 0.5062]),
-    ("Cr", [0.6876, 0.6491, 0.6870]),
-    ("CsI", [0.1325, 0.0675, 0.0619]),
-    ("Cu", [0.9520, 0.6198, 0.5106]),
-    ("Cu2O", [0.3147, 0.2455, 0.2379]),
-    ("CuO", [0.2907, 0.1982, 0.1834]),
-    ("d-C", [0.2123, 0.1579, 0.1449]),
-    ("Hg", [0.8140, 0.7702, 0.7631]),
-    ("HgTe", [0.4699, 0.3665, 0.3507]),
-    ("Ir", [0.7426, 0.6802, 0.6308]),
-    ("K", [0.9539, 0.9363, 0.9201]),
-    ("Li", [0.9248, 0.8844, 0.7933]),
-    ("MgO", [0.1244, 0.0603, 0.0526]),
-    ("Mo", [0.6182, 0.5618, 0.5409]),
-    ("Na_palik", [0.9785, 0.9597, 0.9315]),
-    ("Nb", [0.5640, 0.4895, 0.4731]),
-    ("Ni_palik", [0.7001, 0.5942, 0.4936]),
-    ("Rh", [0.8243, 0.7544, 0.7216]),
-    ("Se", [0.3793, 0.2507, 0.2413]),
-    ("SiC", [0.2711, 0.1873, 0.1808]),
-    ("SnTe", [0.4070, 0.1084, 0.0152]),
-    ("Ta", [0.4565, 0.3419, 0.3799]),
-    ("Te", [0.6350, 0.5781, 0.5617]),
-    ("ThF4", [0.0861, 0.0328, 0.0264]),
-    ("TiC", [0.5482, 0.4397, 0.4116]),
-    ("TiN", [0.6409, 0.4523, 0.1976]),
-    ("TiO2", [0.3039, 0.2246, 0.2380]),
-    ("VC", [0.5297, 0.4179, 0.3798]),
-    ("V_palik", [0.5727, 0.5107, 0.5365]),
-    ("VN", [0.5251, 0.3926, 0.3106]),
-    ("W", [0.5746, 0.4778, 0.4331]),
+pub const CONDUCTOR_IOR: [(&str, [f32; 3], [f32; 3]); 33] = [
+    ("none", [0.0, 0.0, 0.0], [1.0, 1.0, 1.0]),
+    (
+        "a-C",
+        [2.94405, 2.22714, 1.96816],
+        [0.887465, 0.799299, 0.81529],
+    ),
+    (
+        "Ag",
+        [0.155276, 0.116728, 0.138388],
+        [4.82835, 3.12222, 2.1469],
+    ),
+    ("Al", [1.6575, 0.880405, 0.521244], [9.22381, 6.2695, 4.837]),
+    (
+        "Au",
+        [0.143036, 0.375307, 1.44205],
+        [3.983, 2.38556, 1.60336],
+    ),
+    (
+        "Be",
+        [4.18501, 3.18503, 2.78406],
+        [3.83547, 3.01012, 2.86899],
+    ),
+    ("Cr", [4.36967, 2.91651, 1.6549], [5.20655, 4.23131, 3.7547]),
+    ("CsI", [2.1449, 1.70232, 1.66243], [0.0, 0.0, 0.0]),
+    (
+        "Cu",
+        [0.201005, 0.92375, 1.10222],
+        [3.91326, 2.45305, 2.14209],
+    ),
+    (
+        "Cu2O",
+        [3.55177, 2.94987, 2.75188],
+        [0.114207, 0.193897, 0.606134],
+    ),
+    (
+        "CuO",
+        [3.24754, 2.44781, 2.21022],
+        [0.52109, 0.570031, 0.722179],
+    ),
+    ("d-C", [2.70872, 2.31883, 2.2289], [0.0, 0.0, 0.0]),
+    (
+        "Hg",
+        [2.39894, 1.44003, 0.90957],
+        [6.32759, 4.37192, 3.42176],
+    ),
+    (
+        "HgTe",
+        [4.77904, 3.2312, 2.6599],
+        [1.63161, 1.58081, 1.72929],
+    ),
+    (
+        "Ir",
+        [3.0863, 2.08219, 1.61791],
+        [5.59215, 4.06709, 3.26731],
+    ),
+    (
+        "K",
+        [0.0640432, 0.0464098, 0.0381849],
+        [2.1042, 1.34894, 0.913126],
+    ),
+    (
+        "Li",
+        [0.265791, 0.195618, 0.220949],
+        [3.54015, 2.31112, 1.66861],
+    ),
+    (
+        "Mo",
+        [4.48397, 3.52513, 2.77631],
+        [4.11144, 3.42083, 3.15061],
+    ),
+    (
+        "Na_palik",
+        [0.0602694, 0.0561409, 0.0619884],
+        [3.17927, 2.11249, 1.57904],
+    ),
+    (
+        "Nb",
+        [3.42007, 2.79009, 2.39563],
+        [3.44139, 2.73767, 2.57975],
+    ),
+    (
+        "Ni_palik",
+        [2.3673, 1.66337, 1.46708],
+        [4.49881, 3.05015, 2.34544],
+    ),
+    (
+        "Rh",
+        [2.58579, 1.86022, 1.55426],
+        [6.78226, 4.70299, 3.97607],
+    ),
+    (
+        "Se",
+        [4.05831, 2.84294, 2.82085],
+        [0.75405, 0.638444, 0.521808],
+    ),
+    ("SnTe", [4.52425, 1.98164, 1.28159], [0.0, 0.0, 0.0]),
+    (
+        "Ta",
+        [2.06272, 2.39294, 2.62793],
+        [2.40836, 1.74149, 1.94703],
+    ),
+    (
+        "Te",
+        [7.39023, 4.4821, 2.63711],
+        [3.25602, 3.52706, 3.29205],
+    ),
+    ("ThF4", [1.83071, 1.44223, 1.38765], [0.0, 0.0, 0.0]),
+    (
+        "TiC",
+        [3.70053, 2.83742, 2.58229],
+        [3.26564, 2.35159, 2.17279],
+    ),
+    (
+        "TiN",
+        [1.64845, 1.15052, 1.37982],
+        [3.36833, 1.9435, 1.10207],
+    ),
+    (
+        "VC",
+        [3.65757, 2.75274, 2.53267],
+        [3.0683, 2.19869, 1.96319],
+    ),
+    (
+        "V_palik",
+        [4.27758, 3.51295, 2.76107],
+        [3.4913, 2.88945, 3.11152],
+    ),
+    (
+        "VN",
+        [2.8656, 2.11919, 1.94009],
+        [3.03224, 2.05612, 1.61631],
+    ),
+    (
+        "W",
+        [4.37082, 3.30025, 2.99841],
+        [3.50064, 2.60487, 2.27323],
+    ),
 ];
 
 /// The BSDFs that reflect from one side only in Mitsuba (black from behind) unless wrapped
@@ -148,44 +248,26 @@ pub fn map_bsdf(ctx: &Ctx, node: &Node, in_twosided: bool) -> Result<Surface> {
                     smooth_glass(1.0)
                 }
                 _ => {
-                    let alpha = alpha(&p)?;
-                    p.warn(format!(
-                        "approximated by caustic's glossy glass: Phong exponent {:.1} from alpha \
-                         {alpha} (n = (2 / alpha^2 - 2) / 4)",
-                        phong_exponent(alpha)
-                    ));
-                    Bsdf::Transmissive {
-                        ior,
-                        exponent: Some(phong_exponent(alpha)),
-                        absorption: Color::ZERO,
-                    }
+                    let alpha = ggx_alpha(&p)?;
+                    Bsdf::RoughDielectric { ior, alpha }
                 }
             }
         }
         "conductor" | "roughconductor" => {
-            let f0 = conductor_f0(ctx, &p)?;
-            let (scale, tex) = reflectance(ctx, &p, "specular_reflectance", Color::ONE)?;
+            let (eta, k) = conductor_ior(ctx, &p)?;
+            let (tint, tex) = reflectance(ctx, &p, "specular_reflectance", Color::ONE)?;
             textures.base_color = tex;
-            let tint = clamp_unit(&p, f0 * scale);
-            let exponent = if p.ty == "roughconductor" {
-                let alpha = alpha(&p)?;
-                p.warn(format!(
-                    "approximated by caustic's glossy reflector: Phong exponent {:.1} from alpha \
-                     {alpha}, tint = the Fresnel reflectance at normal incidence (darker at \
-                     oblique angles than Mitsuba's microfacet model)",
-                    phong_exponent(alpha)
-                ));
-                Some(phong_exponent(alpha))
+            let alpha = if p.ty == "roughconductor" {
+                ggx_alpha(&p)?
             } else {
-                if f0 != Color::ONE {
-                    p.warn(
-                        "mapped to a mirror tinted by its Fresnel reflectance at normal \
-                         incidence (the rise towards grazing angles is not modelled)",
-                    );
-                }
-                None
+                0.0
             };
-            Bsdf::Reflective { tint, exponent }
+            Bsdf::Conductor(Conductor {
+                alpha,
+                eta,
+                k,
+                tint,
+            })
         }
         "plastic" | "roughplastic" => {
             let (kd, tex) = reflectance(ctx, &p, "diffuse_reflectance", Color::splat(0.5))?;
@@ -311,9 +393,35 @@ fn nested(ctx: &Ctx, p: &Plugin, in_twosided: bool) -> Result<Surface> {
     }
 }
 
+/// The GGX roughness of a rough conductor or dielectric: [`alpha`], in (0, 1]. Mitsuba's
+/// default distribution is Beckmann, which caustic renders as GGX of the same alpha
+/// (warned); Mitsuba's masking is the separable G1(wo) G1(wi), caustic's the
+/// height-correlated form (Heitz 2014), a difference of well under 1 % of the albedo at
+/// alpha 0.2 (bench/microfacet.md).
+fn ggx_alpha(p: &Plugin) -> Result<f32> {
+    let distribution = p.string("distribution")?.unwrap_or("beckmann");
+    if distribution != "ggx" {
+        p.warn(format!(
+            "the \"{distribution}\" microfacet distribution is rendered as GGX of the same alpha \
+             (the tails of the highlight differ)"
+        ));
+    }
+    let a = alpha(p)?;
+    if !(a > 0.0) || !a.is_finite() {
+        p.warn(format!("alpha {a} is not a roughness; 0.001 used"));
+        return Ok(1e-3);
+    }
+    if a > 1.0 {
+        p.warn(format!(
+            "alpha {a} is beyond caustic's range (0, 1]; 1 used"
+        ));
+        return Ok(1.0);
+    }
+    Ok(a)
+}
+
 /// `alpha`, or the mean of `alpha_u` and `alpha_v` (anisotropy warned).
 fn alpha(p: &Plugin) -> Result<f32> {
-    let _ = p.string("distribution")?;
     let _ = p.bool_or("sample_visible", true)?;
     if let Some(a) = p.float("alpha")? {
         return Ok(a.abs());
@@ -369,28 +477,27 @@ fn positive(p: &Plugin, name: &str, v: f32) -> Result<f32> {
     }
 }
 
-/// The Fresnel reflectance at normal incidence of a conductor: from `eta` and `k`,
-/// ((eta - 1)^2 + k^2) / ((eta + 1)^2 + k^2) per channel, or from a named `material`.
-fn conductor_f0(ctx: &Ctx, p: &Plugin) -> Result<Color> {
+/// The complex index (eta, k) of a conductor: from `eta` and `k` (Mitsuba's defaults, 0
+/// and 1, for the one left out), or from a named `material` ("none" when neither is given).
+fn conductor_ior(ctx: &Ctx, p: &Plugin) -> Result<(Color, Color)> {
     let eta = reflectance_const(ctx, p, "eta", Color::ZERO)?;
     let k = reflectance_const(ctx, p, "k", Color::ONE)?;
     let material = p.string("material")?;
     if p.has("eta") || p.has("k") {
-        let f = |e: f32, k: f32| ((e - 1.0).powi(2) + k * k) / ((e + 1.0).powi(2) + k * k);
-        return Ok(Color::new(
-            f(eta.r(), k.r()),
-            f(eta.g(), k.g()),
-            f(eta.b(), k.b()),
-        ));
+        if !(eta.is_finite() && k.is_finite() && eta.is_non_negative() && k.is_non_negative()) {
+            p.warn("`eta` and `k` must be finite and not negative; a perfect mirror used");
+            return Ok((Color::ZERO, Color::ONE));
+        }
+        return Ok((eta, k));
     }
     let name = material.unwrap_or("none");
-    match CONDUCTOR_F0.iter().find(|(n, _)| *n == name) {
-        Some((_, c)) => Ok(Color::new(c[0], c[1], c[2])),
+    match CONDUCTOR_IOR.iter().find(|(n, _, _)| *n == name) {
+        Some((_, eta, k)) => Ok((Color::from(*eta), Color::from(*k))),
         None => {
             p.warn(format!(
                 "unknown conductor material \"{name}\"; a perfect mirror (\"none\") used"
             ));
-            Ok(Color::ONE)
+            Ok((Color::ZERO, Color::ONE))
         }
     }
 }

@@ -84,7 +84,11 @@ impl<'a> Parser<'a> {
                     medium = Some(self.medium_index(name, media, &format!("{p}.medium"))?);
                 }
                 outside = self.outside_medium(&m.outside_medium, medium, media, p)?;
-                (Bsdf::RoughDielectric { ior, alpha }, m.emission, m.two_sided)
+                (
+                    Bsdf::RoughDielectric { ior, alpha },
+                    m.emission,
+                    m.two_sided,
+                )
             }
             "glass" => {
                 let m: GlassIn = self.de(value, p)?;
@@ -209,12 +213,7 @@ impl<'a> Parser<'a> {
 
     /// A conductor's complex index: a named `metal`, or `eta` and `k` (finite, eta >= 0,
     /// k >= 0), not both.
-    fn conductor_index(
-        &self,
-        m: &ConductorIn,
-        span: &Span,
-        p: &str,
-    ) -> Result<(Color, Color)> {
+    fn conductor_index(&self, m: &ConductorIn, span: &Span, p: &str) -> Result<(Color, Color)> {
         match (&m.metal, &m.eta, &m.k) {
             (Some(name), None, None) => match preset(name.get_ref()) {
                 Some(preset) => Ok((Color::from(preset.eta), Color::from(preset.k))),
@@ -231,7 +230,10 @@ impl<'a> Parser<'a> {
             (None, Some(eta), Some(k)) => {
                 let path_eta = format!("{p}.eta");
                 let path_k = format!("{p}.k");
-                Ok((self.finite_color(eta, &path_eta)?, self.finite_color(k, &path_k)?))
+                Ok((
+                    self.finite_color(eta, &path_eta)?,
+                    self.finite_color(k, &path_k)?,
+                ))
             }
             (Some(name), _, _) => {
                 let msg = format!("{p}: give either `metal` or `eta` and `k`, not both");
