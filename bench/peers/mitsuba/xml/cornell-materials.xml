@@ -44,4 +44,19 @@
             <float name="alpha" value="0.1"/>
         </bsdf>
     </bsdf>
+    <!-- Microfacet models that caustic maps exactly (GGX, for sphere_a=gold,
+         sphere_b=roughglass): rough gold and rough glass, alpha 0.2. -->
+    <bsdf type="twosided" id="gold">
+        <bsdf type="roughconductor">
+            <string name="distribution" value="ggx"/>
+            <string name="material" value="Au"/>
+            <float name="alpha" value="0.2"/>
+        </bsdf>
+    </bsdf>
+    <bsdf type="roughdielectric" id="roughglass">
+        <string name="distribution" value="ggx"/>
+        <float name="alpha" value="0.2"/>
+        <float name="int_ior" value="1.5"/>
+        <float name="ext_ior" value="1.0"/>
+    </bsdf>
 </scene>
