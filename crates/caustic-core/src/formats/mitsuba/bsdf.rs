@@ -10,6 +10,7 @@ use std::sync::Arc;
 use super::props::{Ctx, Plugin, Value};
 use super::textures::{self, Tex};
 use super::xml::Node;
+use crate::material::conductor::SMOOTH_ALPHA;
 use crate::material::{Bsdf, Conductor};
 use crate::texture::{AlphaMask, MaterialTextures, Texture};
 use crate::{Color, Result};
@@ -247,10 +248,11 @@ pub fn map_bsdf(ctx: &Ctx, node: &Node, in_twosided: bool) -> Result<Surface> {
                     );
                     smooth_glass(1.0)
                 }
-                _ => {
-                    let alpha = ggx_alpha(&p)?;
-                    Bsdf::RoughDielectric { ior, alpha }
-                }
+                _ => match ggx_alpha(&p)? {
+                    // As smooth as f32 directions resolve: the smooth dielectric.
+                    a if a < SMOOTH_ALPHA => smooth_glass(ior),
+                    alpha => Bsdf::RoughDielectric { ior, alpha },
+                },
             }
         }
         "conductor" | "roughconductor" => {
@@ -407,9 +409,9 @@ fn ggx_alpha(p: &Plugin) -> Result<f32> {
         ));
     }
     let a = alpha(p)?;
-    if !(a > 0.0) || !a.is_finite() {
-        p.warn(format!("alpha {a} is not a roughness; 0.001 used"));
-        return Ok(1e-3);
+    if a.is_nan() {
+        p.warn("alpha is not a number; 0 (smooth) used");
+        return Ok(0.0);
     }
     if a > 1.0 {
         p.warn(format!(
