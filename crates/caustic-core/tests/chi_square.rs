@@ -46,8 +46,9 @@ use glam::{Vec2, Vec3A};
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 use std::f64::consts::{PI, TAU};
 
-/// Upper bound on the number of goodness-of-fit tests in this file (Bonferroni).
-const TESTS_IN_FILE: f64 = 100.0;
+/// Upper bound on the number of goodness-of-fit tests in this file (Bonferroni): 116 with
+/// the GGX cases (`CHI2_DEBUG=1 ... -- --nocapture` prints one line per test).
+const TESTS_IN_FILE: f64 = 150.0;
 /// Family-wise significance of the file.
 const FAMILY_ALPHA: f64 = 1e-4;
 /// Minimum expected count of a cell after pooling.
