@@ -988,7 +988,8 @@ fn mutated_vol_files_fail_cleanly() {
 }
 
 // ---------------------------------------------------------------------------------------
-// Mitsuba 3 scene files and PLY meshes: the corpus (tests/corpus/mitsuba, tests/corpus/plys,
+// Mitsuba 3 and pbrt-v4 scene files and PLY meshes: the corpus (tests/corpus/mitsuba,
+// tests/corpus/pbrt, tests/corpus/plys,
 // each with an expect.txt) read through the library, and mutated seeds.
 
 #[path = "common/corpus.rs"]
@@ -1011,7 +1012,7 @@ fn manifest(dir: &Path) -> Vec<(PathBuf, corpus::Expectation)> {
 
 #[test]
 fn corpus_of_bad_mitsuba_scenes_and_plys() {
-    for (sub, ext) in [("mitsuba", "xml"), ("plys", "ply")] {
+    for (sub, ext) in [("mitsuba", "xml"), ("plys", "ply"), ("pbrt", "pbrt")] {
         let dir = corpus::corpus(sub);
         let cases = manifest(&dir);
         assert_eq!(
@@ -1022,6 +1023,8 @@ fn corpus_of_bad_mitsuba_scenes_and_plys() {
         for (file, e) in cases {
             let result = if ext == "xml" {
                 load_mitsuba_scene(&file).map(|_| ())
+            } else if ext == "pbrt" {
+                caustic_core::formats::load_pbrt_scene(&file).map(|_| ())
             } else {
                 ply::load_ply(&file).map(|_| ())
             };

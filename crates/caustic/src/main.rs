@@ -27,7 +27,7 @@ enum Command {
     Render(Box<cli::render::RenderArgs>),
     /// Validate a scene (or model file) and print what it holds.
     Check {
-        /// The scene file (TOML or Mitsuba 3 .xml), or a model (.obj, .gltf, .glb, .ply).
+        /// The scene file (TOML, Mitsuba 3 .xml or pbrt-v4 .pbrt), or a model (.obj, .gltf, .glb, .ply).
         scene: PathBuf,
     },
     /// Draw the stored photons over the scene (as figure 15 of docs/report.md).

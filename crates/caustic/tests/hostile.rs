@@ -15,6 +15,8 @@
 //!   whole file); each is run as `caustic render --resume FILE` and `caustic merge FILE`.
 //! - `models/expect.txt`: the same for glTF and GLB files (JSON has no comments); each is
 //!   run as `caustic check FILE`.
+//! - `mitsuba/expect.txt` and `pbrt/expect.txt`: the same for Mitsuba 3 and pbrt-v4 scene
+//!   files, run as `caustic check FILE`.
 //!
 //! Unreadable files (mode 000) are skipped where permissions do not stop reads (as root).
 
@@ -317,6 +319,16 @@ impl Cases {
             let want = located(file.clone(), e.line, e.column);
             let case = format!("mitsuba/{name}");
             self.check("Mitsuba scene (corpus)", &case, &file, want, &e.fragment);
+        }
+    }
+
+    fn pbrt_corpus(&mut self) {
+        let dir = corpus("pbrt");
+        for (name, e) in manifest(&dir, &["pbrt"]) {
+            let file = dir.join(&name);
+            let want = located(file.clone(), e.line, e.column);
+            let case = format!("pbrt/{name}");
+            self.check("pbrt scene (corpus)", &case, &file, want, &e.fragment);
         }
     }
 
@@ -1025,6 +1037,7 @@ fn hostile_inputs_exit_2_with_a_located_diagnostic() {
     cases.state_corpus();
     cases.model_corpus();
     cases.mitsuba_corpus();
+    cases.pbrt_corpus();
     cases.ply_corpus();
     cases.generated_scenes();
     cases.generated_objs();

@@ -27,7 +27,7 @@ const DEFAULT_REFERENCE_SPP: u32 = 1024;
 /// Arguments of `caustic compare`.
 #[derive(Args)]
 pub struct CompareArgs {
-    /// Scene file (TOML or Mitsuba 3 .xml) or model (.obj, .gltf, .glb, .ply).
+    /// Scene file (TOML, Mitsuba 3 .xml or pbrt-v4 .pbrt) or model (.obj, .gltf, .glb, .ply).
     scene: PathBuf,
     /// Output directory (created if missing); index.html in it shows everything.
     #[arg(short, long = "output")]

@@ -32,7 +32,7 @@ const EXIT_SIGTERM: u8 = 143;
 /// Arguments of `caustic render`.
 #[derive(Args)]
 pub struct RenderArgs {
-    /// Scene file (TOML or Mitsuba 3 .xml) or model (.obj, .gltf, .glb, .ply). Without one,
+    /// Scene file (TOML, Mitsuba 3 .xml or pbrt-v4 .pbrt) or model (.obj, .gltf, .glb, .ply). Without one,
     /// renders the built-in cornell-spheres scene.
     scene: Option<PathBuf>,
     /// Output file; the extension picks the format: .png, .exr, .hdr, .pfm, or .cstate

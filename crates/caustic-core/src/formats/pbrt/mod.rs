@@ -197,6 +197,9 @@ impl Builder {
     }
 
     fn before_world(&self, name: &str, loc: Loc) -> Result<()> {
+        if self.world.is_some() && name == "WorldBegin" {
+            return Err(self.error(loc, "WorldBegin is given twice"));
+        }
         if self.world.is_some() {
             return Err(self.error(loc, format!("{name} is only allowed before WorldBegin")));
         }
@@ -207,16 +210,16 @@ impl Builder {
         while let Some((name, loc)) = self.p.directive()? {
             self.directive(&name, loc)?;
         }
+        if let Some((_, _, loc)) = &self.object {
+            let loc = *loc;
+            return Err(self.error(loc, "this ObjectBegin has no ObjectEnd"));
+        }
         if let Some((_, loc)) = self.stack.last() {
             let loc = *loc;
             return Err(self.error(
                 loc,
                 "this AttributeBegin (or TransformBegin) has no matching end",
             ));
-        }
-        if let Some((_, _, loc)) = &self.object {
-            let loc = *loc;
-            return Err(self.error(loc, "this ObjectBegin has no ObjectEnd"));
         }
         Ok(())
     }

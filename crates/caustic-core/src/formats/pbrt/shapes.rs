@@ -183,7 +183,7 @@ fn check_point(r: &Reader, params: &Params, p: Vec3) -> Result<()> {
     } else {
         Err(r.error(
             params.loc,
-            format!("a transformed point {p} lies beyond {MAX_COORDINATE:e}"),
+            format!("a point of the shape lies beyond {MAX_COORDINATE:e} from the origin once transformed ({p})"),
         ))
     }
 }
