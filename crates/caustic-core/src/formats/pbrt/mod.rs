@@ -748,9 +748,6 @@ impl Builder {
                      caustic changes media only where an inside medium begins; ignored",
                 ),
             }
-        } else if mapped.interface {
-            // An interface between equal media is nothing at all.
-            m.boundary = m.medium.is_some();
         }
         if mapped.interface && m.medium.is_none() && call.state.area.is_none() {
             self.warn(loc, "an `interface` material with no change of medium is read as an invisible surface (it still blocks shadow rays)");
