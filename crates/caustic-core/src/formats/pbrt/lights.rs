@@ -117,7 +117,7 @@ pub fn light_source(
             let to = point(r, "to", Vec3::Z)?;
             let cone = params.float_or(r, "coneangle", 30.0)?;
             let delta = params.float_or(r, "conedelta", 5.0)?;
-            if !(cone > 0.0 && cone <= 90.0) || !(0.0..=cone).contains(&delta) {
+            if !(cone > 0.0 && cone <= 90.0 && (0.0..=cone).contains(&delta)) {
                 return Err(r.error(
                     params.loc,
                     format!("a spot light needs 0 < coneangle <= 90 and 0 <= conedelta <= coneangle, found {cone} and {delta}"),
@@ -173,7 +173,7 @@ pub fn light_source(
                     params.ignore(p);
                 }
             }
-            scene.background = scene.background + emitted(r, params, "L")?;
+            scene.background += emitted(r, params, "L")?;
         }
         other => {
             r.warn(

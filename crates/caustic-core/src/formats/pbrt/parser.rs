@@ -96,7 +96,7 @@ impl Parser {
     }
 
     /// Takes the next token.
-    pub fn next(&mut self) -> Option<Token> {
+    pub fn take(&mut self) -> Option<Token> {
         self.peek()?;
         let (tokens, i) = self.stack.last_mut()?;
         let t = tokens.get(*i).cloned();
@@ -121,7 +121,7 @@ impl Parser {
 
     /// The next directive's name and location, or `None` at the end of the scene.
     pub fn directive(&mut self) -> Result<Option<(String, Loc)>> {
-        match self.next() {
+        match self.take() {
             None => Ok(None),
             Some(Token {
                 kind: Kind::Word(w),
@@ -133,7 +133,7 @@ impl Parser {
 
     /// A quoted string argument.
     pub fn string(&mut self, what: &str) -> Result<(String, Loc)> {
-        match self.next() {
+        match self.take() {
             Some(Token {
                 kind: Kind::Str(s),
                 loc,
@@ -161,11 +161,11 @@ impl Parser {
             })
         );
         if bracketed {
-            self.next();
+            self.take();
         }
         let mut out = Vec::with_capacity(n);
         for k in 0..n {
-            match self.next() {
+            match self.take() {
                 Some(Token {
                     kind: Kind::Num(x), ..
                 }) => out.push(x),
@@ -176,7 +176,7 @@ impl Parser {
             }
         }
         if bracketed {
-            match self.next() {
+            match self.take() {
                 Some(Token {
                     kind: Kind::Close, ..
                 }) => {}
@@ -188,7 +188,7 @@ impl Parser {
 
     /// A bare word argument (`ActiveTransform StartTime`).
     pub fn word(&mut self, what: &str) -> Result<(String, Loc)> {
-        match self.next() {
+        match self.take() {
             Some(Token {
                 kind: Kind::Word(w),
                 loc,
@@ -205,7 +205,7 @@ impl Parser {
             loc: decl_loc,
         }) = self.peek().cloned()
         {
-            self.next();
+            self.take();
             let Some((ty, name)) = params::declaration(&decl) else {
                 let msg = format!(
                     "expected a parameter declaration \"type name\" (such as \"float radius\"), \
@@ -237,9 +237,9 @@ impl Parser {
         let mut items = Vec::new();
         match self.peek().map(|t| t.kind.clone()) {
             Some(Kind::Open) => {
-                self.next();
+                self.take();
                 loop {
-                    match self.next() {
+                    match self.take() {
                         Some(Token {
                             kind: Kind::Close, ..
                         }) => break,
@@ -265,12 +265,12 @@ impl Parser {
             }
             Some(Kind::Num(_) | Kind::Str(_) | Kind::Word(_)) => {
                 let t = self
-                    .next()
+                    .take()
                     .ok_or_else(|| self.unexpected(None, "a value"))?;
                 items.push(t);
             }
             _ => {
-                let t = self.next();
+                let t = self.take();
                 return Err(self.unexpected(t.as_ref(), &format!("a value for `{ty} {name}`")));
             }
         }

@@ -56,7 +56,7 @@ pub fn camera(
     }
     let lens = params.float_or(r, "lensradius", 0.0)?;
     let focal = params.float_or(r, "focaldistance", 1e6)?;
-    if !(lens >= 0.0 && lens < 1e15) || !(focal > 0.0 && focal < 1e30) {
+    if !((0.0..1e15).contains(&lens) && focal > 0.0 && focal < 1e30) {
         return Err(r.error(
             params.loc,
             format!("lensradius must be >= 0 and focaldistance > 0, found {lens} and {focal}"),
@@ -271,7 +271,7 @@ pub fn integrator(
                     Some(n.min(crate::desc::limits::MAX_PHOTONS as i64) as u32);
             }
             if let Some(radius) = params.float(r, "radius")? {
-                if !(radius > 0.0) {
+                if radius.is_nan() || radius <= 0.0 {
                     return Err(r.error(
                         params.loc_of("radius"),
                         format!("radius must be > 0, found {radius}"),
