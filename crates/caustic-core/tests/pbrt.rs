@@ -527,7 +527,6 @@ fn lights_and_settings() {
              AttributeBegin\nTranslate 0 1 0\nLightSource \"spot\" \"rgb I\" [5 5 5] \"point3 from\" [0 0 0] \"point3 to\" [0 -1 0] \"float coneangle\" 20 \"float conedelta\" 5\nAttributeEnd\n\
              LightSource \"distant\" \"rgb L\" [2 2 2] \"point3 from\" [0 1 0] \"point3 to\" [0 0 0]\n\
              LightSource \"infinite\" \"rgb L\" [0.1 0.2 0.3]\n\
-             LightSource \"infinite\" \"string filename\" \"sky.exr\"\n\
              LightSource \"goniometric\"\nShape \"sphere\"\n"
         ),
     );
@@ -545,7 +544,6 @@ fn lights_and_settings() {
     assert!((spot.inner_angle - 15f32.to_radians()).abs() < 1e-6);
     close(desc.directional_lights[0].direction.normalize(), -Vec3::Y);
     assert_eq!(desc.background, Color::new(0.1, 0.2, 0.3));
-    assert!(warned(&desc, "equal-area octahedral"));
     assert!(warned(&desc, "\"goniometric\" is not supported"));
     let d = load(
         "sppm",
@@ -857,4 +855,82 @@ fn the_shipped_cornell_box_matches_its_toml_twin() {
         // A wrong light (its red and blue swapped) would be found.
         assert!((sp[0].0 - st[2].0).abs() > 4.5 * se);
     }
+}
+
+/// Clarberg's mapping keeps areas: uniform directions fall uniformly on the square (each
+/// of 16 cells within 4.5 standard errors of 1/16), and the poles and axes land where
+/// pbrt-v4 puts them.
+#[test]
+fn the_octahedral_mapping_is_equal_area() {
+    use caustic_core::formats::pbrt::octahedral::sphere_to_square;
+    use glam::Vec3A;
+    let near = |a: glam::Vec2, b: [f32; 2]| (a - glam::Vec2::from(b)).length() < 1e-5;
+    assert!(near(sphere_to_square(Vec3A::Z), [0.5, 0.5]));
+    assert!(near(sphere_to_square(Vec3A::X), [1.0, 0.5]));
+    assert!(near(sphere_to_square(Vec3A::Y), [0.5, 1.0]));
+    assert!(near(sphere_to_square(-Vec3A::X), [0.0, 0.5]));
+    let c = sphere_to_square(-Vec3A::Z);
+    assert!(
+        [0.0, 1.0].contains(&c.x) && [0.0, 1.0].contains(&c.y),
+        "{c}"
+    );
+    let n = 64_000u32;
+    let mut cells = [0u32; 16];
+    for i in 0..n {
+        // A Fibonacci lattice: uniform directions.
+        let z = 1.0 - (2.0 * i as f32 + 1.0) / n as f32;
+        let phi = i as f32 * 2.399_963;
+        let r = (1.0 - z * z).sqrt();
+        let p = sphere_to_square(Vec3A::new(r * phi.cos(), r * phi.sin(), z));
+        assert!((0.0..=1.0).contains(&p.x) && (0.0..=1.0).contains(&p.y));
+        let (cx, cy) = ((p.x * 4.0).min(3.0) as usize, (p.y * 4.0).min(3.0) as usize);
+        cells[cy * 4 + cx] += 1;
+    }
+    let expected = n as f64 / 16.0;
+    let se = (n as f64 * (1.0 / 16.0) * (15.0 / 16.0)).sqrt();
+    for (i, &c) in cells.iter().enumerate() {
+        assert!(
+            (c as f64 - expected).abs() < 4.5 * se,
+            "cell {i}: {c} of {expected}"
+        );
+    }
+}
+
+/// An infinite light's octahedral image becomes the environment map: bright where the
+/// light's +z hemisphere is (the centre of the square), dark below; `Rotate` turns it.
+#[test]
+fn infinite_light_images_are_resampled() {
+    use caustic_core::envmap::EnvironmentMap;
+    use glam::{Mat3A, Vec3A};
+    let dir = temp_dir("octa");
+    let n = 64usize;
+    let mut pfm = format!("PF\n{n} {n}\n-1.0\n").into_bytes();
+    for y in 0..n {
+        for x in 0..n {
+            let (u, v) = ((x as f32 + 0.5) / n as f32, (y as f32 + 0.5) / n as f32);
+            let bright = (u - 0.5).abs() + (v - 0.5).abs() < 0.5;
+            for _ in 0..3 {
+                pfm.extend(if bright { 2.0f32 } else { 0.0 }.to_le_bytes());
+            }
+        }
+    }
+    write(&dir, "sky.pfm", pfm);
+    let env_of = |rotate: &str| {
+        let text = format!(
+            "{RIGHT_HANDED}AttributeBegin\n{rotate}LightSource \"infinite\" \"string filename\" \"sky.pfm\" \"float scale\" 0.5\nAttributeEnd\nShape \"sphere\"\n"
+        );
+        let desc = load_pbrt_scene(&write(&dir, "scene.pbrt", text)).unwrap();
+        assert!(warned(&desc, "resampled"));
+        let e = desc.environment.expect("an environment map");
+        EnvironmentMap::new(e.width, e.height, &e.rgb, e.scale, Mat3A::IDENTITY)
+    };
+    let env = env_of("");
+    let l = |env: &EnvironmentMap, d: Vec3A| env.radiance(-d).r();
+    // The radiance arriving from +z (seen by a ray travelling along -z... and back).
+    let up = env.radiance(Vec3A::new(0.3, 0.2, 0.9).normalize()).r();
+    let down = env.radiance(Vec3A::new(0.3, 0.2, -0.9).normalize()).r();
+    assert!((up - 1.0).abs() < 1e-3 && down < 1e-3, "{up} {down}");
+    // pbrt scenes turn z-up maps to y-up with Rotate -90 1 0 0: the bright half is then +y.
+    let turned = env_of("Rotate -90 1 0 0\n");
+    assert!(l(&turned, -Vec3A::Y) > 0.99 && l(&turned, Vec3A::Y) < 1e-3);
 }

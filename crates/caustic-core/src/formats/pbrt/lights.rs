@@ -1,5 +1,6 @@
 //! pbrt-v4 light sources: `point`, `spot` and `distant` as caustic's lights, `infinite` with
-//! a constant `L` as the background, and `AreaLightSource "diffuse"` as the emission of the
+//! a constant `L` as the background and with an image as caustic's environment map
+//! (resampled from pbrt's octahedral mapping by [`super::octahedral`]), and `AreaLightSource "diffuse"` as the emission of the
 //! shapes that follow it. A light's RGB is taken as caustic's radiometric quantity as is:
 //! pbrt-v4 divides a light's spectrum by its illuminant's luminance and its film turns the
 //! result back into the same RGB, so `"rgb L" [1 1 1]` seen directly is 1 in both.
@@ -88,6 +89,7 @@ pub fn light_source(
     ty: &str,
     params: &Params,
     to_world: Mat4,
+    dir: &std::path::Path,
     scene: &mut SceneDesc,
 ) -> Result<()> {
     let point = |r: &Reader, name: &str, default: Vec3| -> Result<Vec3> {
@@ -155,23 +157,50 @@ pub fn light_source(
             });
         }
         "infinite" => {
-            if params.has("filename") {
-                r.warn(
-                    params.loc_of("filename"),
-                    "an infinite light's image uses pbrt-v4's equal-area octahedral mapping, \
-                     which caustic's latitude-longitude environment map is not; the light is \
-                     skipped",
-                );
-                for p in &params.list {
-                    p.used.set(true);
-                }
-                return Ok(());
-            }
             for p in ["portal", "illuminance"] {
                 if params.has(p) {
                     r.warn(params.loc_of(p), format!("`{p}` is not supported; ignored"));
                     params.ignore(p);
                 }
+            }
+            if let Some(filename) = params.string(r, "filename")? {
+                let loc = params.loc_of("filename");
+                let path = dir.join(filename);
+                let (w, h, rgb) = crate::image_io::read_image(&path).map_err(|e| {
+                    r.error(
+                        loc,
+                        format!("cannot read the image \"{}\": {e}", path.display()),
+                    )
+                })?;
+                let scale = params.float_or(r, "scale", 1.0)?;
+                if w != h {
+                    r.warn(
+                        loc,
+                        format!(
+                            "an octahedral map should be square, found {w} x {h}; read as stretched"
+                        ),
+                    );
+                }
+                let env = super::octahedral::to_latlong(w, h, &rgb, scale, to_world);
+                env.validate().map_err(|e| r.error(loc, e))?;
+                if scene.environment.is_some() {
+                    r.warn(
+                        loc,
+                        "caustic has one environment map: this second one is skipped",
+                    );
+                } else {
+                    r.warn(
+                        loc,
+                        format!(
+                            "pbrt's equal-area octahedral map is resampled into caustic's \
+                             latitude-longitude map of {} x {} texels",
+                            env.width, env.height
+                        ),
+                    );
+                    scene.environment = Some(env);
+                }
+                params.finish(r, "LightSource \"infinite\"");
+                return Ok(());
             }
             scene.background += emitted(r, params, "L")?;
         }

@@ -15,6 +15,7 @@
 pub mod color;
 pub mod lights;
 pub mod materials;
+pub mod octahedral;
 pub mod params;
 pub mod parser;
 pub mod settings;
@@ -479,11 +480,12 @@ impl Builder {
                 let (ty, _) = self.p.string("the light's type")?;
                 let params = self.p.params(loc)?;
                 let to_world = self.world.unwrap_or(Mat4::IDENTITY) * self.state.ctm;
+                let dir = self.p.dir.clone();
                 let mut r = Reader {
                     sources: &self.p.sources,
                     warnings: &mut self.warnings,
                 };
-                lights::light_source(&mut r, &ty, &params, to_world, &mut self.scene)?;
+                lights::light_source(&mut r, &ty, &params, to_world, &dir, &mut self.scene)?;
             }
             "Shape" => {
                 self.in_world(name, loc)?;
