@@ -98,7 +98,8 @@ struct Builder {
     state: State,
     stack: Vec<(Saved, Loc)>,
     named_coords: HashMap<String, Mat4>,
-    anonymous: Vec<Mapped>,
+    /// `Material` directives: a name for messages (`type@file:line:column`) and the mapping.
+    anonymous: Vec<(String, Mapped)>,
     named: materials::Named,
     textures: textures::Textures,
     /// Media by name: their index in the scene, `None` for types caustic cannot read.
@@ -140,7 +141,7 @@ impl Builder {
             },
             stack: Vec::new(),
             named_coords: HashMap::new(),
-            anonymous: vec![materials::default_material()],
+            anonymous: vec![("default".to_string(), materials::default_material())],
             named: HashMap::new(),
             textures: HashMap::new(),
             media: HashMap::new(),
@@ -449,7 +450,8 @@ impl Builder {
                 let (ty, _) = self.p.string("the material's type")?;
                 let params = self.p.params(loc)?;
                 let m = self.map_material(&ty, &params)?;
-                self.anonymous.push(m);
+                let name = format!("{ty}@{}", self.p.sources.at(loc));
+                self.anonymous.push((name, m));
                 self.state.material = MaterialRef::Anonymous(self.anonymous.len() - 1);
             }
             "MakeNamedMaterial" => {
@@ -708,7 +710,7 @@ impl Builder {
         };
         let loc = call.params.loc;
         let (key, mapped) = match &call.state.material {
-            MaterialRef::Anonymous(i) => (format!("#{i}"), self.anonymous[*i].clone()),
+            MaterialRef::Anonymous(i) => self.anonymous[*i].clone(),
             MaterialRef::Named(n, nloc) => match self.named.get(n) {
                 Some(m) => (n.clone(), m.clone()),
                 None => {
