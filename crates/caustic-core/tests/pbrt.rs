@@ -353,51 +353,47 @@ fn materials_map_to_their_nearest() {
     );
     assert!(warned(&d, "no dispersion"));
     let (b, d) = mapped("\"dielectric\" \"float roughness\" 0.01");
-    // remaproughness: alpha = sqrt(0.01) = 0.1.
-    let n = caustic_core::formats::mitsuba::bsdf::phong_exponent(0.1);
+    // remaproughness: alpha = sqrt(0.01) = 0.1, the GGX rough dielectric pbrt renders.
     assert_eq!(
         b,
-        Bsdf::Transmissive {
+        Bsdf::RoughDielectric {
             ior: 1.5,
-            exponent: Some(n),
-            absorption: Color::ZERO
-        }
-    );
-    assert!(warned(&d, "rough dielectric"));
-    // A conductor with reflectance 1 is an exact mirror; pbrt's default is copper.
-    let (b, d) = mapped("\"conductor\" \"rgb reflectance\" [1 1 1]");
-    assert_eq!(
-        b,
-        Bsdf::Reflective {
-            tint: Color::ONE,
-            exponent: None
+            alpha: 0.1
         }
     );
     assert!(d.warnings.is_empty(), "{:?}", d.warnings);
+    let conductor = |b: Bsdf| match b {
+        Bsdf::Conductor(c) => c,
+        other => panic!("not a conductor: {other:?}"),
+    };
+    // A reflectance r becomes eta 1, k = 2 sqrt(r) / sqrt(1 - r) (pbrt-v4), which
+    // reflects r at normal incidence.
+    let (b, d) = mapped("\"conductor\" \"rgb reflectance\" [0.5 0.8 0.25]");
+    let c = conductor(b);
+    assert_eq!((c.alpha, c.eta, c.tint), (0.0, Color::ONE, Color::ONE));
+    let f0 = caustic_core::material::conductor::fresnel_conductor(1.0, c.eta, c.k);
+    for (got, want) in f0.to_array().into_iter().zip([0.5, 0.8, 0.25]) {
+        assert!((got - want).abs() < 1e-5, "{f0:?}");
+    }
+    assert!(d.warnings.is_empty(), "{:?}", d.warnings);
+    // pbrt's default conductor is copper, as Mitsuba's table gives it.
+    let cu = caustic_core::material::conductor::preset("copper").unwrap();
     let (b, d) = mapped("\"conductor\"");
-    let cu = Color::new(0.9520, 0.6198, 0.5106);
-    assert_eq!(
-        b,
-        Bsdf::Reflective {
-            tint: cu,
-            exponent: None
-        }
-    );
-    assert!(warned(&d, "Fresnel rise"));
+    let c = conductor(b);
+    assert_eq!((c.eta.to_array(), c.k.to_array()), (cu.eta, cu.k));
+    assert!(d.warnings.is_empty(), "{:?}", d.warnings);
+    let au = caustic_core::material::conductor::preset("gold").unwrap();
     let (b, _) = mapped(
         "\"conductor\" \"spectrum eta\" \"metal-Au-eta\" \"spectrum k\" \"metal-Au-k\" \"float roughness\" 0.04 \"bool remaproughness\" false",
     );
-    let n = caustic_core::formats::mitsuba::bsdf::phong_exponent(0.04);
+    let c = conductor(b);
     assert_eq!(
-        b,
-        Bsdf::Reflective {
-            tint: Color::new(0.9667, 0.8020, 0.3241),
-            exponent: Some(n)
-        }
+        (c.eta.to_array(), c.k.to_array(), c.alpha),
+        (au.eta, au.k, 0.04)
     );
     let (b, _) = mapped("\"conductor\" \"rgb eta\" [0.2 0.2 0.2] \"rgb k\" [3 3 3]");
-    let f0 = (0.64 + 9.0) / (1.44 + 9.0);
-    assert!(matches!(b, Bsdf::Reflective { tint, .. } if (tint.r() - f0).abs() < 1e-6));
+    let c = conductor(b);
+    assert_eq!((c.eta, c.k), (Color::splat(0.2), Color::splat(3.0)));
     let (b, d) = mapped("\"coateddiffuse\" \"rgb reflectance\" [0.5 0.5 0.5]");
     let f0 = 0.04f32;
     assert!(

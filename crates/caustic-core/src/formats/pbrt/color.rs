@@ -81,18 +81,17 @@ pub fn named_glass(name: &str) -> Option<f32> {
 }
 
 /// The metal of a pbrt-v4 named conductor spectrum (`metal-Cu-eta`, `metal-Au-k`, ...) and
-/// its reflectance at normal incidence from Mitsuba's table of the same measured data
-/// ([`crate::formats::mitsuba::bsdf::CONDUCTOR_F0`]); `None` for metals not in it.
-pub fn named_metal(name: &str) -> Option<(&str, Color)> {
+/// its complex index (eta, k) in RGB from Mitsuba's table of the same measured data
+/// ([`crate::formats::mitsuba::bsdf::CONDUCTOR_IOR`]); `None` for metals not in it.
+pub fn named_metal(name: &str) -> Option<(&str, Color, Color)> {
     let metal = name
         .strip_prefix("metal-")?
         .strip_suffix("-eta")
         .or_else(|| name.strip_prefix("metal-")?.strip_suffix("-k"))?;
-    let f0 = crate::formats::mitsuba::bsdf::CONDUCTOR_F0
+    crate::formats::mitsuba::bsdf::CONDUCTOR_IOR
         .iter()
-        .find(|(n, _)| *n == metal)
-        .map(|(_, f)| Color::new(f[0], f[1], f[2]))?;
-    Some((metal, f0))
+        .find(|(n, _, _)| *n == metal)
+        .map(|(_, eta, k)| (metal, Color::from(*eta), Color::from(*k)))
 }
 
 /// A named spectrum used as a colour: the glasses' indices as grey (for `eta`); `None` for

@@ -1,9 +1,9 @@
 //! pbrt-v4 materials as caustic's: the one place the mapping lives (docs/import.md,
-//! "pbrt-v4 scene files", has it as a table). caustic's scattering models are Lambert,
-//! Phong-lobe glossy reflection, a Fresnel dielectric (smooth or Phong-glossy) and a
-//! Phong plastic; each pbrt material becomes the nearest, with a warning wherever the
-//! result differs from what pbrt would render. When caustic gains microfacet models, the
-//! rough arms of [`map_material`] are what changes.
+//! "pbrt-v4 scene files", has it as a table). pbrt's `diffuse`, `dielectric` (smooth or
+//! Trowbridge-Reitz) and `conductor` (complex Fresnel, smooth or Trowbridge-Reitz) are
+//! caustic's Lambert, dielectric, rough dielectric and conductor models exactly; the others
+//! become the nearest (coated materials a Phong plastic or their conductor), with a warning
+//! wherever the result differs from what pbrt would render.
 
 use std::collections::HashMap;
 
@@ -11,6 +11,7 @@ use super::params::{ColorValue, Params, Reader};
 use super::textures::{self, Tex, Textures};
 use crate::formats::mitsuba::bsdf::{MAX_EXPONENT, phong_exponent};
 use crate::material::Bsdf;
+use crate::material::conductor::Conductor;
 use crate::texture::MaterialTextures;
 use crate::{Color, Result};
 
@@ -93,27 +94,23 @@ pub fn map_material(
                 );
                 out.bsdf = Bsdf::INVISIBLE;
             } else {
-                let alpha = roughness(r, params, "", textures)?;
-                if let Some(a) = alpha {
-                    r.warn(
-                        loc,
-                        format!(
-                            "a rough dielectric (alpha {a}) is read as caustic's Phong-glossy \
-                             glass, exponent {}",
-                            phong_exponent(a)
-                        ),
-                    );
-                }
-                out.bsdf = Bsdf::Transmissive {
-                    ior,
-                    exponent: alpha.map(phong_exponent),
-                    absorption: Color::ZERO,
+                // pbrt-v4's rough dielectric is Trowbridge-Reitz (GGX) with the same alpha.
+                out.bsdf = match roughness(r, params, "", textures)? {
+                    Some(alpha) => Bsdf::RoughDielectric {
+                        ior,
+                        alpha: alpha.min(1.0),
+                    },
+                    None => Bsdf::Transmissive {
+                        ior,
+                        exponent: None,
+                        absorption: Color::ZERO,
+                    },
                 };
             }
         }
         "conductor" | "coatedconductor" => {
             let prefix = if ty == "conductor" { "" } else { "conductor." };
-            let (tint, tex) = conductor_f0(r, params, prefix, textures)?;
+            let (index, k, tex) = conductor_index(r, params, prefix, textures)?;
             let alpha = roughness(r, params, prefix, textures)?;
             if ty == "coatedconductor" {
                 let _ = roughness(r, params, "interface.", textures)?;
@@ -123,25 +120,13 @@ pub fn map_material(
                     "coatedconductor is read as its conductor alone (the coat is not modelled)",
                 );
             }
-            let exact = tint == Color::ONE && tex.is_none() && alpha.is_none();
-            if !exact {
-                r.warn(
-                    loc,
-                    format!(
-                        "a conductor is read as a mirror{} tinted by its reflectance at normal \
-                         incidence {:?}: the Fresnel rise towards grazing angles is not modelled",
-                        alpha.map_or(String::new(), |a| format!(
-                            " with a Phong lobe of exponent {} (alpha {a})",
-                            phong_exponent(a)
-                        )),
-                        tint.to_array()
-                    ),
-                );
-            }
-            out.bsdf = Bsdf::Reflective {
-                tint,
-                exponent: alpha.map(phong_exponent),
-            };
+            // pbrt-v4's conductor: complex Fresnel, smooth or Trowbridge-Reitz (GGX).
+            out.bsdf = Bsdf::Conductor(Conductor {
+                alpha: alpha.map_or(0.0, |a| a.min(1.0)),
+                eta: index,
+                k,
+                tint: Color::ONE,
+            });
             out.textures.base_color = tex;
         }
         "diffusetransmission" => {
@@ -326,78 +311,99 @@ fn roughness(
     Ok((alpha >= 1e-3).then_some(alpha))
 }
 
-/// A conductor's reflectance at normal incidence: `reflectance` when given; else from
-/// `eta` and `k` (named metal spectra through Mitsuba's table of the same data; numbers by
-/// F0 = ((eta - 1)^2 + k^2) / ((eta + 1)^2 + k^2) per channel); pbrt's default is copper.
-fn conductor_f0(
+/// A conductor's complex index of refraction (eta, k per channel): from `reflectance` r
+/// when given, as pbrt-v4 does (eta 1, k = 2 sqrt(r) / sqrt(1 - r), which reflects r at
+/// normal incidence; a texture is read as its mean, and multiplies the reflectance as the
+/// surface's texture); else from `eta` and `k` (named metal spectra through Mitsuba's table
+/// of the same data, or numbers); pbrt's default is copper.
+fn conductor_index(
     r: &mut Reader,
     params: &Params,
     prefix: &str,
     textures: &Textures,
-) -> Result<(Color, Option<std::sync::Arc<crate::texture::Texture>>)> {
+) -> Result<(
+    Color,
+    Color,
+    Option<std::sync::Arc<crate::texture::Texture>>,
+)> {
     let refl = format!("{prefix}reflectance");
     let refl = if params.has(&refl) {
         refl
     } else {
         "reflectance".to_string()
     };
+    let (eta_name, k_name) = (format!("{prefix}eta"), format!("{prefix}k"));
     if params.has(&refl) {
-        let (eta_name, k_name) = (format!("{prefix}eta"), format!("{prefix}k"));
-        for n in [eta_name, k_name] {
-            if params.has(&n) {
+        for n in [&eta_name, &k_name] {
+            if params.has(n) {
                 r.warn(
-                    params.loc_of(&n),
+                    params.loc_of(n),
                     format!("`{n}` is ignored when a reflectance is given"),
                 );
-                params.ignore(&n);
+                params.ignore(n);
             }
         }
-        return reflectance(r, params, &refl, 1.0, textures);
+        let (f0, tex) = reflectance(r, params, &refl, 1.0, textures)?;
+        // With a texture the index is white (k from r = 0.999) and the texture tints it.
+        let f0 = if tex.is_some() {
+            Color::splat(0.999)
+        } else {
+            f0
+        };
+        let k = |x: f32| {
+            let x = x.clamp(0.0, 0.999);
+            2.0 * x.sqrt() / (1.0 - x).sqrt()
+        };
+        let k = Color::new(k(f0.r()), k(f0.g()), k(f0.b()));
+        return Ok((Color::ONE, k, tex));
     }
-    let (eta_name, k_name) = (format!("{prefix}eta"), format!("{prefix}k"));
+    let copper = || {
+        super::color::named_metal("metal-Cu-eta")
+            .map(|(_, e, k)| (e, k))
+            .unwrap_or((Color::splat(0.2), Color::splat(3.9)))
+    };
     let named_eta = params.spectrum_name(&eta_name).map(str::to_string);
     let named_k = params.spectrum_name(&k_name).map(str::to_string);
     let metal = |name: &Option<String>| {
         name.as_deref()
-            .map(|n| super::color::named_metal(n).map(|(m, f)| (m.to_string(), f)))
+            .map(|n| super::color::named_metal(n).map(|(m, e, k)| (m.to_string(), e, k)))
     };
     match (metal(&named_eta), metal(&named_k)) {
         (None, None) if !params.has(&eta_name) && !params.has(&k_name) => {
-            let (_, cu) = super::color::named_metal("metal-Cu-eta").unwrap_or(("Cu", Color::ONE));
-            Ok((cu, None))
+            let (e, k) = copper();
+            Ok((e, k, None))
         }
-        (Some(Some((a, f0))), Some(Some((b, _)))) if a == b => Ok((f0, None)),
-        (Some(Some((a, f0))), None) | (None, Some(Some((a, f0)))) => {
+        (Some(Some((a, e, k))), Some(Some((b, _, _)))) if a == b => Ok((e, k, None)),
+        (Some(Some((a, e, k))), None) | (None, Some(Some((a, e, k)))) => {
             r.warn(
                 params.loc,
                 format!("a conductor with only one of eta and k named: read as {a}"),
             );
-            Ok((f0, None))
+            Ok((e, k, None))
         }
         (Some(_), _) | (_, Some(_)) => {
             r.warn(
                 params.loc,
                 format!(
-                    "the conductor spectra ({:?}, {:?}) are not metals caustic knows (Ag, Al, \
-                     Au, Cu, MgO, TiO2) or differ; copper used",
+                    "the conductor spectra ({:?}, {:?}) are not metals caustic knows or differ; \
+                     copper used",
                     named_eta, named_k
                 ),
             );
-            let (_, cu) = super::color::named_metal("metal-Cu-eta").unwrap_or(("Cu", Color::ONE));
-            Ok((cu, None))
+            let (e, k) = copper();
+            Ok((e, k, None))
         }
         (None, None) => {
             let eta = mean_of(r, params, &eta_name, Color::splat(0.2), textures)?;
             let k = mean_of(r, params, &k_name, Color::splat(3.9), textures)?;
-            let f = |e: f32, k: f32| ((e - 1.0).powi(2) + k * k) / ((e + 1.0).powi(2) + k * k);
-            let f0 = Color::new(f(eta.r(), k.r()), f(eta.g(), k.g()), f(eta.b(), k.b()));
-            if !f0.is_finite() {
+            let valid = |c: Color| c.is_finite() && c.min_element() >= 0.0;
+            if !valid(eta) || !valid(k) || eta.max_element() + k.max_element() <= 0.0 {
                 return Err(r.error(
                     params.loc,
-                    "the conductor's eta and k give no finite reflectance",
+                    "a conductor's eta and k must be finite and non-negative, not both zero",
                 ));
             }
-            Ok((f0.clamp(Color::ZERO, Color::ONE), None))
+            Ok((eta, k, None))
         }
     }
 }

@@ -30,7 +30,7 @@ use glam::Mat4;
 
 use crate::desc::limits::MAX_SIGMA;
 use crate::desc::{IntegratorKind, MediumDesc, ObjectDesc, SceneDesc, ShapeDesc};
-use crate::material::{Bsdf, Material};
+use crate::material::Material;
 use crate::medium::{Homogeneous, Medium};
 use crate::{Color, Result, Vec3};
 use lights::AreaLight;
@@ -738,7 +738,7 @@ impl Builder {
                     m = Material::boundary(key.clone(), i);
                     m.outside_medium = outside_medium;
                 }
-                (Some(i), false, Bsdf::Transmissive { .. }) => {
+                (Some(i), false, bsdf) if bsdf.transmits() => {
                     m.medium = Some(i);
                     m.outside_medium = outside_medium;
                 }
@@ -756,9 +756,7 @@ impl Builder {
         if mapped.interface && m.medium.is_none() && call.state.area.is_none() {
             self.warn(loc, "an `interface` material with no change of medium is read as an invisible surface (it still blocks shadow rays)");
         }
-        if shape.inward
-            && (call.state.area.is_some() || matches!(m.bsdf, Bsdf::Transmissive { .. }))
-        {
+        if shape.inward && (call.state.area.is_some() || m.bsdf.transmits()) {
             self.warn(
                 loc,
                 "this sphere faces inwards in pbrt (ReverseOrientation or a mirroring transform); \
