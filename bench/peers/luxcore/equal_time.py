@@ -6,9 +6,13 @@ reference of make_reference.py. Not part of cargo test/CI; figures in bench/luxc
         [--times 2,5,10,20] [--methods lux-bidirvm,caustic-vcm,caustic-path] [--rounds 1]
         [--out bench/peers/out/luxcore/equal-time.jsonl] [--summary-only]
 
-Each round runs every (time, method) pair once, methods alternating within each time, on
-2 threads; every run is one JSON line (appended, so runs accumulate and an interrupted
-sweep resumes where it stopped), with the load average before and after it. Errors, each
+Each round runs every (time, method) pair once, methods alternating within each time (in
+reverse order on odd rounds), on 2 threads; every run is one JSON line (appended, so runs
+accumulate), with the load average before and after it, and its image is kept under
+out/luxcore/runs/ (errors are computed from the images, so a new reference re-scores old
+runs). Two rounds give each budget two independent renders, whose difference measures
+each method's noise alone (relmse_noise, region_rmse_noise: LuxCore's BiDir bias, see
+bench/luxcore.md, cancels there). Errors, each
 less the reference's own noise (the reference and the renders are independent, so their
 squared errors add): relMSE = mean((a - r)^2 / (r^2 + 0.01)) (docs/compare.md), RMSE, and
 the caustic region's RMSE (x 160..216, y 226..252, channels averaged, as
@@ -43,7 +47,17 @@ REGION_Y = (226, 252)
 
 CAUSTIC_INTEGRATOR = {"caustic-vcm": "vcm", "caustic-path": "path", "caustic-sppm": "sppm",
                       "caustic-bdpt": "bdpt"}
-LUX_ENGINE = {"lux-bidirvm": "BIDIRVMCPU", "lux-path": "PATHCPU", "lux-bidir": "BIDIRCPU"}
+LUX_ENGINE = {"lux-bidirvm": "BIDIRVMCPU", "lux-bidirvm-matched": "BIDIRVMCPU", "lux-path": "PATHCPU",
+              "lux-bidir": "BIDIRCPU"}
+# lux-bidirvm-matched: caustic vcm's merging settings in LuxCore's terms: initial radius
+# 0.0173 (1/200 of the box diagonal) = 0.01 x the scene's bounding-sphere radius sqrt(3),
+# alpha 2/3, and 65536 light paths an iteration (one per pixel; LuxCore's count is per
+# render thread, 2 threads).
+LUX_EXTRA = {"lux-bidirvm-matched": ["--vm", "startradius.scale=0.01", "--vm", "alpha=0.6667",
+                                     "--vm", "lightpath.count=32768"]}
+# The sampler LuxCore's bidirectional engines run with here (bench/luxcore.md: SOBOL did not
+# finish one BIDIRVMCPU iteration of 16384 light paths in 15 s).
+LUX_SAMPLER = {"BIDIRVMCPU": "RANDOM", "BIDIRCPU": "RANDOM", "PATHCPU": "SOBOL"}
 
 
 def child_cpu():
@@ -65,7 +79,7 @@ def run_one(method, scene, seconds, seed, caustic, tmpdir, lux_args):
     else:
         cmd = [sys.executable, os.path.join(HERE, "render_lux.py"), scene, "-o", out, "--engine",
                LUX_ENGINE[method], "--seconds", f"{seconds:g}", "--threads", "2", "--seed", str(seed)]
-        cmd += lux_args
+        cmd += ["--sampler", LUX_SAMPLER[LUX_ENGINE[method]]] + LUX_EXTRA.get(method, []) + lux_args
         p = subprocess.run(cmd, capture_output=True, text=True, check=True)
         d = json.loads(p.stdout.strip().splitlines()[-1])
         info = {"spp": d["total_samplecount"] / 65536.0, "render_s": d["render_wall_s"],
@@ -93,42 +107,84 @@ def errors(img, ref, var):
     }
 
 
-def interp_time(curve, err):
-    """Time at which `curve` [(t, e)] (t ascending) reaches `err`, log-log; (t, extrapolated)."""
+def noise_only(a, b, ref):
+    """The noise part of the errors from two independent renders of one method and budget:
+    E[(a - b)^2] / 2 is the variance of one, whatever the method's bias (it cancels)."""
+    d2 = (a - b) ** 2 / 2
+    w = 1.0 / (ref**2 + imgio.REL_MSE_EPS)
+    ys, xs = slice(*REGION_Y), slice(*REGION_X)
+    return {"relmse_noise": float((d2 * w).mean()), "region_rmse_noise": float(np.sqrt(d2[ys, xs].mean()))}
+
+
+def interp_time(curve, err, squared=False):
+    """Time at which `curve` [(t, e)] (t ascending) reaches `err`, log-log; (t, extrapolated).
+    Beyond the ends: an RMSE falls as t^-1/2, a squared error (relMSE) as t^-1."""
     pts = sorted(curve)
     for (t0, e0), (t1, e1) in zip(pts, pts[1:]):
         if min(e0, e1) <= err <= max(e0, e1) and e0 != e1:
             s = (np.log(err) - np.log(e0)) / (np.log(e1) - np.log(e0))
             return float(np.exp(np.log(t0) + s * (np.log(t1) - np.log(t0)))), False
     end = pts[-1] if err < pts[-1][1] else pts[0]
-    return end[0] * (end[1] / err) ** 2, True
+    return end[0] * (end[1] / err) ** (1 if squared else 2), True
+
+
+def add_errors(rows, ref, var):
+    """Errors of every run from its kept image, and the noise-only errors of each pair of
+    runs of one method and budget (the first two)."""
+    cache = {}
+    for r in rows:
+        if os.path.exists(r["image"]):
+            cache[r["image"]] = imgio.read_pfm(r["image"])
+            r.update(errors(cache[r["image"]], ref, var))
+    groups = {}
+    for r in rows:
+        if r["image"] in cache:
+            groups.setdefault((r["method"], r["target_s"]), []).append(r)
+    for rs in groups.values():
+        if len(rs) >= 2:
+            nz = noise_only(cache[rs[0]["image"]], cache[rs[1]["image"]], ref)
+            for r in rs:
+                r.update(nz)
 
 
 def summary(rows, key_time="render_s"):
     by = {}
     for r in rows:
-        by.setdefault(r["method"], {}).setdefault(r["target_s"], []).append(r)
+        if "relmse" in r:
+            by.setdefault(r["method"], {}).setdefault(r["target_s"], []).append(r)
     lines = []
-    for metric in ("relmse", "region_rmse"):
+    for metric in ("relmse", "region_rmse", "relmse_noise", "region_rmse_noise"):
         lines.append(f"\n{metric} (time = {key_time}; per target time: median over runs)")
         curves = {}
         for m, d in sorted(by.items()):
             pts = []
             for t, rs in sorted(d.items()):
+                if metric not in rs[0]:
+                    continue
                 tt = float(np.median([r[key_time] for r in rs]))
-                # relMSE is a squared error: compare on its square root like the RMSEs
                 ee = float(np.median([max(r[metric], 1e-12) for r in rs]))
                 pts.append((tt, ee))
-                lines.append(f"  {m:14s} T={t:5g}: {len(rs)} run(s), time {tt:7.2f} s, spp {np.median([r['spp'] for r in rs]):8.2f}, "
+                means = np.median([r["means"] for r in rs], axis=0)
+                lines.append(f"  {m:20s} T={t:5g}: {len(rs)} run(s), time {tt:7.2f} s, spp {np.median([r['spp'] for r in rs]):8.2f}, "
                              f"{metric} {ee:.5g}, cpu {np.median([r['cpu_s'] for r in rs]):6.1f} s, "
-                             f"load {np.median([r['load_before'][0] for r in rs]):.1f}")
-            curves[m] = pts
+                             f"load {np.median([r['load_before'][0] for r in rs]):.1f}, means {np.round(means, 4).tolist()}")
+            if pts:
+                curves[m] = pts
+        # relMSE is a squared error: at equal error its time ratio is read on relMSE itself
         for lux in [m for m in curves if m.startswith("lux-")]:
             for c in [m for m in curves if m.startswith("caustic-")]:
                 for t, e in curves[lux]:
-                    tc, ext = interp_time(curves[c], e)
+                    tc, ext = interp_time(curves[c], e, squared=metric.startswith("relmse"))
                     lines.append(f"  {lux} at {t:6.2f} s reaches {e:.4g}; {c} needs {'~' if ext else ''}{tc:.2f} s: "
                                  f"ratio {t / tc:.2f}x")
+        # Against the path tracer: at each of its points (time T, error e), the time every
+        # other method needs for e, and T over that (bench/caustic-region.md's T/10 claim).
+        if "caustic-path" in curves:
+            for c in [m for m in curves if m != "caustic-path"]:
+                for t, e in curves["caustic-path"]:
+                    tc, ext = interp_time(curves[c], e, squared=metric.startswith("relmse"))
+                    lines.append(f"  caustic-path at {t:6.2f} s reaches {e:.4g}; {c} needs {'~' if ext else ''}{tc:.2f} s: "
+                                 f"T/{t / tc:.1f}")
     return "\n".join(lines)
 
 
@@ -141,18 +197,22 @@ def main():
     ap.add_argument("--caustic", default=os.path.join(REPO, "target", "release", "caustic"))
     ap.add_argument("--out")
     ap.add_argument("--lux-arg", action="append", default=[], help="passed to render_lux.py")
-    ap.add_argument("--keep-images", action="store_true")
     ap.add_argument("--summary-only", action="store_true")
+    ap.add_argument("--time-key", default="render_s", choices=["render_s", "cpu_s", "process_wall_s"],
+                    help="the time the summary's curves and ratios use")
     a = ap.parse_args()
     name = os.path.splitext(os.path.basename(a.scene))[0]
     out = a.out or os.path.join(OUT, f"equal-time-{name}.jsonl")
-    ref = imgio.read_pfm(os.path.join(OUT, "ref", f"{name}.ref.pfm"))
-    var = imgio.read_pfm(os.path.join(OUT, "ref", f"{name}.ref-var.pfm"))
+    ref_path = os.path.join(OUT, "ref", f"{name}.ref.pfm")
+    ref = var = None
+    if os.path.exists(ref_path):
+        ref = imgio.read_pfm(ref_path)
+        var = imgio.read_pfm(os.path.join(OUT, "ref", f"{name}.ref-var.pfm"))
     rows = []
     if os.path.exists(out):
         rows = [json.loads(line) for line in open(out) if line.strip()]
     if not a.summary_only:
-        tmp = os.path.join(OUT, "runs")
+        tmp = os.path.join(OUT, "runs", name)
         os.makedirs(tmp, exist_ok=True)
         times = [float(x) for x in a.times.split(",")]
         methods = a.methods.split(",")
@@ -162,20 +222,21 @@ def main():
                 for m in order:
                     seed = 1 + len(rows)
                     r = run_one(m, a.scene, t, seed, a.caustic, tmp, a.lux_arg)
-                    img = imgio.read_pfm(r["image"])
-                    r.update(errors(img, ref, var))
-                    if not a.keep_images:
-                        os.remove(r["image"])
-                        cstate = r["image"][:-4] + ".cstate"
-                        if os.path.exists(cstate):
-                            os.remove(cstate)
+                    cstate = r["image"][:-4] + ".cstate"
+                    if os.path.exists(cstate):
+                        os.remove(cstate)
                     rows.append(r)
                     with open(out, "a") as f:
                         f.write(json.dumps(r) + "\n")
-                    print(f"{m:14s} T={t:4g}: {r['render_s']:6.2f} s ({r['cpu_s']:5.1f} cpu), spp {r['spp']:.1f}, "
-                          f"relMSE {r['relmse']:.5f}, region {r['region_rmse']:.4f}, "
+                    e = errors(imgio.read_pfm(r["image"]), ref, var) if ref is not None else {}
+                    print(f"{m:20s} T={t:4g}: {r['render_s']:6.2f} s ({r['cpu_s']:5.1f} cpu), spp {r['spp']:.1f}, "
+                          f"relMSE {e.get('relmse', float('nan')):.5f}, region {e.get('region_rmse', float('nan')):.4f}, "
                           f"load {r['load_before'][0]:.1f}->{r['load_after'][0]:.1f}", flush=True)
-    print(summary(rows))
+    if ref is None:
+        print("no reference yet (make_reference.py): errors not computed")
+        return
+    add_errors(rows, ref, var)
+    print(summary(rows, a.time_key))
 
 
 if __name__ == "__main__":

@@ -124,18 +124,25 @@ def load(path):
         return tomllib.load(f)
 
 
-def build_scene(pyluxcore, desc, sphere_segments=(512, 256)):
-    """A pyluxcore.Scene with the camera, meshes, materials and objects of `desc`."""
+def build_scene(pyluxcore, desc, sphere_segments=(512, 256), row_shift=1.0):
+    """A pyluxcore.Scene with the camera, meshes, materials and objects of `desc`.
+
+    `row_shift`: image rows by which LuxCore's picture is moved up, through the camera's
+    screen window. With LuxCore's default window ([-1, 1]^2 for a square film) its image
+    is exactly one row lower than caustic's (and Mitsuba's) pinhole image of the same
+    camera (measured on the light's edges, bench/luxcore.md); 1 undoes that."""
     cam = desc["camera"]
     if cam.get("width", 256) != cam.get("height", 256):
         raise ValueError("camera: only square images are translated (LuxCore's fov is on the short side)")
     scene = pyluxcore.Scene()
+    d = 2.0 * row_shift / int(cam.get("height", 256))
     lines = [
         'scene.camera.type = "perspective"',
         f"scene.camera.lookat.orig = {_fmt(_vec(cam['eye']))}",
         f"scene.camera.lookat.target = {_fmt(_vec(cam['look_at']))}",
         f"scene.camera.up = {_fmt(_vec(cam.get('up', [0, 1, 0])))}",
         f"scene.camera.fieldofview = {float(cam['fov'])!r}",
+        f"scene.camera.screenwindow = -1 1 {-1 - d!r} {1 - d!r}",
     ]
     for name, m in desc.get("materials", {}).items():
         lines += material_props(name, m)

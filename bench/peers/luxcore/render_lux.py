@@ -39,6 +39,7 @@ def main():
     ap.add_argument("--max-depth", type=int, default=64)
     ap.add_argument("--vm", action="append", default=[], help="bidirvm.KEY=VALUE")
     ap.add_argument("--bucket-size", type=int, default=1)
+    ap.add_argument("--row-shift", type=float, default=1.0, help="see lux_scene.build_scene")
     ap.add_argument("--json")
     ap.add_argument("--log", action="store_true", help="show LuxCore's log")
     a = ap.parse_args()
@@ -51,7 +52,7 @@ def main():
     t0 = time.perf_counter()
     c0 = time.process_time()
     desc = lux_scene.load(a.scene)
-    scene = lux_scene.build_scene(pyluxcore, desc)
+    scene = lux_scene.build_scene(pyluxcore, desc, row_shift=a.row_shift)
     vm = dict(kv.split("=", 1) for kv in a.vm)
     props = lux_scene.config_props(pyluxcore, desc, a.engine, a.threads, a.seed,
                                    passes=a.passes, sampler=a.sampler, max_depth=a.max_depth, vm=vm,
@@ -103,6 +104,7 @@ def main():
         "sampler": a.sampler,
         "vm": vm,
         "bucket_size": a.bucket_size,
+        "row_shift": a.row_shift,
         "luxcore_version": pyluxcore.Version(),
         "setup_s": t_setup,
         "render_wall_s": t_render,
@@ -116,7 +118,11 @@ def main():
     if a.json:
         with open(a.json, "w") as f:
             json.dump(info, f, indent=1)
-    print(json.dumps(info))
+    print(json.dumps(info), flush=True)
+    sys.stderr.flush()
+    # pyluxcore 2.11.2 can crash (SIGSEGV) tearing its objects down at interpreter exit, after
+    # everything is written; leave without running those destructors.
+    os._exit(0)
 
 
 if __name__ == "__main__":
