@@ -138,7 +138,7 @@ def add_errors(rows, ref, var):
             r.update(errors(cache[r["image"]], ref, var))
     groups = {}
     for r in rows:
-        if r["image"] in cache:
+        if r["image"] in cache and r["spp"] > 0:
             groups.setdefault((r["method"], r["target_s"]), []).append(r)
     for rs in groups.values():
         if len(rs) >= 2:
@@ -149,10 +149,13 @@ def add_errors(rows, ref, var):
 
 def summary(rows, key_time="render_s"):
     by = {}
-    for r in rows:
-        if "relmse" in r:
-            by.setdefault(r["method"], {}).setdefault(r["target_s"], []).append(r)
     lines = []
+    for r in rows:
+        if "relmse" in r and r["spp"] == 0:
+            lines.append(f"  (left out: {r['method']} T={r['target_s']:g} seed {r['seed']}: no pass finished in "
+                         f"{r[key_time]:.2f} s)")
+        elif "relmse" in r:
+            by.setdefault(r["method"], {}).setdefault(r["target_s"], []).append(r)
     for metric in ("relmse", "region_rmse", "relmse_noise", "region_rmse_noise"):
         lines.append(f"\n{metric} (time = {key_time}; per target time: median over runs)")
         curves = {}

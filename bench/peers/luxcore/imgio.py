@@ -35,13 +35,17 @@ def write_png(path, img, exposure=0.0):
     x = np.where(x <= 0.0031308, 12.92 * x, 1.055 * x ** (1 / 2.4) - 0.055)
     x = (x * 255 + 0.5).astype(np.uint8)
     h, w, _ = x.shape
-    raw = b"".join(b"\x00" + x[r].tobytes() for r in range(h))
+    # PNG filter "Sub" on every row (difference to the pixel on the left): a third smaller.
+    sub = x.astype(np.int16)
+    sub[:, 1:] -= x[:, :-1].astype(np.int16)
+    sub = (sub % 256).astype(np.uint8)
+    raw = b"".join(b"\x01" + sub[r].tobytes() for r in range(h))
 
     def chunk(tag, data):
         return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data) & 0xFFFFFFFF)
 
     png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
-    png += chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b"")
+    png += chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b"")
     with open(path, "wb") as f:
         f.write(png)
 
