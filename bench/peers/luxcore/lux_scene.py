@@ -8,12 +8,12 @@ scene that converts is a scene that converts completely.
 Translation (each line is a documented LuxCore behaviour, checked in bench/luxcore.md):
 - camera: `perspective`, lookat orig/target/up, `fieldofview` = caustic's horizontal fov
   (LuxCore applies it to the shorter image side; the scenes are square, and a non-square
-  image raises).
+  image raises), and a screen window moved by one row (see `build_scene`).
 - quad: two triangles with the winding whose normal is the quad's `facing` (LuxCore's
   triangle lights emit on the side of the geometric normal only).
 - sphere: LuxCore has no analytic sphere; a UV sphere mesh (default 512 x 256 segments,
-  vertices on the sphere, per-vertex normals exactly radial). Its chords are at most
-  r (1 - cos(pi / 256)) = 3e-5 r inside the sphere.
+  vertices on the sphere, per-vertex normals exactly radial). Its triangles' centroids lie
+  at most 3.3e-5 r (mean 2.5e-5 r) inside the sphere.
 - diffuse -> `matte` (kd = albedo; reflects on both sides, like caustic's diffuse);
   mirror -> `mirror` (kr = reflectance); glass -> `glass` (kr = kt = 1, interiorior = ior,
   exteriorior = 1, no dispersion: exact unpolarized Fresnel, no absorption).
@@ -65,12 +65,12 @@ def uv_sphere(center, radius, n_phi=512, n_theta=256):
             b = i * n_phi + (j + 1) % n_phi
             c = (i + 1) * n_phi + j
             d = (i + 1) * n_phi + (j + 1) % n_phi
-            # Outward winding: with theta down from +y and phi towards +z, (a, b, c) has
-            # normal along -d for... checked numerically below, flipped if needed.
+            # The poles' rows collapse to a point: skip the degenerate triangle there.
             if i != 0:
                 tris.append((a, b, c))
             if i != n_theta - 1:
                 tris.append((b, d, c))
+    # Wind outwards (LuxCore's geometric normal is the winding's): test one triangle.
     v = np.array(verts)
     t0 = tris[len(tris) // 2]
     n = np.cross(v[t0[1]] - v[t0[0]], v[t0[2]] - v[t0[0]])
