@@ -47,14 +47,18 @@ REGION_Y = (226, 252)
 
 CAUSTIC_INTEGRATOR = {"caustic-vcm": "vcm", "caustic-path": "path", "caustic-sppm": "sppm",
                       "caustic-bdpt": "bdpt"}
-LUX_ENGINE = {"lux-bidirvm": "BIDIRVMCPU", "lux-bidirvm-matched": "BIDIRVMCPU", "lux-path": "PATHCPU",
+LUX_ENGINE = {"lux-bidirvm": "BIDIRVMCPU", "lux-bidirvm-matched": "BIDIRVMCPU",
+              "lux-bidirvm-norr": "BIDIRVMCPU", "lux-path": "PATHCPU",
               "lux-bidir": "BIDIRCPU"}
 # lux-bidirvm-matched: caustic vcm's merging settings in LuxCore's terms: initial radius
 # 0.0173 (1/200 of the box diagonal) = 0.01 x the scene's bounding-sphere radius sqrt(3),
 # alpha 2/3, and 65536 light paths an iteration (one per pixel; LuxCore's count is per
 # render thread, 2 threads).
 LUX_EXTRA = {"lux-bidirvm-matched": ["--vm", "startradius.scale=0.01", "--vm", "alpha=0.6667",
-                                     "--vm", "lightpath.count=32768"]}
+                                     "--vm", "lightpath.count=32768"],
+              # No Russian roulette (depth 16): LuxCore's bidirectional engines are biased
+              # with it (bench/luxcore.md) and agree with its path tracer without it.
+              "lux-bidirvm-norr": ["--max-depth", "16", "--set", "path.russianroulette.depth=16"]}
 # The sampler LuxCore's bidirectional engines run with here (bench/luxcore.md: SOBOL did not
 # finish one BIDIRVMCPU iteration of 16384 light paths in 15 s).
 LUX_SAMPLER = {"BIDIRVMCPU": "RANDOM", "BIDIRCPU": "RANDOM", "PATHCPU": "SOBOL"}

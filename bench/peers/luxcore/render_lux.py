@@ -40,6 +40,7 @@ def main():
     ap.add_argument("--vm", action="append", default=[], help="bidirvm.KEY=VALUE")
     ap.add_argument("--bucket-size", type=int, default=1)
     ap.add_argument("--row-shift", type=float, default=1.0, help="see lux_scene.build_scene")
+    ap.add_argument("--set", action="append", default=[], help="any LuxCore property KEY=VALUE (last word)")
     ap.add_argument("--json")
     ap.add_argument("--log", action="store_true", help="show LuxCore's log")
     a = ap.parse_args()
@@ -57,6 +58,8 @@ def main():
     props = lux_scene.config_props(pyluxcore, desc, a.engine, a.threads, a.seed,
                                    passes=a.passes, sampler=a.sampler, max_depth=a.max_depth, vm=vm,
                                    bucket_size=a.bucket_size)
+    if a.set:
+        props.Set(pyluxcore.Properties().SetFromString("\n".join(kv.replace("=", " = ", 1) for kv in a.set)))
     config = pyluxcore.RenderConfig(props, scene)
     session = pyluxcore.RenderSession(config)
     t_setup = time.perf_counter() - t0
@@ -103,6 +106,7 @@ def main():
         "threads": a.threads,
         "sampler": a.sampler,
         "vm": vm,
+        "set": a.set,
         "bucket_size": a.bucket_size,
         "row_shift": a.row_shift,
         "luxcore_version": pyluxcore.Version(),
