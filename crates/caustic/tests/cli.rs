@@ -271,3 +271,61 @@ fn every_integrator_renders_a_scene_with_media() {
         "{out}"
     );
 }
+
+/// A constant `w` x `h` PFM environment map of radiance `rgb`.
+fn write_constant_pfm(path: &Path, w: u32, h: u32, rgb: [f32; 3]) {
+    let mut bytes = format!("PF\n{w} {h}\n-1.0\n").into_bytes();
+    for _ in 0..w * h {
+        for c in rgb {
+            bytes.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    std::fs::write(path, bytes).unwrap();
+}
+
+#[test]
+fn envmap_lights_a_model_in_place_of_its_default_lights() {
+    let dir = temp_dir("cli-envmap");
+    std::fs::write(dir.join("tri.obj"), "v -1 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    write_constant_pfm(&dir.join("sky.pfm"), 8, 4, [0.5, 0.25, 1.0]);
+    let render = |extra: &[&str]| {
+        let mut args = vec![
+            "render", "tri.obj", "--spp", "2", "--width", "16", "--height", "16", "-o", "out.pfm",
+        ];
+        args.extend_from_slice(extra);
+        caustic(&dir, &args)
+    };
+    // The image's corner sees the map itself, exactly (a constant map interpolates to its
+    // value), and nothing of the default background.
+    for (extra, expected) in [
+        (&["--envmap", "sky.pfm"][..], [0.5, 0.25, 1.0]),
+        (
+            &["--envmap", "sky.pfm", "--envmap-scale", "2"][..],
+            [1.0, 0.5, 2.0],
+        ),
+    ] {
+        let o = render(extra);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let err = stderr(&o);
+        assert!(
+            err.contains("lit by the environment map") && !err.contains("no lights"),
+            "{err}"
+        );
+        let (_, _, rgb) = caustic_core::image_io::read_image(&dir.join("out.pfm")).unwrap();
+        assert_eq!(&rgb[..3], &expected[..], "{extra:?}");
+    }
+    // Bad maps and values: exit 2 with the flag named.
+    for (extra, says) in [
+        (&["--envmap", "missing.pfm"][..], "missing.pfm"),
+        (&["--envmap", "tri.obj"][..], "--envmap"),
+        (
+            &["--envmap", "sky.pfm", "--envmap-scale", "-1"][..],
+            "--envmap-scale",
+        ),
+        (&["--envmap-scale", "2"][..], "--envmap"),
+    ] {
+        let o = render(extra);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{extra:?}: {}", stderr(&o));
+    }
+}

@@ -561,6 +561,30 @@ impl std::fmt::Debug for EnvironmentDesc {
 }
 
 impl EnvironmentDesc {
+    /// The map in the image file `path` (EXR, HDR, PFM or PNG; texels below zero count as
+    /// black) with its radiance times `scale`, turned by `rotate_y_degrees` about the up
+    /// axis, and checked ([`EnvironmentDesc::validate`]); the message says why it cannot be
+    /// used.
+    pub fn from_file(
+        path: &std::path::Path,
+        scale: f32,
+        rotate_y_degrees: f32,
+    ) -> Result<EnvironmentDesc, String> {
+        let (width, height, rgb) = crate::image_io::read_image(path).map_err(|err| match err {
+            crate::Error::Input(d) => d.message,
+            other => other.to_string(),
+        })?;
+        let desc = EnvironmentDesc {
+            width,
+            height,
+            rgb: std::sync::Arc::new(rgb.into_iter().map(|v| v.max(0.0)).collect()),
+            scale,
+            to_world: EnvironmentDesc::rotation_y(rotate_y_degrees),
+        };
+        desc.validate()?;
+        Ok(desc)
+    }
+
     /// The checks a map must pass, for importers: sizes within [`limits`] and matching
     /// the texels, every value finite and non-negative, a finite non-negative scale and a
     /// rotation (orthonormal rows, determinant 1, within 1e-3). The message says what is

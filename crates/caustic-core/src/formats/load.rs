@@ -10,7 +10,8 @@ use super::gltf;
 use super::model::{Model, ModelFormat, fallback_material};
 use super::obj::{self, ObjOptions};
 use crate::desc::{
-    CameraDesc, DirectionalLightDesc, IntegratorKind, ObjectDesc, SceneDesc, ShapeDesc,
+    CameraDesc, DirectionalLightDesc, EnvironmentDesc, IntegratorKind, ObjectDesc, SceneDesc,
+    ShapeDesc,
 };
 use crate::{Color, Diagnostic, Result, Vec3};
 
@@ -95,6 +96,16 @@ pub const FRAMING_SIZE: u32 = 512;
 /// Returns the scene and the lines to show the user: the model's warnings, then what was
 /// added and how long loading took.
 pub fn load_model_scene(path: &Path) -> Result<(SceneDesc, Vec<String>)> {
+    load_model_scene_in(path, None)
+}
+
+/// [`load_model_scene`] lit by `environment` when one is given (`caustic render
+/// --envmap`): the map is then the scene's light, and an unlit model gets none of the
+/// default lighting.
+pub fn load_model_scene_in(
+    path: &Path,
+    environment: Option<EnvironmentDesc>,
+) -> Result<(SceneDesc, Vec<String>)> {
     let start = Instant::now();
     let model = load_model(path)?;
     let mut log = model.warnings;
@@ -140,7 +151,10 @@ pub fn load_model_scene(path: &Path) -> Result<(SceneDesc, Vec<String>)> {
             ));
         }
     }
-    if !lit {
+    if environment.is_some() {
+        desc.environment = environment;
+        log.push(format!("{name}: lit by the environment map given"));
+    } else if !lit {
         desc.background = Color::splat(DEFAULT_BACKGROUND);
         desc.directional_lights.push(DirectionalLightDesc {
             direction: DEFAULT_KEY_DIRECTION,

@@ -15,7 +15,7 @@ pub mod ply;
 pub mod scene_file;
 pub mod vol;
 
-pub use load::{load_model, load_model_scene};
+pub use load::{load_model, load_model_scene, load_model_scene_in};
 pub use mitsuba::{is_mitsuba_file, load_mitsuba_scene};
 pub use model::{Model, is_model_file};
 pub use pbrt::{is_pbrt_file, load_pbrt_scene};

@@ -1,8 +1,10 @@
 //! Options that several subcommands share, each defined once.
 
-use caustic_core::desc::SceneDesc;
+use caustic_core::desc::{EnvironmentDesc, SceneDesc};
 use caustic_core::image_io::{PngOptions, ToneMap};
+use caustic_core::{Diagnostic, Result};
 use clap::Args;
+use std::path::PathBuf;
 
 /// Changes to a loaded scene's image size and seed (`render`, `compare`).
 #[derive(Args)]
@@ -30,6 +32,63 @@ impl FilmArgs {
         if let Some(seed) = self.seed {
             desc.render.seed = seed;
         }
+    }
+}
+
+/// An environment map for a scene that has none, or in place of its own (`render`): a
+/// bare model under a sky.
+#[derive(Args)]
+pub struct EnvmapArgs {
+    /// Light the scene by this equirectangular map (EXR, HDR, PFM or PNG; Mitsuba's
+    /// lat-long layout), in place of the scene's environment map and background (or a bare
+    /// model's default lights). A render resumed from a state needs the same flags again.
+    #[arg(long)]
+    pub envmap: Option<PathBuf>,
+    /// Multiplier of the --envmap radiance.
+    #[arg(
+        long,
+        default_value_t = 1.0,
+        allow_negative_numbers = true,
+        requires = "envmap"
+    )]
+    pub envmap_scale: f32,
+    /// Rotation of the --envmap about the up axis, in degrees.
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        allow_negative_numbers = true,
+        requires = "envmap"
+    )]
+    pub envmap_rotate: f32,
+}
+
+impl EnvmapArgs {
+    /// The map given, read and checked; `None` without `--envmap`.
+    pub fn read(&self) -> Result<Option<EnvironmentDesc>> {
+        let Some(path) = &self.envmap else {
+            return Ok(None);
+        };
+        let bad = |why: String| -> caustic_core::Error { Diagnostic::command_line(why).into() };
+        if !self.envmap_scale.is_finite() || self.envmap_scale < 0.0 {
+            return Err(bad(format!(
+                "--envmap-scale must be finite and not negative, found {}",
+                self.envmap_scale
+            )));
+        }
+        if !self.envmap_rotate.is_finite() {
+            return Err(bad(format!(
+                "--envmap-rotate must be a finite number of degrees, found {}",
+                self.envmap_rotate
+            )));
+        }
+        EnvironmentDesc::from_file(path, self.envmap_scale, self.envmap_rotate)
+            .map(Some)
+            .map_err(|why| {
+                bad(format!(
+                    "--envmap: cannot use the environment map \"{}\": {why}",
+                    path.display()
+                ))
+            })
     }
 }
 

@@ -1,7 +1,7 @@
 //! `caustic render`: progressive passes, time limits, previews, interrupts, checkpoints,
 //! resume and split renders.
 
-use super::common::{FilmArgs, PngArgs};
+use super::common::{EnvmapArgs, FilmArgs, PngArgs};
 use super::output::{self, is_state};
 use super::time::parse_duration;
 use caustic_core::checkpoint::{StateHeader, read_state, scene_hash};
@@ -48,6 +48,8 @@ pub struct RenderArgs {
     spp: Option<u32>,
     #[command(flatten)]
     film: FilmArgs,
+    #[command(flatten)]
+    envmap: EnvmapArgs,
     /// Worker threads (default: every core).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
     threads: Option<u32>,
@@ -122,15 +124,23 @@ fn scene_desc(args: &RenderArgs, stored: Option<&StateHeader>) -> Result<(SceneD
         (None, Some(h)) if h.scene != BUILT_IN => Some(PathBuf::from(&h.scene)),
         _ => None,
     };
+    let environment = args.envmap.read()?;
     let (mut desc, name) = match &scene_path {
         Some(path) => {
             let name = std::fs::canonicalize(path)
                 .unwrap_or_else(|_| path.clone())
                 .display()
                 .to_string();
-            (super::input::load(path, args.quiet)?, name)
+            (super::input::load_lit(path, args.quiet, environment)?, name)
         }
-        None => (builtin::cornell_spheres(), BUILT_IN.to_string()),
+        None => {
+            let mut desc = builtin::cornell_spheres();
+            if let Some(env) = environment {
+                desc.environment = Some(env);
+                desc.background = caustic_core::Color::ZERO;
+            }
+            (desc, BUILT_IN.to_string())
+        }
     };
     if let Some(h) = stored {
         // The stored settings first; flags given now override them (and are then checked).

@@ -7,7 +7,6 @@ use super::Parser;
 use super::tables::EnvironmentIn;
 use crate::Result;
 use crate::desc::EnvironmentDesc;
-use crate::image_io::read_image;
 
 impl Parser<'_> {
     /// The environment map of `[environment]` (its numbers checked before the file is
@@ -33,20 +32,8 @@ impl Parser<'_> {
             Some(s) => s.get_ref().0,
             None => 1.0,
         };
-        let (width, height, rgb) = read_image(&resolved).map_err(|err| match err {
-            crate::Error::Input(d) => image_error(d.message),
-            other => image_error(other.to_string()),
-        })?;
         let degrees = e.rotate_y.as_ref().map_or(0.0, |r| r.get_ref().0);
-        let desc = EnvironmentDesc {
-            width,
-            height,
-            // Texels below zero (a PFM or EXR may hold them) count as black.
-            rgb: std::sync::Arc::new(rgb.into_iter().map(|v| v.max(0.0)).collect()),
-            scale,
-            to_world: EnvironmentDesc::rotation_y(degrees),
-        };
-        desc.validate().map_err(image_error)?;
+        let desc = EnvironmentDesc::from_file(&resolved, scale, degrees).map_err(image_error)?;
         Ok(desc)
     }
 }
