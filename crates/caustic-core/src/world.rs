@@ -418,13 +418,10 @@ impl Scene {
             return true;
         };
         // A sphere's shape is read back from the tree; a triangle needs only `b`.
-        let uv = if info.mesh == u32::MAX {
-            match self.accel_shape(prim) {
-                Shape::Sphere(s) => sphere_uv((ray.at(t) - s.center).normalize_or_zero()),
-                Shape::Triangle(_) => self.mesh_uv(info, b),
-            }
-        } else {
-            self.mesh_uv(info, b)
+        let sphere = (info.mesh == u32::MAX).then(|| self.accel_shape(prim));
+        let uv = match sphere {
+            Some(Shape::Sphere(s)) => sphere_uv((ray.at(t) - s.center).normalize_or_zero()),
+            _ => self.mesh_uv(info, b),
         };
         mask.opaque_at(uv)
     }

@@ -24,7 +24,7 @@ use crate::geometry::{Ray, spawn_ray};
 use crate::material::Bsdf;
 use crate::medium::{FreeFlight, HenyeyGreenstein};
 use crate::sampling::Sampler;
-use crate::world::{MAX_CROSSINGS, Scene, SurfaceHit};
+use crate::world::{Scene, SurfaceHit};
 use glam::{Vec2, Vec3A};
 
 impl PathTracer {
@@ -90,12 +90,12 @@ impl PathTracer {
             };
             let material = scene.material(&hit);
             if material.boundary {
-                crossings += 1;
-                if crossings > MAX_CROSSINGS {
+                let Some(next) =
+                    scene.cross_boundary(material, &hit, medium, ray.dir, &mut crossings)
+                else {
                     break;
-                }
-                medium = scene.medium_across(material, &hit, medium);
-                ray = spawn_ray(hit.p, hit.p_error, hit.n, ray.dir);
+                };
+                (medium, ray) = next;
                 continue;
             }
             crossings = 0;

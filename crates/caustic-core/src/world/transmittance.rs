@@ -11,6 +11,28 @@ use crate::material::Material;
 pub const MAX_CROSSINGS: u32 = 256;
 
 impl Scene {
+    /// A path segment that met the invisible medium boundary `material` at `hit` (in
+    /// `medium`, along `dir`), stepped through it: the medium on the far side and the ray
+    /// going on from there. `crossings` counts the boundaries crossed since the last real
+    /// surface; past [`MAX_CROSSINGS`] (a ray caught between coincident boundaries) the
+    /// answer is `None` and the walk ends.
+    #[inline]
+    pub fn cross_boundary(
+        &self,
+        material: &Material,
+        hit: &SurfaceHit,
+        medium: Option<u32>,
+        dir: glam::Vec3A,
+        crossings: &mut u32,
+    ) -> Option<(Option<u32>, Ray)> {
+        *crossings += 1;
+        if *crossings > MAX_CROSSINGS {
+            return None;
+        }
+        let ray = spawn_ray(hit.p, hit.p_error, hit.n, dir);
+        Some((self.medium_across(material, hit, medium), ray))
+    }
+
     /// The medium a ray is in after it crosses the surface of `material` at `hit` (having
     /// been in `current`): entering the interior from the front, returning to the medium
     /// outside (the material's `outside_medium`, else the scene's) from the back. A material

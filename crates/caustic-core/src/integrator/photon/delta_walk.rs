@@ -9,7 +9,7 @@ use crate::geometry::{Ray, spawn_ray};
 use crate::integrator::TraceStats;
 use crate::material::Bsdf;
 use crate::sampling::Sampler;
-use crate::world::{MAX_CROSSINGS, Scene, SurfaceHit};
+use crate::world::{Scene, SurfaceHit};
 use glam::{Vec2, Vec3A};
 
 /// The random numbers of a walk: a camera sample's or a gather ray's.
@@ -111,12 +111,11 @@ pub(super) fn follow_delta<R: WalkRng>(
         length += hit.t * ray.dir.length();
         let material = scene.material(&hit);
         if material.boundary {
-            crossings += 1;
-            if crossings > MAX_CROSSINGS {
+            let Some(next) = scene.cross_boundary(material, &hit, medium, ray.dir, &mut crossings)
+            else {
                 return DeltaEnd::Done(l);
-            }
-            medium = scene.medium_across(material, &hit, medium);
-            ray = spawn_ray(hit.p, hit.p_error, hit.n, ray.dir);
+            };
+            (medium, ray) = next;
             continue;
         }
         depth += 1;

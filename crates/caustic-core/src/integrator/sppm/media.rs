@@ -96,12 +96,11 @@ pub fn camera_path(
         };
         let material = scene.material(&hit);
         if material.boundary {
-            crossings += 1;
-            if crossings > MAX_CROSSINGS {
+            let Some(next) = scene.cross_boundary(material, &hit, medium, ray.dir, &mut crossings)
+            else {
                 break;
-            }
-            medium = scene.medium_across(material, &hit, medium);
-            ray = spawn_ray(hit.p, hit.p_error, hit.n, ray.dir);
+            };
+            (medium, ray) = next;
             continue;
         }
         crossings = 0;
@@ -258,12 +257,11 @@ pub fn trace_photon(
         };
         let material = scene.material(&hit);
         if material.boundary {
-            crossings += 1;
-            if crossings > MAX_CROSSINGS {
+            let Some(next) = scene.cross_boundary(material, &hit, medium, ray.dir, &mut crossings)
+            else {
                 break;
-            }
-            medium = scene.medium_across(material, &hit, medium);
-            ray = spawn_ray(hit.p, hit.p_error, hit.n, ray.dir);
+            };
+            (medium, ray) = next;
             continue;
         }
         crossings = 0;
