@@ -2,9 +2,11 @@
 //! together: closest hit for camera and bounce rays, any hit for shadow rays. The tree is
 //! an 8-wide BVH with triangles in packets of four (see [`wide`]), built in parallel;
 //! scenes of at most [`FLAT_MAX_PRIMS`] primitives use a flat array of boxes instead (see
-//! [`flat`]).
+//! [`flat`]). Meshes placed many times are stored once and traced through their
+//! placements (see [`instances`]).
 
 pub mod flat;
+pub mod instances;
 pub mod tri4;
 pub mod wide;
 
@@ -12,6 +14,7 @@ use crate::geometry::triangle::RayShear;
 use crate::geometry::{Bounds, Ray, Sphere, Triangle};
 use flat::FlatBoxes;
 use glam::Vec3A;
+use instances::InstanceSet;
 use wide::Bvh8;
 
 /// A primitive's geometry.
@@ -122,6 +125,8 @@ pub struct Accel {
     shapes: Vec<Shape>,
     len: usize,
     bounds: Bounds,
+    /// Instanced meshes, numbered after the shapes given to [`Accel::build`].
+    instances: Option<Box<InstanceSet>>,
 }
 
 impl Accel {
@@ -147,6 +152,7 @@ impl Accel {
                 shapes: Vec::new(),
                 len: 0,
                 bounds,
+                instances: None,
             };
         }
         if layout == Layout::Flat && shapes.len() <= FlatBoxes::MAX {
@@ -159,6 +165,7 @@ impl Accel {
                 shapes: shapes.to_vec(),
                 len: shapes.len(),
                 bounds,
+                instances: None,
             };
         }
         Accel {
@@ -166,6 +173,28 @@ impl Accel {
             shapes: Vec::new(),
             len: shapes.len(),
             bounds,
+            instances: None,
+        }
+    }
+
+    /// The structure with `set`'s placements added; their primitives must be numbered
+    /// from [`Accel::len`] on, placement after placement.
+    pub fn with_instances(mut self, set: InstanceSet) -> Accel {
+        if set.is_empty() {
+            return self;
+        }
+        self.len += set.len();
+        self.bounds = self.bounds.union(set.bounds());
+        self.instances = Some(Box::new(set));
+        self
+    }
+
+    /// Primitives stored once each: the shapes, and each instanced mesh once (what memory
+    /// is spent on, where [`Accel::len`] counts every placement's).
+    pub fn stored_len(&self) -> usize {
+        match &self.instances {
+            Some(set) => self.len - set.len() + set.stored_prims(),
+            None => self.len,
         }
     }
 
@@ -191,6 +220,11 @@ impl Accel {
     /// The shape of primitive `prim` (the caller's index).
     #[inline]
     pub fn shape(&self, prim: u32) -> Shape {
+        if let Some(set) = &self.instances
+            && prim as usize >= self.len - set.len()
+        {
+            return set.shape(prim);
+        }
         match &self.tree {
             Tree::Bvh(bvh) => bvh.shape(prim),
             _ => self.shapes[prim as usize],
@@ -231,6 +265,20 @@ impl Accel {
         ray: &Ray,
         accept: impl Fn(u32, f32, [f32; 3]) -> bool,
     ) -> Option<Hit> {
+        let best = self.closest_in_tree(ray, &accept);
+        match &self.instances {
+            Some(set) => set.closest_hit(ray, best, &accept),
+            None => best,
+        }
+    }
+
+    /// [`Accel::closest_hit_filtered`] over the shapes alone.
+    #[inline]
+    fn closest_in_tree(
+        &self,
+        ray: &Ray,
+        accept: &impl Fn(u32, f32, [f32; 3]) -> bool,
+    ) -> Option<Hit> {
         match &self.tree {
             Tree::Empty => None,
             Tree::Flat { boxes, partners } => {
@@ -268,6 +316,16 @@ impl Accel {
         ray: &Ray,
         accept: impl Fn(u32, f32, [f32; 3]) -> bool,
     ) -> bool {
+        self.occluded_in_tree(ray, &accept)
+            || self
+                .instances
+                .as_ref()
+                .is_some_and(|set| set.occluded(ray, &accept))
+    }
+
+    /// [`Accel::occluded_filtered`] over the shapes alone.
+    #[inline]
+    fn occluded_in_tree(&self, ray: &Ray, accept: &impl Fn(u32, f32, [f32; 3]) -> bool) -> bool {
         match &self.tree {
             Tree::Empty => false,
             Tree::Flat { boxes, .. } => {
@@ -296,6 +354,7 @@ impl Accel {
             Tree::Bvh(b) => b.memory_bytes(),
         };
         tree + self.shapes.capacity() * std::mem::size_of::<Shape>()
+            + self.instances.as_ref().map_or(0, |set| set.memory_bytes())
     }
 
     /// Brute-force closest hit over every primitive (for tests and as a reference).

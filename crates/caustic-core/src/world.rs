@@ -27,6 +27,8 @@ struct PrimInfo {
     /// Mesh index and triangle index for triangles; `u32::MAX` mesh for spheres.
     mesh: u32,
     tri: u32,
+    /// Index into [`Scene::placements`] of an instanced mesh's placement, or `u32::MAX`.
+    instance: u32,
 }
 
 /// The primitives of one object: a sphere, or a mesh's triangles in order. Primitives are
@@ -43,6 +45,51 @@ struct PrimSpan {
     /// Where the object's primitives' lights start in [`Scene::emissive_lights`], or
     /// `u32::MAX` when it emits nothing.
     lights: u32,
+    /// Index into [`Scene::placements`] for an instance, `u32::MAX` otherwise.
+    instance: u32,
+}
+
+/// What shading needs of an instance's placement: its mesh's data are in object space.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PlacementShading {
+    /// Carries object-space normals to world space (the inverse transpose).
+    normal: glam::Mat3A,
+    to_world: glam::Affine3A,
+    to_object: glam::Affine3A,
+}
+
+impl PlacementShading {
+    fn new(to_world: glam::Affine3A) -> Self {
+        PlacementShading {
+            normal: to_world.matrix3.inverse().transpose(),
+            to_world,
+            to_object: to_world.inverse(),
+        }
+    }
+
+    /// Rounding that the instance's transforms add to a hit point `p` (world space):
+    /// the world triangle was carried out of object space, and the next ray from `p` is
+    /// carried back in (pbrt-v4's `Transform::ApplyPointWithError`, both ways; the
+    /// backward error grown by the forward map's norm).
+    fn error(&self, p: Vec3A) -> Vec3A {
+        let abs_apply = |m: &glam::Affine3A, q: Vec3A| {
+            m.matrix3.x_axis.abs() * q.x.abs()
+                + m.matrix3.y_axis.abs() * q.y.abs()
+                + m.matrix3.z_axis.abs() * q.z.abs()
+                + m.translation.abs()
+        };
+        let local = self.to_object.transform_point3a(p);
+        let forward = abs_apply(&self.to_world, local);
+        let backward = abs_apply(&self.to_object, p);
+        let backward_in_world = abs_apply(
+            &glam::Affine3A {
+                translation: Vec3A::ZERO,
+                ..self.to_world
+            },
+            backward,
+        );
+        crate::geometry::gamma(4) * (2.0 * forward + backward_in_world)
+    }
 }
 
 /// Per-vertex shading data of a mesh.
@@ -109,6 +156,8 @@ pub struct Scene {
     /// Per object, its primitives, in primitive order.
     spans: Vec<PrimSpan>,
     meshes: Vec<MeshShading>,
+    /// Per instance placement, what shading needs of it.
+    placements: Vec<PlacementShading>,
     /// For each primitive of an emissive object, its index in `lights` (or `u32::MAX`).
     emissive_lights: Vec<u32>,
     /// True if some material has an alpha mask: rays then test coverage at each hit.
@@ -171,8 +220,14 @@ impl Scene {
         }));
         let mut emitters = Vec::new();
         let (mut triangles, mut spheres) = (0, 0);
+        let mut instanced = Vec::new();
 
         for object in &desc.objects {
+            if let ShapeDesc::Instance(instance) = &object.shape {
+                // Numbered after every other primitive (see `place_instances`).
+                instanced.push((object.material, instance));
+                continue;
+            }
             let material = &desc.materials[object.material as usize];
             let first_light = lights.len();
             let mut weighted_center = Vec3A::ZERO;
@@ -182,6 +237,7 @@ impl Scene {
                 material: object.material,
                 mesh: u32::MAX,
                 lights: u32::MAX,
+                instance: u32::MAX,
             });
             match &object.shape {
                 ShapeDesc::Sphere { center, radius } => {
@@ -203,6 +259,7 @@ impl Scene {
                         total_area = 1.0;
                     }
                 }
+                ShapeDesc::Instance(_) => unreachable!("instances are placed below"),
                 ShapeDesc::Mesh(mesh) => {
                     let mesh_index = meshes.len() as u32;
                     spans.last_mut().expect("pushed above").mesh = mesh_index;
@@ -234,21 +291,7 @@ impl Scene {
                         }
                     }
                     triangles += mesh.indices.len();
-                    // Without per-vertex data nothing reads a triangle's corner indices
-                    // after the build (the hit carries its triangle): 12 bytes per
-                    // triangle saved on bare meshes.
-                    let per_vertex =
-                        !(mesh.normals.is_empty() && mesh.uvs.is_empty() && mesh.colors.is_empty());
-                    meshes.push(MeshShading {
-                        indices: if per_vertex {
-                            mesh.indices.clone()
-                        } else {
-                            Vec::new()
-                        },
-                        normals: mesh.normals.iter().map(|&n| n.into()).collect(),
-                        uvs: mesh.uvs.clone(),
-                        colors: mesh.colors.clone(),
-                    });
+                    meshes.push(MeshShading::of(mesh));
                 }
             }
             if lights.len() > first_light {
@@ -259,8 +302,22 @@ impl Scene {
             }
         }
 
-        let emissive_lights = emissive_light_table(&mut spans, &lights, shapes.len());
-        let accel = Accel::build(&shapes);
+        let placed = place_instances(
+            &instanced,
+            desc,
+            shapes.len() as u32,
+            &mut lights,
+            &mut emitters,
+        );
+        triangles += placed.triangles;
+        let first_mesh = meshes.len() as u32;
+        spans.extend(placed.spans.iter().map(|&s| PrimSpan {
+            mesh: s.mesh + first_mesh,
+            ..s
+        }));
+        meshes.extend(placed.meshes);
+        let emissive_lights = emissive_light_table(&mut spans, &lights, placed.prims_end as usize);
+        let accel = Accel::build(&shapes).with_instances(placed.set);
         let area_lights = lights.len() - desc.point_lights.len() - desc.spot_lights.len();
         let bounds = accel.bounds();
         let scene_radius = if bounds.is_empty() {
@@ -327,6 +384,7 @@ impl Scene {
             accel,
             spans,
             meshes,
+            placements: placed.shading,
             emissive_lights,
             alpha_tested,
             stats,
@@ -583,6 +641,7 @@ impl Scene {
             material: span.material,
             mesh: span.mesh,
             tri: prim - span.first,
+            instance: span.instance,
         }
     }
 
@@ -628,8 +687,12 @@ impl Scene {
                 (p, err, n, n, uv, Color::ONE)
             }
             Shape::Triangle(tri) => {
-                let (p, err) = tri.surface_point(hit.b);
+                let (p, mut err) = tri.surface_point(hit.b);
                 let ng = tri.cross().normalize_or_zero();
+                let placement = self.placements.get(info.instance as usize);
+                if let Some(placement) = placement {
+                    err += placement.error(p);
+                }
                 let mesh = &self.meshes[info.mesh as usize];
                 // Read only where some per-vertex array below is not empty.
                 let idx = mesh
@@ -645,6 +708,8 @@ impl Scene {
                 };
                 let mut ns = if mesh.normals.is_empty() {
                     ng
+                } else if let Some(placement) = placement {
+                    (placement.normal * interpolate_n(&mesh.normals)).normalize_or_zero()
                 } else {
                     interpolate_n(&mesh.normals)
                 };
@@ -679,5 +744,121 @@ impl Scene {
 
     fn accel_shape(&self, prim: u32) -> Shape {
         self.accel.shape(prim)
+    }
+}
+
+impl MeshShading {
+    /// The per-vertex data of `mesh` that shading reads.
+    fn of(mesh: &crate::desc::MeshDesc) -> MeshShading {
+        // Without per-vertex data nothing reads a triangle's corner indices after the build
+        // (the hit carries its triangle): 12 bytes per triangle saved on bare meshes.
+        let per_vertex =
+            !(mesh.normals.is_empty() && mesh.uvs.is_empty() && mesh.colors.is_empty());
+        MeshShading {
+            indices: if per_vertex {
+                mesh.indices.clone()
+            } else {
+                Vec::new()
+            },
+            normals: mesh.normals.iter().map(|&n| n.into()).collect(),
+            uvs: mesh.uvs.clone(),
+            colors: mesh.colors.clone(),
+        }
+    }
+}
+
+/// The instances of a scene, placed: their structure, spans, shading data and lights.
+struct Placed {
+    set: crate::accel::instances::InstanceSet,
+    spans: Vec<PrimSpan>,
+    /// Each shared mesh's shading data once; spans index them from 0.
+    meshes: Vec<MeshShading>,
+    shading: Vec<PlacementShading>,
+    triangles: usize,
+    /// One past the last instanced primitive.
+    prims_end: u32,
+}
+
+/// Places the `instanced` objects (material, instance) with primitives numbered from
+/// `first`, object after object: each mesh shared by `Arc` gets one tree in object space
+/// and one copy of its shading data; emissive instances add their triangles' lights, in
+/// world space, to `lights` and `emitters`.
+fn place_instances(
+    instanced: &[(u32, &crate::desc::InstanceDesc)],
+    desc: &SceneDesc,
+    first: u32,
+    lights: &mut Vec<Light>,
+    emitters: &mut Vec<EmitterObject>,
+) -> Placed {
+    use std::collections::HashMap;
+    let mut index_of: HashMap<*const crate::desc::MeshDesc, u32> = HashMap::new();
+    let mut trees = Vec::new();
+    let mut meshes = Vec::new();
+    let mut placements = Vec::new();
+    let mut spans = Vec::new();
+    let mut shading = Vec::new();
+    let mut next = first;
+    let mut triangles = 0;
+    for &(material_index, instance) in instanced {
+        let mesh = &instance.mesh;
+        let m = *index_of
+            .entry(std::sync::Arc::as_ptr(mesh))
+            .or_insert_with(|| {
+                let shapes: Vec<Shape> = mesh.triangles().map(Shape::Triangle).collect();
+                trees.push(Accel::build(&shapes));
+                meshes.push(MeshShading::of(mesh));
+                (meshes.len() - 1) as u32
+            });
+        let material = &desc.materials[material_index as usize];
+        let span = PrimSpan {
+            first: next,
+            material: material_index,
+            mesh: m,
+            lights: u32::MAX,
+            instance: shading.len() as u32,
+        };
+        if material.is_emissive() {
+            let first_light = lights.len();
+            let (mut weighted_center, mut total_area) = (Vec3A::ZERO, 0.0f32);
+            for (k, (idx, local)) in mesh.indices.iter().zip(mesh.triangles()).enumerate() {
+                let tri = Triangle {
+                    p: local.p.map(|p| instance.to_world.transform_point3a(p)),
+                };
+                let area = tri.area();
+                let emission = match &material.textures.emission {
+                    Some(t) => material.emission * mean_over_triangle(t, &mesh.uvs, idx),
+                    None => material.emission,
+                };
+                if area > 0.0 && emission.max_element() > 0.0 {
+                    weighted_center += (tri.p[0] + tri.p[1] + tri.p[2]) / 3.0 * area;
+                    total_area += area;
+                    lights.push(Light::Triangle {
+                        tri,
+                        emission,
+                        two_sided: material.two_sided_emission,
+                        prim: next + k as u32,
+                    });
+                }
+            }
+            if lights.len() > first_light {
+                emitters.push(EmitterObject {
+                    center: weighted_center / total_area,
+                    lights: first_light..lights.len(),
+                });
+            }
+        }
+        spans.push(span);
+        shading.push(PlacementShading::new(instance.to_world));
+        placements.push((m, instance.to_world, next));
+        next += mesh.indices.len() as u32;
+        triangles += mesh.indices.len();
+    }
+    Placed {
+        set: crate::accel::instances::InstanceSet::new(trees, &placements),
+        spans,
+        meshes,
+        shading,
+        triangles,
+        prims_end: next,
     }
 }

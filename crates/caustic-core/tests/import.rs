@@ -186,9 +186,19 @@ fn write(dir: &Path, name: &str, bytes: impl AsRef<[u8]>) -> PathBuf {
     p
 }
 
-fn mesh(model: &Model, i: usize) -> &caustic_core::desc::MeshDesc {
+/// Object `i`'s mesh in world coordinates (an instance's carried there).
+fn mesh(model: &Model, i: usize) -> caustic_core::desc::MeshDesc {
     match &model.objects[i].shape {
-        ShapeDesc::Mesh(m) => m,
+        ShapeDesc::Mesh(m) => m.clone(),
+        ShapeDesc::Instance(inst) => caustic_core::desc::MeshDesc {
+            positions: inst
+                .mesh
+                .positions
+                .iter()
+                .map(|&p| inst.to_world.transform_point3(p))
+                .collect(),
+            ..(*inst.mesh).clone()
+        },
         other => panic!("not a mesh: {other:?}"),
     }
 }
@@ -258,6 +268,73 @@ fn gltf_node_hierarchy_transforms_and_primitives() {
     let n = (m.positions[m.indices[0][1] as usize] - m.positions[m.indices[0][0] as usize])
         .cross(m.positions[m.indices[0][2] as usize] - m.positions[m.indices[0][0] as usize]);
     assert!(n.z > 0.0, "front face kept: {n}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn gltf_nodes_sharing_a_mesh_are_instances_of_it() {
+    let dir = temp_dir("instances");
+    let mut g = Gltf::default();
+    let (pos, _, idx) = quad(&mut g);
+    // Three nodes place mesh 0: two by orientation-keeping transforms (instances of one
+    // shared mesh), one mirrored (read into world coordinates, its winding turned).
+    let rest = format!(
+        r#""meshes": [{{"primitives": [{{"attributes": {{"POSITION": {pos}}}, "indices": {idx}}}]}}],
+         "nodes": [
+            {{"mesh": 0, "translation": [5, 0, 0]}},
+            {{"mesh": 0, "scale": [2, 3, 1]}},
+            {{"mesh": 0, "scale": [-1, 1, 1]}}]"#
+    );
+    let p = write(&dir, "shared.gltf", g.json(Some(&g.data_uri()), &rest));
+    let model = load_model(&p).unwrap();
+    assert_eq!(model.objects.len(), 3);
+    let instance = |i: usize| match &model.objects[i].shape {
+        ShapeDesc::Instance(inst) => inst.clone(),
+        other => panic!("object {i} is not an instance: {other:?}"),
+    };
+    let (a, b) = (instance(0), instance(1));
+    assert!(
+        std::sync::Arc::ptr_eq(&a.mesh, &b.mesh),
+        "one mesh, stored once"
+    );
+    close(a.mesh.positions[2], Vec3::new(1.0, 1.0, 0.0));
+    close(
+        a.to_world.transform_point3(a.mesh.positions[2]),
+        Vec3::new(6.0, 1.0, 0.0),
+    );
+    close(
+        b.to_world.transform_point3(b.mesh.positions[2]),
+        Vec3::new(2.0, 3.0, 0.0),
+    );
+    let mirrored = mesh(&model, 2);
+    close(mirrored.positions[1], Vec3::new(-1.0, 0.0, 0.0));
+    // The scene sees the instances where the transforms put them.
+    let scene = caustic_core::world::Scene::build(&caustic_core::desc::SceneDesc {
+        objects: model.objects.clone(),
+        materials: model.materials.clone(),
+        ..Default::default()
+    });
+    assert_eq!(scene.stats().triangles, 6);
+    for (x, y, hit) in [
+        (5.5, 0.5, true),
+        (1.5, 2.5, true),
+        (-0.5, 0.5, true),
+        (3.5, 0.5, false),
+    ] {
+        let ray = caustic_core::geometry::Ray::new(
+            glam::Vec3A::new(x, y, 5.0),
+            glam::Vec3A::new(0.0, 0.0, -1.0),
+        );
+        let found = scene.intersect(&ray);
+        assert_eq!(found.is_some(), hit, "ray at ({x}, {y})");
+        if let Some(h) = found {
+            assert!((h.t - 5.0).abs() < 1e-5);
+            assert!(
+                h.front_face,
+                "each placement faces +z, as its node makes it"
+            );
+        }
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -1148,7 +1225,7 @@ fn the_scene_hash_follows_every_number_of_a_mesh() {
             .iter_mut()
             .find_map(|o| match &mut o.shape {
                 ShapeDesc::Mesh(m) => Some(m),
-                ShapeDesc::Sphere { .. } => None,
+                _ => None,
             })
             .expect("the lamp is a mesh")
     }

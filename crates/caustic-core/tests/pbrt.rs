@@ -595,29 +595,84 @@ fn media_and_interfaces() {
     assert!(warned(&desc, "\"nanovdb\" is not supported"));
 }
 
-/// Instances flatten into the objects that the same shapes written out in place give.
+/// Object `o`'s mesh in world coordinates, corner by corner in winding order, and its
+/// vertex normals (an instance's carried out of object space).
+fn world_triangles(o: &caustic_core::desc::ObjectDesc) -> (Vec<[Vec3; 3]>, Vec<Vec3>) {
+    let (mesh, to_world) = match &o.shape {
+        ShapeDesc::Mesh(m) => (m.clone(), glam::Affine3A::IDENTITY),
+        ShapeDesc::Instance(i) => ((*i.mesh).clone(), i.to_world),
+        other => panic!("not a mesh: {other:?}"),
+    };
+    let normal = to_world.matrix3.inverse().transpose();
+    let tris = mesh
+        .indices
+        .iter()
+        .map(|t| t.map(|k| to_world.transform_point3(mesh.positions[k as usize])))
+        .collect();
+    let normals = mesh
+        .normals
+        .iter()
+        .map(|&n| Vec3::from(normal * glam::Vec3A::from(n)).normalize())
+        .collect();
+    (tris, normals)
+}
+
+/// Instances place, mesh by mesh, the geometry that the same shapes written out in place
+/// give; their meshes are stored once per handedness of the placement.
 #[test]
 fn instances_equal_their_shapes_written_out() {
-    let shapes = "Shape \"sphere\" \"float radius\" 0.25\nTranslate 0 1 0\nShape \"trianglemesh\" \"point3 P\" [0 0 0 1 0 0 0 1 0] \"integer indices\" [0 1 2]\n";
+    let shapes = "Shape \"sphere\" \"float radius\" 0.25\nTranslate 0 1 0\nShape \"trianglemesh\" \"point3 P\" [0 0 0 1 0 0 0 1 0] \"integer indices\" [0 1 2] \"normal N\" [0 0.6 0.8 0 0 1 0.6 0 0.8]\n";
+    let places = [
+        "Translate 2 0 0",
+        "Rotate 90 0 1 0\nScale 2 2 2",
+        "Translate 0 0 3\nScale -1 1 1",
+        "Translate 0 3 0",
+    ];
+    let instanced: String = places
+        .iter()
+        .map(|p| format!("AttributeBegin\n{p}\nObjectInstance \"thing\"\nAttributeEnd\n"))
+        .collect();
+    let inline: String = places
+        .iter()
+        .map(|p| format!("AttributeBegin\n{p}\n{shapes}AttributeEnd\n"))
+        .collect();
     let instanced = load(
         "inst",
-        &format!(
-            "{RIGHT_HANDED}ObjectBegin \"thing\"\n{shapes}ObjectEnd\n\
-             AttributeBegin\nTranslate 2 0 0\nObjectInstance \"thing\"\nAttributeEnd\n\
-             AttributeBegin\nRotate 90 0 1 0\nScale 2 2 2\nObjectInstance \"thing\"\nAttributeEnd\n"
-        ),
+        &format!("{RIGHT_HANDED}ObjectBegin \"thing\"\n{shapes}ObjectEnd\n{instanced}"),
     );
-    let inline = load(
-        "inline",
-        &format!(
-            "{RIGHT_HANDED}AttributeBegin\nTranslate 2 0 0\n{shapes}AttributeEnd\n\
-             AttributeBegin\nRotate 90 0 1 0\nScale 2 2 2\n{shapes}AttributeEnd\n"
-        ),
-    );
-    assert_eq!(instanced.objects.len(), 4);
+    let inline = load("inline", &format!("{RIGHT_HANDED}{inline}"));
+    assert_eq!(instanced.objects.len(), 8);
     for (a, b) in instanced.objects.iter().zip(&inline.objects) {
-        assert_eq!(a.shape, b.shape);
+        match (&a.shape, &b.shape) {
+            (ShapeDesc::Sphere { .. }, _) => assert_eq!(a.shape, b.shape),
+            (ShapeDesc::Instance(_), ShapeDesc::Mesh(_)) => {
+                let ((ta, na), (tb, nb)) = (world_triangles(a), world_triangles(b));
+                assert_eq!(ta.len(), tb.len());
+                for (x, y) in ta.iter().zip(&tb) {
+                    for k in 0..3 {
+                        close(x[k], y[k]);
+                    }
+                }
+                for (x, y) in na.iter().zip(&nb) {
+                    close(*x, *y);
+                }
+            }
+            other => panic!("{other:?}"),
+        }
     }
+    let meshes: Vec<_> = instanced
+        .objects
+        .iter()
+        .filter_map(|o| match &o.shape {
+            ShapeDesc::Instance(i) => Some(i.mesh.clone()),
+            _ => None,
+        })
+        .collect();
+    // Three placements keep handedness and share one mesh; the mirrored one has its own.
+    assert_eq!(meshes.len(), 4);
+    assert!(std::sync::Arc::ptr_eq(&meshes[0], &meshes[1]));
+    assert!(std::sync::Arc::ptr_eq(&meshes[0], &meshes[3]));
+    assert!(!std::sync::Arc::ptr_eq(&meshes[0], &meshes[2]));
     assert!(
         matches!(instanced.objects[2].shape, ShapeDesc::Sphere { radius, .. } if (radius - 0.5).abs() < 1e-6)
     );

@@ -481,6 +481,49 @@ pub enum ShapeDesc {
     },
     /// Triangles (scene-file triangles and quads become meshes too).
     Mesh(MeshDesc),
+    /// A mesh placed by a transform: every instance sharing one `Arc` is stored once.
+    Instance(InstanceDesc),
+}
+
+/// A placement of a shared mesh.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InstanceDesc {
+    /// The mesh in its own (object) coordinates.
+    pub mesh: std::sync::Arc<MeshDesc>,
+    /// Object to world coordinates: affine, invertible, finite, and keeping orientation
+    /// (a positive determinant: a mirrored placement is given as a mesh of its own).
+    pub to_world: glam::Affine3A,
+}
+
+impl ShapeDesc {
+    /// Triangles it renders (an instance counts its mesh's; a sphere none).
+    pub fn triangle_count(&self) -> usize {
+        match self {
+            ShapeDesc::Mesh(m) => m.indices.len(),
+            ShapeDesc::Instance(i) => i.mesh.indices.len(),
+            ShapeDesc::Sphere { .. } => 0,
+        }
+    }
+
+    /// The box `(min, max)` grown to hold its every vertex (or sphere) in world space.
+    pub fn grow_bounds(&self, min: &mut Vec3, max: &mut Vec3) {
+        let mut grow = |p: Vec3| {
+            *min = min.min(p);
+            *max = max.max(p);
+        };
+        match self {
+            ShapeDesc::Mesh(m) => m.positions.iter().for_each(|&p| grow(p)),
+            ShapeDesc::Instance(i) => i
+                .mesh
+                .positions
+                .iter()
+                .for_each(|&p| grow(i.to_world.transform_point3(p))),
+            ShapeDesc::Sphere { center, radius } => {
+                grow(*center - Vec3::splat(*radius));
+                grow(*center + Vec3::splat(*radius));
+            }
+        }
+    }
 }
 
 /// One object: a shape and the index of its material in [`SceneDesc::materials`].
@@ -723,8 +766,11 @@ impl SceneDesc {
     /// description no longer describes the scene's geometry afterwards.
     pub fn release_meshes(&mut self) {
         for object in &mut self.objects {
-            if let ShapeDesc::Mesh(mesh) = &mut object.shape {
-                *mesh = MeshDesc::default();
+            match &mut object.shape {
+                ShapeDesc::Mesh(mesh) => *mesh = MeshDesc::default(),
+                // The shared mesh goes with its last placement.
+                ShapeDesc::Instance(instance) => instance.mesh = Default::default(),
+                ShapeDesc::Sphere { .. } => {}
             }
         }
     }

@@ -171,14 +171,7 @@ pub fn load_model_scene_in(
             if emissive { ", emissive surfaces" } else { "" }
         ));
     }
-    let triangles: usize = desc
-        .objects
-        .iter()
-        .map(|o| match &o.shape {
-            ShapeDesc::Mesh(m) => m.indices.len(),
-            ShapeDesc::Sphere { .. } => 0,
-        })
-        .sum();
+    let triangles: usize = desc.objects.iter().map(|o| o.shape.triangle_count()).sum();
     log.push(format!(
         "{name}: loaded {triangles} triangles, {} materials in {:.3} s",
         desc.materials.len(),
@@ -191,18 +184,7 @@ pub fn load_model_scene_in(
 fn bounds(objects: &[ObjectDesc]) -> (Vec3, Vec3) {
     let (mut min, mut max) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
     for o in objects {
-        match &o.shape {
-            ShapeDesc::Mesh(m) => {
-                for p in &m.positions {
-                    min = min.min(*p);
-                    max = max.max(*p);
-                }
-            }
-            ShapeDesc::Sphere { center, radius } => {
-                min = min.min(*center - Vec3::splat(*radius));
-                max = max.max(*center + Vec3::splat(*radius));
-            }
-        }
+        o.shape.grow_bounds(&mut min, &mut max);
     }
     (min, max)
 }

@@ -177,6 +177,9 @@ pub fn scaled(desc: &SceneDesc, s: f32) -> SceneDesc {
                 *radius *= s;
             }
             ShapeDesc::Mesh(m) => m.positions.iter_mut().for_each(|p| *p *= s),
+            ShapeDesc::Instance(i) => {
+                i.to_world = glam::Affine3A::from_scale(Vec3::splat(s)) * i.to_world;
+            }
         }
     }
     for p in &mut d.point_lights {

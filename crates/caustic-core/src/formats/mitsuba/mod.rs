@@ -26,7 +26,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use crate::Result;
-use crate::desc::{IntegratorKind, MediumDesc, ObjectDesc, SceneDesc, ShapeDesc};
+use crate::desc::{IntegratorKind, MediumDesc, ObjectDesc, SceneDesc};
 use crate::material::Material;
 use props::{Ctx, OBJECT_TAGS, Plugin};
 use xml::{Node, Sources};
@@ -314,18 +314,7 @@ fn bounds(objects: &[ObjectDesc]) -> (crate::Vec3, crate::Vec3) {
     use crate::Vec3;
     let (mut min, mut max) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
     for o in objects {
-        match &o.shape {
-            ShapeDesc::Mesh(m) => {
-                for v in &m.positions {
-                    min = min.min(*v);
-                    max = max.max(*v);
-                }
-            }
-            ShapeDesc::Sphere { center, radius } => {
-                min = min.min(*center - Vec3::splat(*radius));
-                max = max.max(*center + Vec3::splat(*radius));
-            }
-        }
+        o.shape.grow_bounds(&mut min, &mut max);
     }
     (min, max)
 }

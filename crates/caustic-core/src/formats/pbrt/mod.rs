@@ -25,11 +25,14 @@ pub mod tokens;
 
 use std::collections::HashMap;
 use std::path::Path;
+use std::sync::Arc;
 
 use glam::Mat4;
 
 use crate::desc::limits::MAX_SIGMA;
-use crate::desc::{IntegratorKind, MediumDesc, ObjectDesc, SceneDesc, ShapeDesc};
+use crate::desc::{
+    InstanceDesc, IntegratorKind, MediumDesc, MeshDesc, ObjectDesc, SceneDesc, ShapeDesc,
+};
 use crate::material::Material;
 use crate::medium::{Homogeneous, Medium};
 use crate::{Color, Result, Vec3};
@@ -38,6 +41,10 @@ use materials::Mapped;
 use params::{Params, Reader};
 use parser::Parser;
 use tokens::Loc;
+
+/// Shapes that `ObjectInstance` places as instances of one mesh (others, spheres, are
+/// copied into the scene).
+const INSTANCED_SHAPES: [&str; 4] = ["trianglemesh", "plymesh", "bilinearmesh", "disk"];
 
 /// The most triangles instancing may flatten into the scene (2^28: some 20 GiB of
 /// caustic's meshes): a few lines of `ObjectInstance` could otherwise ask for any number.
@@ -111,6 +118,10 @@ struct Builder {
     object: Option<(String, Vec<ShapeCall>, Loc)>,
     objects: HashMap<String, Vec<ShapeCall>>,
     instanced_triangles: u64,
+    /// Meshes of objects' shapes, read once in object space (see [`Importer::instanced`]):
+    /// by object, shape, and whether the placement mirrors in caustic's and in pbrt's
+    /// world; `None` for a shape that maps to nothing.
+    shared_meshes: HashMap<(String, usize, bool, bool), Option<Arc<MeshDesc>>>,
     /// Options before `WorldBegin`.
     camera: Option<(String, Params, Mat4)>,
     film: (u32, u32),
@@ -149,6 +160,7 @@ impl Builder {
             object: None,
             objects: HashMap::new(),
             instanced_triangles: 0,
+            shared_meshes: HashMap::new(),
             camera: None,
             film: (1280, 720),
             world: None,
@@ -501,7 +513,7 @@ impl Builder {
                 match &mut self.object {
                     Some((_, shapes, _)) => shapes.push(call),
                     None => {
-                        self.emit(&call, Mat4::IDENTITY)?;
+                        self.emit(&call, Mat4::IDENTITY, None)?;
                     }
                 }
             }
@@ -547,8 +559,8 @@ impl Builder {
                     ));
                 };
                 let ctm = self.state.ctm;
-                for call in &shapes {
-                    let triangles = self.emit(call, ctm)?;
+                for (k, call) in shapes.iter().enumerate() {
+                    let triangles = self.emit(call, ctm, Some((&n, k)))?;
                     self.instanced_triangles += triangles;
                     if self.instanced_triangles > MAX_INSTANCED_TRIANGLES {
                         return Err(self.error(
@@ -690,9 +702,73 @@ impl Builder {
         }
     }
 
+    /// Shape `k` of object `object` placed `at`, as an instance of its mesh read once in
+    /// object space. caustic's winding follows the placement's handedness, so a mirroring
+    /// placement instances a mirrored copy of the mesh (read under x -> -x, placed by the
+    /// transform times that mirror: orientation-keeping, with the same world geometry).
+    fn instanced(
+        &mut self,
+        call: &ShapeCall,
+        at: shapes::Placement,
+        object: &str,
+        k: usize,
+    ) -> Result<Option<shapes::Shape>> {
+        let mirrors = at.to_world.determinant() < 0.0;
+        let flip = if mirrors {
+            Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0))
+        } else {
+            Mat4::IDENTITY
+        };
+        let key = (object.to_string(), k, mirrors, at.pbrt_mirrors);
+        if !self.shared_meshes.contains_key(&key) {
+            let local = shapes::Placement {
+                to_world: flip,
+                ..at
+            };
+            let dir = self.p.dir.clone();
+            let mut r = Reader {
+                sources: &self.p.sources,
+                warnings: &mut self.warnings,
+            };
+            let read = shapes::map_shape(&mut r, &call.ty, &call.params, local, &dir)?;
+            let mesh = read.and_then(|s| match s.shape {
+                ShapeDesc::Mesh(m) => Some(Arc::new(m)),
+                _ => None,
+            });
+            self.shared_meshes.insert(key.clone(), mesh);
+        }
+        let Some(mesh) = self.shared_meshes[&key].clone() else {
+            return Ok(None);
+        };
+        let shape = ShapeDesc::Instance(InstanceDesc {
+            mesh,
+            to_world: glam::Affine3A::from_mat4(at.to_world * flip),
+        });
+        let (mut min, mut max) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+        shape.grow_bounds(&mut min, &mut max);
+        let r = Reader {
+            sources: &self.p.sources,
+            warnings: &mut self.warnings,
+        };
+        if shape.triangle_count() > 0 {
+            shapes::check_point(&r, &call.params, min)?;
+            shapes::check_point(&r, &call.params, max)?;
+        }
+        Ok(Some(shapes::Shape {
+            shape,
+            inward: false,
+        }))
+    }
+
     /// Builds one shape under `instance` (the identity outside instances); returns its
-    /// triangle count.
-    fn emit(&mut self, call: &ShapeCall, instance: Mat4) -> Result<u64> {
+    /// triangle count. `object` names the object and the shape's place in it when an
+    /// `ObjectInstance` places it: its mesh is then read once and instanced.
+    fn emit(
+        &mut self,
+        call: &ShapeCall,
+        instance: Mat4,
+        object: Option<(&str, usize)>,
+    ) -> Result<u64> {
         let world = self.world.unwrap_or(Mat4::IDENTITY);
         let pbrt_ctm = instance * call.state.ctm;
         let at = shapes::Placement {
@@ -700,12 +776,20 @@ impl Builder {
             pbrt_mirrors: pbrt_ctm.determinant() < 0.0,
             reverse: call.state.reverse,
         };
-        let dir = self.p.dir.clone();
-        let mut r = Reader {
-            sources: &self.p.sources,
-            warnings: &mut self.warnings,
+        let shape = match object {
+            Some((name, k)) if INSTANCED_SHAPES.contains(&call.ty.as_str()) => {
+                self.instanced(call, at, name, k)?
+            }
+            _ => {
+                let dir = self.p.dir.clone();
+                let mut r = Reader {
+                    sources: &self.p.sources,
+                    warnings: &mut self.warnings,
+                };
+                shapes::map_shape(&mut r, &call.ty, &call.params, at, &dir)?
+            }
         };
-        let Some(shape) = shapes::map_shape(&mut r, &call.ty, &call.params, at, &dir)? else {
+        let Some(shape) = shape else {
             return Ok(0);
         };
         let loc = call.params.loc;
@@ -783,12 +867,10 @@ impl Builder {
             }
         };
         let triangles = match &shape.shape {
-            ShapeDesc::Mesh(mesh) => mesh.indices.len() as u64,
             ShapeDesc::Sphere { .. } => 1,
+            other => other.triangle_count() as u64,
         };
-        if let ShapeDesc::Mesh(mesh) = &shape.shape
-            && mesh.indices.is_empty()
-        {
+        if !matches!(shape.shape, ShapeDesc::Sphere { .. }) && shape.shape.triangle_count() == 0 {
             return Ok(0);
         }
         let name = format!("{}@{}", call.ty, self.p.sources.at(loc));

@@ -177,7 +177,7 @@ fn sphere(r: &mut Reader, params: &Params, at: Placement) -> Result<Shape> {
     })
 }
 
-fn check_point(r: &Reader, params: &Params, p: Vec3) -> Result<()> {
+pub(super) fn check_point(r: &Reader, params: &Params, p: Vec3) -> Result<()> {
     if p.is_finite() && p.abs().max_element() <= MAX_COORDINATE {
         Ok(())
     } else {
