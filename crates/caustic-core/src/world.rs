@@ -271,23 +271,10 @@ impl Scene {
                         let prim = shapes.len() as u32;
                         shapes.push(Shape::Triangle(tri));
                         if material.is_emissive() {
-                            let area = tri.area();
-                            let emission = match &material.textures.emission {
-                                Some(t) => {
-                                    material.emission * mean_over_triangle(t, &mesh.uvs, idx)
-                                }
-                                None => material.emission,
-                            };
-                            if area > 0.0 && emission.max_element() > 0.0 {
-                                weighted_center += (tri.p[0] + tri.p[1] + tri.p[2]) / 3.0 * area;
-                                total_area += area;
-                                lights.push(Light::Triangle {
-                                    tri,
-                                    emission,
-                                    two_sided: material.two_sided_emission,
-                                    prim,
-                                });
-                            }
+                            let centre = (&mut weighted_center, &mut total_area);
+                            lights.extend(emissive_triangle(
+                                material, &mesh.uvs, idx, tri, prim, centre,
+                            ));
                         }
                     }
                     triangles += mesh.indices.len();
@@ -747,6 +734,36 @@ impl Scene {
     }
 }
 
+/// The light of triangle `tri` (corners `idx` of a mesh with texture coordinates `uvs`),
+/// primitive `prim`, of the emissive `material`; none where its area or emission is zero.
+/// Its centre weighted by its area is added to `centre` (sum of weighted centres, area).
+fn emissive_triangle(
+    material: &Material,
+    uvs: &[Vec2],
+    idx: &[u32; 3],
+    tri: Triangle,
+    prim: u32,
+    centre: (&mut Vec3A, &mut f32),
+) -> Option<Light> {
+    let area = tri.area();
+    let emission = match &material.textures.emission {
+        Some(t) => material.emission * mean_over_triangle(t, uvs, idx),
+        None => material.emission,
+    };
+    if area > 0.0 && emission.max_element() > 0.0 {
+        *centre.0 += (tri.p[0] + tri.p[1] + tri.p[2]) / 3.0 * area;
+        *centre.1 += area;
+        Some(Light::Triangle {
+            tri,
+            emission,
+            two_sided: material.two_sided_emission,
+            prim,
+        })
+    } else {
+        None
+    }
+}
+
 impl MeshShading {
     /// The per-vertex data of `mesh` that shading reads.
     fn of(mesh: &crate::desc::MeshDesc) -> MeshShading {
@@ -824,21 +841,11 @@ fn place_instances(
                 let tri = Triangle {
                     p: local.p.map(|p| instance.to_world.transform_point3a(p)),
                 };
-                let area = tri.area();
-                let emission = match &material.textures.emission {
-                    Some(t) => material.emission * mean_over_triangle(t, &mesh.uvs, idx),
-                    None => material.emission,
-                };
-                if area > 0.0 && emission.max_element() > 0.0 {
-                    weighted_center += (tri.p[0] + tri.p[1] + tri.p[2]) / 3.0 * area;
-                    total_area += area;
-                    lights.push(Light::Triangle {
-                        tri,
-                        emission,
-                        two_sided: material.two_sided_emission,
-                        prim: next + k as u32,
-                    });
-                }
+                let prim = next + k as u32;
+                let centre = (&mut weighted_center, &mut total_area);
+                lights.extend(emissive_triangle(
+                    material, &mesh.uvs, idx, tri, prim, centre,
+                ));
             }
             if lights.len() > first_light {
                 emitters.push(EmitterObject {
