@@ -13,6 +13,7 @@ pub mod obj;
 pub mod pbrt;
 pub mod ply;
 pub mod scene_file;
+pub mod vdb;
 pub mod vol;
 
 pub use load::{load_model, load_model_scene, load_model_scene_in};

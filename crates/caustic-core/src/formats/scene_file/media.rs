@@ -11,7 +11,7 @@ use super::values::{Num, Rgb};
 use super::{Named, Parser, key_repr};
 use crate::desc::MediumDesc;
 use crate::desc::limits::{MAX_COORDINATE, MAX_SIGMA};
-use crate::formats::vol;
+use crate::formats::{vdb, vol};
 use crate::geometry::Bounds;
 use crate::medium::{DensityGrid, Grid, Homogeneous, Medium};
 use crate::{Color, Result};
@@ -69,8 +69,9 @@ impl<'a> Parser<'a> {
         })
     }
 
-    /// A grid medium's densities: the `.vol` file `density` names (relative to the scene
-    /// file), placed in `bounds` (the file's own box by default), times `density_scale`.
+    /// A grid medium's densities: the `.vol` or `.vdb` file `density` names (relative to
+    /// the scene file; of a `.vdb`, the float grid `grid_name`), placed in `bounds` (the
+    /// file's own box by default), times `density_scale`.
     fn density_grid(&self, p: &str, m: &GridIn) -> Result<DensityGrid> {
         let file = m.density.get_ref();
         let resolved = self.file.parent().unwrap_or(Path::new("")).join(file);
@@ -81,7 +82,24 @@ impl<'a> Parser<'a> {
             );
             self.error(&m.density.span(), msg)
         })?;
-        let grid = vol::parse_vol(&bytes, &resolved)?;
+        let grid = if vdb::is_vdb_file(&resolved) {
+            let name = m.grid_name.as_ref().map(|n| n.get_ref().as_str());
+            let g = vdb::parse_vdb(&bytes, &resolved, name)?;
+            vol::VolGrid {
+                res: g.res,
+                bounds: g.bounds,
+                values: g.values,
+            }
+        } else {
+            if let Some(n) = &m.grid_name {
+                let msg = format!(
+                    "{p}.grid_name picks a grid of a .vdb file; \"{file}\" is a .vol file, \
+                     which holds one"
+                );
+                return Err(self.error(&n.span(), msg));
+            }
+            vol::parse_vol(&bytes, &resolved)?
+        };
         let bounds = match &m.bounds {
             Some(b) => match b.get_ref().as_slice() {
                 [lo, hi] => Bounds {

@@ -239,6 +239,7 @@ pub(super) struct GridIn {
     #[serde(rename = "type")]
     _type: IgnoredAny,
     pub(super) density: Spanned<String>,
+    pub(super) grid_name: Option<Spanned<String>>,
     pub(super) bounds: Option<Spanned<Vec<V3>>>,
     pub(super) density_scale: Option<Spanned<Num>>,
     pub(super) sigma_a: Option<Spanned<Rgb>>,
