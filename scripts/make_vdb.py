@@ -20,7 +20,9 @@ Files:
 - half.vdb: the ramp from i = 0 saved as half floats (its values are exact in half
   precision).
 - plume.vdb: a smoke plume (Gaussian puffs times a hash noise, the plume of
-  scripts/make_smoke_vol.py at 3x the resolution), voxel size 1/48, for pictures.
+  scripts/make_smoke_vol.py at 2.5x the resolution, 40 x 60 x 40, densities in steps of 1/32),
+  voxel size 1/40, in the
+  box of scenes/smoke-box.toml; scenes/smoke-vdb.toml renders it.
 """
 
 import math
@@ -67,7 +69,7 @@ def noise(i, j, k):
 
 
 def plume():
-    nx, ny, nz = 48, 72, 48
+    nx, ny, nz = 40, 60, 40
     puffs = [
         (0.5, 0.12, 0.5, 0.18, 1.0),
         (0.55, 0.35, 0.45, 0.20, 0.9),
@@ -84,12 +86,18 @@ def plume():
                     dist2 = (x - cx) ** 2 + ((y - cy) * 1.5) ** 2 + (z - cz) ** 2
                     d += peak * math.exp(-dist2 / (2 * r * r))
                 d = min(d, 1.5) * (0.6 + 0.8 * noise(i // 2, j // 2, k // 2))
-                # Thin wisps fade to nothing: inactive, so the active box hugs the smoke.
+                # Multiples of 1/32 (the file compresses to a third); thin wisps fade to
+                # nothing: inactive, so the active box hugs the smoke.
+                d = round(d * 32) / 32
                 a[i, j, k] = d if d > 0.02 else 0.0
     g = vdb.FloatGrid()
     g.name = "density"
-    g.copyFromArray(a, ijk=(-24, 0, -24), tolerance=0.0)
-    g.transform = vdb.createLinearTransform(voxelSize=1.0 / 48)
+    g.copyFromArray(a, ijk=(0, 0, 0), tolerance=0.0)
+    # Voxel centres at (i + 1/2) / 40 over [-0.5, 0.5] x [0.002, 1.502] x [-0.5, 0.5]: the
+    # box of scenes/smoke-box.toml, lifted off the floor (coplanar faces would fight).
+    h = 1.0 / nx
+    m = [[h, 0, 0, 0], [0, h, 0, 0], [0, 0, h, 0], [-0.5 + h / 2, 0.002 + h / 2, -0.5 + h / 2, 1]]
+    g.transform = vdb.createLinearTransform(m)
     g.gridClass = vdb.GridClass.FOG_VOLUME
     return g
 
