@@ -452,7 +452,7 @@ fn hostile_headers_counts_and_sizes_are_located_errors() {
     assert_located(
         "active root tile",
         &build(plain, &two, &[[0, 0, 0]], true),
-        "at most 268435456",
+        "more than 268435456 voxels",
     );
     assert_located(
         "root child off the grid",

@@ -18,6 +18,11 @@
 //! - `mitsuba/expect.txt` and `pbrt/expect.txt`: the same for Mitsuba 3 and pbrt-v4 scene
 //!   files, run as `caustic check FILE`.
 //!
+//! Generated `.vdb` density grids (every 97th truncation of a file the OpenVDB library
+//! wrote, a wrong signature, a huge grid count, a grid too large for `MAX_VOXELS`, a Blosc
+//! frame of the wrong size) are read through a scene's grid medium and must point at the
+//! `.vdb` file and its byte.
+//!
 //! Unreadable files (mode 000) are skipped where permissions do not stop reads (as root).
 
 #[path = "../../caustic-core/tests/common/corpus.rs"]
@@ -107,6 +112,16 @@ fn located(file: PathBuf, line: usize, col: usize) -> Where {
     } else {
         Where::At(file, line, col)
     }
+}
+
+/// A scene whose grid medium reads `vdb` (beside it).
+fn vdb_scene(vdb: &str) -> String {
+    format!(
+        "[camera]\neye = [0, 0, 5]\nlook_at = [0, 0, 0]\nup = [0, 1, 0]\nfov = 40\n\
+         width = 8\nheight = 8\n\n[media.smoke]\ntype = \"grid\"\ndensity = \"{vdb}\"\n\
+         sigma_s = 1\n\n[materials.smoke]\ntype = \"boundary\"\nmedium = \"smoke\"\n\n\
+         [[objects]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"smoke\"\n"
+    )
 }
 
 /// A scene with one white material and `objects` after it.
@@ -815,6 +830,70 @@ impl Cases {
         }
     }
 
+    // --- generated OpenVDB grids -----------------------------------------------------------
+
+    fn generated_vdbs(&mut self) {
+        const CAT: &str = "OpenVDB grid (generated)";
+        let dir = self.tmp.join("gen-vdb");
+        std::fs::create_dir_all(&dir).unwrap();
+        let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../caustic-core/tests/data/vdb");
+        let ramp = std::fs::read(data.join("ramp.vdb")).unwrap();
+        let tiles = std::fs::read(data.join("tiles.vdb")).unwrap();
+        let mut case = |cases: &mut Cases, name: &str, bytes: &[u8], fragment: &str| {
+            let vdb = write(&dir.join(format!("{}.vdb", slug(name))), bytes);
+            let scene = dir.join(format!("{}.toml", slug(name)));
+            write(&scene, vdb_scene(&format!("{}.vdb", slug(name))));
+            cases.check(CAT, name, &scene, Where::Whole(vdb), fragment);
+        };
+        for at in (0..tiles.len()).step_by(97) {
+            case(
+                self,
+                &format!("tiles.vdb cut at {at}"),
+                &tiles[..at],
+                "byte ",
+            );
+        }
+        let patched = |at: usize, with: &[u8]| {
+            let mut b = ramp.clone();
+            b[at..at + with.len()].copy_from_slice(with);
+            b
+        };
+        case(
+            self,
+            "vdb: flipped signature",
+            &patched(1, b"b"),
+            "byte 0: expected the OpenVDB signature",
+        );
+        case(
+            self,
+            "vdb: huge grid count",
+            &patched(61, &u32::MAX.to_le_bytes()),
+            "the file ends inside",
+        );
+        // The first root child's origin (-4096, 0, 0) moved to -2^30: 2^30 voxels across.
+        let origin = ramp
+            .windows(12)
+            .position(|w| w == [0x00, 0xf0, 0xff, 0xff, 0, 0, 0, 0, 0, 0, 0, 0])
+            .expect("the root child at (-4096, 0, 0)");
+        let far = (-(1i32 << 30)).to_le_bytes();
+        case(
+            self,
+            "vdb: huge dimensions",
+            &patched(origin, &far),
+            "at most 268435456",
+        );
+        // The first leaf's Blosc frame says it holds 2^32 - 1 bytes: after the leaf's mask
+        // (64 bytes), the compression code (1) and the frame's length (8), 4 bytes in.
+        let block = i64::from_le_bytes(ramp[108..116].try_into().unwrap()) as usize;
+        let nbytes = block + 64 + 1 + 8 + 4;
+        case(
+            self,
+            "vdb: Blosc frame of the wrong size",
+            &patched(nbytes, &u32::MAX.to_le_bytes()),
+            "the Blosc frame holds 4294967295 bytes",
+        );
+    }
+
     // --- generated render states ----------------------------------------------------------
 
     fn generated_states(&mut self) {
@@ -1042,6 +1121,7 @@ fn hostile_inputs_exit_2_with_a_located_diagnostic() {
     cases.generated_scenes();
     cases.generated_objs();
     cases.generated_states();
+    cases.generated_vdbs();
 
     let mut names = std::collections::HashSet::new();
     for c in &cases.list {

@@ -13,6 +13,11 @@
 use super::blosc;
 use super::cursor::Cursor;
 use crate::Error;
+use crate::desc::limits::MAX_VOXELS;
+
+/// Leaves at most: a box of [`MAX_VOXELS`] meets fewer aligned 8^3 blocks than this, so a
+/// file with more is too large anyway, and its list stays small (about 80 MB).
+const MAX_LEAVES: usize = MAX_VOXELS / 256;
 
 /// The grid's compression flags (`io::COMPRESS_*`).
 pub(super) const COMPRESS_ZIP: u32 = 0x1;
@@ -44,6 +49,27 @@ pub(super) struct Tile {
 pub(super) struct Topology {
     pub(super) leaves: Vec<Leaf>,
     pub(super) tiles: Vec<Tile>,
+    /// The voxels of the tiles, together.
+    tile_voxels: u64,
+}
+
+impl Topology {
+    /// Adds an active tile, refusing tiles of more than [`MAX_VOXELS`] in all (before they
+    /// are listed: a node's mask can name 32768 tiles).
+    fn tile(&mut self, c: &Cursor, tile: Tile) -> Result<(), Error> {
+        self.tile_voxels += (tile.size as u64).pow(3);
+        if self.tile_voxels > MAX_VOXELS as u64 {
+            return Err(c.error_at(
+                tile.at,
+                format!(
+                    "the active tiles hold more than {MAX_VOXELS} voxels \
+                     (desc::limits::MAX_VOXELS), the most a grid may have"
+                ),
+            ));
+        }
+        self.tiles.push(tile);
+        Ok(())
+    }
 }
 
 /// The bits of a node mask, 64 to a word as OpenVDB saves them.
@@ -207,18 +233,20 @@ pub(super) fn topology(c: &mut Cursor, codec: &Codec) -> Result<(Topology, f32),
     let mut t = Topology {
         leaves: Vec::new(),
         tiles: Vec::new(),
+        tile_voxels: 0,
     };
     for _ in 0..tiles {
         let origin = c.coord("a root tile")?;
         let at = c.at();
         let value = c.f32("a root tile")?;
         if c.u8("a root tile")? != 0 {
-            t.tiles.push(Tile {
+            let tile = Tile {
                 origin,
                 size: 4096,
                 value,
                 at,
-            });
+            };
+            t.tile(c, tile)?;
         }
     }
     for _ in 0..children {
@@ -264,12 +292,13 @@ fn internal(
     };
     for n in 0..entries {
         if is_on(&value_mask, n) && !is_on(&child_mask, n) {
-            t.tiles.push(Tile {
+            let tile = Tile {
                 origin: offset(n),
                 size: 1 << child_log2,
                 value: values[n],
                 at,
-            });
+            };
+            t.tile(c, tile)?;
         }
     }
     for n in 0..entries {
@@ -277,6 +306,15 @@ fn internal(
             if log2 == 5 {
                 internal(c, codec, offset(n), 4, t)?;
             } else {
+                if t.leaves.len() == MAX_LEAVES {
+                    return Err(c.error_at(
+                        c.at(),
+                        format!(
+                            "more than {MAX_LEAVES} leaves; a grid of at most {MAX_VOXELS} \
+                             voxels (desc::limits::MAX_VOXELS) has fewer"
+                        ),
+                    ));
+                }
                 let m = mask(c, 512, "a leaf's value mask")?;
                 t.leaves.push(Leaf {
                     origin: offset(n),
