@@ -839,7 +839,7 @@ impl Cases {
         let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../caustic-core/tests/data/vdb");
         let ramp = std::fs::read(data.join("ramp.vdb")).unwrap();
         let tiles = std::fs::read(data.join("tiles.vdb")).unwrap();
-        let mut case = |cases: &mut Cases, name: &str, bytes: &[u8], fragment: &str| {
+        let case = |cases: &mut Cases, name: &str, bytes: &[u8], fragment: &str| {
             let vdb = write(&dir.join(format!("{}.vdb", slug(name))), bytes);
             let scene = dir.join(format!("{}.toml", slug(name)));
             write(&scene, vdb_scene(&format!("{}.vdb", slug(name))));
