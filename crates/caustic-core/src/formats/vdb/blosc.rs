@@ -91,7 +91,7 @@ pub fn decompress(frame: &[u8], expected: usize) -> Result<Vec<u8>, String> {
         } else {
             typesize
         };
-        if bsize % streams != 0 {
+        if !bsize.is_multiple_of(streams) {
             return Err(format!(
                 "Blosc block {b} of {bsize} bytes does not split into {streams} streams"
             ));

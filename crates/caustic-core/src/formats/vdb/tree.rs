@@ -290,12 +290,12 @@ fn internal(
         let l = local(n, log2);
         [0, 1, 2].map(|a| origin[a] + (l[a] << child_log2))
     };
-    for n in 0..entries {
+    for (n, &value) in values.iter().enumerate() {
         if is_on(&value_mask, n) && !is_on(&child_mask, n) {
             let tile = Tile {
                 origin: offset(n),
                 size: 1 << child_log2,
-                value: values[n],
+                value,
                 at,
             };
             t.tile(c, tile)?;
