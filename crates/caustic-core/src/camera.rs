@@ -116,12 +116,57 @@ impl Camera {
         (film.x >= 0.0 && film.x < w && film.y >= 0.0 && film.y < h).then_some(film)
     }
 
+    /// A point of the lens, uniform over its disc, from `u` in [0,1)^2 (as
+    /// [`Camera::generate_ray`] draws the origin of its ray with the same `u`); the
+    /// pinhole for a camera without a lens.
+    #[inline]
+    pub fn lens_point(&self, u: Vec2) -> Vec3A {
+        if self.aperture_radius <= 0.0 {
+            return self.eye;
+        }
+        let lens = uniform_disk(u) * self.aperture_radius;
+        self.eye + self.u * lens.x + self.v * lens.y
+    }
+
+    /// The film position (pixels) of the ray that leaves the lens at `lens` (a point of
+    /// the lens, [`Camera::lens_point`]) towards the world point `p`: where the pinhole ray
+    /// through the point at which that ray crosses the focal plane lands, since every
+    /// ray from the film position through the lens meets there (pbrt-v3's thin lens,
+    /// `PerspectiveCamera::We`). `None` behind the lens or outside the image. For a
+    /// pinhole it is [`Camera::project`].
+    #[inline]
+    pub fn project_from_lens(&self, lens: Vec3A, p: Vec3A) -> Option<Vec2> {
+        if self.aperture_radius <= 0.0 {
+            return self.project(p);
+        }
+        let d = p - lens;
+        let z = -d.dot(self.w);
+        if z <= 0.0 {
+            return None;
+        }
+        // Camera-space lens offset plus the ray's run to the focal plane (z = -focus),
+        // over the focus distance: the tangents of the pinhole ray through that point.
+        let o = lens - self.eye;
+        let t = self.focus_distance / z;
+        let x = (o.dot(self.u) + d.dot(self.u) * t) / self.focus_distance;
+        let y = (o.dot(self.v) + d.dot(self.v) * t) / self.focus_distance;
+        let (w, h) = (self.width as f32, self.height as f32);
+        let film = Vec2::new(
+            (x / self.tan_half_x * w + w) * 0.5,
+            (h - y / self.tan_half_y * h) * 0.5,
+        );
+        (film.x >= 0.0 && film.x < w && film.y >= 0.0 && film.y < h).then_some(film)
+    }
+
     /// The solid-angle density of the direction `dir` (unit, from the pinhole) of a ray
     /// through a uniformly chosen point of one pixel: 1 / (A cos^3 theta), with `A` a
     /// pixel's area on the image plane at distance 1 and theta the angle to the axis.
     /// It is also the pixel's importance times cos theta (We cos, pbrt-v3 sec. 16.1.1 with
     /// a pixel as the sensor), which light tracing needs to splat onto the film; zero for
-    /// directions behind the camera.
+    /// directions behind the camera. With a thin lens it holds for the direction from the
+    /// ray's point on the lens: the pixel's footprint on the focal plane, seen from there,
+    /// has the same density, and the lens's area density 1 / (pi r^2) is shared by every
+    /// strategy and cancels against the lens area in pbrt-v3's `We`.
     #[inline]
     pub fn pixel_pdf_w(&self, dir: Vec3A) -> f32 {
         let cos = -dir.dot(self.w);
@@ -219,6 +264,38 @@ mod tests {
         // Near the centre the density is 1 / pixel area.
         let area = (2.0 * cam.tan_half_x / 8.0) * (2.0 * cam.tan_half_y / 6.0);
         assert!((cam.pixel_pdf_w(cam.forward()) * area - 1.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn lens_projection_inverts_thin_lens_ray_generation() {
+        let cam = Camera::new(&CameraDesc {
+            aperture_radius: 0.3,
+            focus_distance: Some(2.5),
+            width: 64,
+            height: 48,
+            ..Default::default()
+        });
+        for (i, (film, u)) in [
+            (Vec2::new(0.5, 0.5), Vec2::new(0.1, 0.9)),
+            (Vec2::new(63.9, 0.1), Vec2::new(0.7, 0.3)),
+            (Vec2::new(31.25, 40.75), Vec2::new(0.5, 0.5)),
+            (Vec2::new(12.0, 47.5), Vec2::new(0.99, 0.01)),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let r = cam.generate_ray(film, u);
+            let lens = cam.lens_point(u);
+            assert!((r.origin - lens).length() < 1e-5, "{} vs {lens}", r.origin);
+            // In front of and behind the focal plane alike.
+            for t in [0.7 + i as f32, 6.0] {
+                let back = cam.project_from_lens(lens, r.at(t)).expect("on the image");
+                assert!((back - film).length() < 2e-3, "{film} -> {back}");
+            }
+        }
+        // Behind the lens: no position.
+        let lens = cam.lens_point(Vec2::new(0.2, 0.6));
+        assert!(cam.project_from_lens(lens, lens - cam.forward()).is_none());
     }
 
     #[test]

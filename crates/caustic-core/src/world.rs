@@ -359,6 +359,12 @@ impl Scene {
         self.environment.is_some()
     }
 
+    /// The index in [`Scene::lights`] of the environment light, if the scene has one.
+    #[inline]
+    pub fn environment_light(&self) -> Option<usize> {
+        self.environment.as_ref().map(|(index, _)| *index)
+    }
+
     /// The density (per solid angle, light choice included) with which one light sample
     /// picks the direction `dir` on the environment map; zero without one.
     #[inline]

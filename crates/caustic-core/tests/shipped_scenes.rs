@@ -1,5 +1,5 @@
 //! Every scene shipped in `scenes/` parses and renders with every integrator that exists,
-//! the scenes with participating media included (BDPT and VCM refuse environment maps).
+//! the scenes with participating media and environment maps included.
 
 use caustic_core::desc::IntegratorKind;
 use caustic_core::film::Film;
@@ -45,13 +45,6 @@ fn every_shipped_scene_renders_with_every_integrator() {
         ] {
             desc.render.integrator = kind;
             let scene = Scene::build(&desc);
-            let bidirectional = matches!(kind, IntegratorKind::Bdpt | IntegratorKind::Vcm);
-            if bidirectional && scene.has_environment() {
-                // Light paths from an environment map are future work: refused.
-                let err = Integrator::new(&scene, kind).unwrap_err();
-                assert!(err.to_string().contains("environment maps"), "{err}");
-                continue;
-            }
             let integrator = Integrator::new(&scene, kind).unwrap();
             let mut film = Film::new(12, 9);
             let request = RenderRequest {

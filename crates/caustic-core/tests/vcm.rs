@@ -785,16 +785,3 @@ fn bdpt_agrees_with_the_path_tracer_with_every_kind_of_light_and_glossy_surfaces
     let bdpt = region_stats(&d, IntegratorKind::Bdpt, 64, 12, 2, |_| {});
     assert_agree("bdpt, every light", &bdpt, &path, 0.05);
 }
-
-#[test]
-fn a_thin_lens_camera_is_refused() {
-    let mut desc = common::cornell(false, 8, 8);
-    desc.camera.aperture_radius = 0.05;
-    let scene = Scene::build(&desc);
-    for kind in [IntegratorKind::Bdpt, IntegratorKind::Vcm] {
-        let err = Integrator::new(&scene, kind).unwrap_err();
-        assert!(err.to_string().contains("pinhole camera"), "{err}");
-    }
-    desc.camera.aperture_radius = 0.0;
-    assert!(Integrator::new(&Scene::build(&desc), IntegratorKind::Vcm).is_ok());
-}

@@ -57,17 +57,6 @@ impl IntegratorKind {
     pub const NAMES: [&'static str; 6] = ["whitted", "path", "photon", "sppm", "bdpt", "vcm"];
 }
 
-/// Why bidirectional path tracing and VCM refuse a thin-lens camera: light tracing
-/// connects light vertices to a pinhole.
-pub const VCM_LENS_UNSUPPORTED: &str = "the bdpt and vcm integrators need a pinhole camera \
-     (aperture = 0): light tracing connects to a single camera point";
-
-/// Why bidirectional path tracing and VCM refuse an environment map: their light subpaths
-/// and connections treat every light as one at a finite distance.
-pub const VCM_ENVIRONMENT_UNSUPPORTED: &str = "the bdpt and vcm integrators do not support \
-     environment maps yet (their light paths start on lights at a finite distance); render \
-     this scene with the path, sppm, photon or whitted integrator";
-
 /// Settings of bidirectional path tracing and VCM (`[vcm]`, read by both).
 #[derive(Debug, Clone, PartialEq)]
 pub struct VcmSettings {

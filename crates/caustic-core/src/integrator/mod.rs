@@ -73,12 +73,6 @@ impl Integrator {
                 scene,
                 &scene.render.sppm,
             )))),
-            IntegratorKind::Bdpt | IntegratorKind::Vcm if scene.camera.has_lens() => {
-                Err(crate::Diagnostic::command_line(crate::desc::VCM_LENS_UNSUPPORTED).into())
-            }
-            IntegratorKind::Bdpt | IntegratorKind::Vcm if scene.has_environment() => Err(
-                crate::Diagnostic::command_line(crate::desc::VCM_ENVIRONMENT_UNSUPPORTED).into(),
-            ),
             IntegratorKind::Bdpt | IntegratorKind::Vcm => Ok(Some(Integrator::Vcm(vcm::Vcm::new(
                 scene,
                 &scene.render.vcm,

@@ -18,7 +18,7 @@ use crate::sampling::Sampler;
 use crate::world::{Scene, SurfaceHit};
 use glam::{Vec2, Vec3A};
 
-/// The camera subpath along `ray` (a pinhole ray) and the strategies at its vertices,
+/// The camera subpath along `ray` (a camera ray) and the strategies at its vertices,
 /// against `light_path` (the vertices of the pixel's light subpath).
 pub(super) fn camera_path(
     vcm: &Vcm,
@@ -43,10 +43,13 @@ pub(super) fn camera_path(
         let (hit, bsdf, phase, flight) =
             match next_vertex(scene, &ray, &mut medium, &mut beta, sampler, stats) {
                 Step::Escaped => {
-                    // Only the camera's walk finds the background: it is no light of the
-                    // light subpaths, so this strategy has weight 1.
-                    if !vcm.light_tracing_only || length == 0 {
-                        l += beta * escaped_radiance(scene, ray.dir.normalize());
+                    // The constant background is no light (weight 1); the environment
+                    // map's is weighted against the strategies with light vertices.
+                    let dir = ray.dir.normalize();
+                    if length == 0 {
+                        l += beta * escaped_radiance(scene, dir, None);
+                    } else if !vcm.light_tracing_only {
+                        l += beta * escaped_radiance(scene, dir, Some(&mis));
                     }
                     break;
                 }
@@ -194,6 +197,9 @@ fn light_sample(
     let (direct_pdf_w, cos_light, emission_normal) = match light {
         Light::Point { .. } | Light::Spot { .. } => (dist2, 1.0, Vec3A::ZERO),
         Light::Directional { .. } => (1.0, 1.0, Vec3A::ZERO),
+        // At infinity: the density per solid angle, no cosine at the light (SmallVCM's
+        // background light, `cosAtLight = 1`).
+        Light::Environment { .. } => (ls.pdf, 1.0, to_vertex),
         _ => {
             let n = if ls.normal.dot(to_vertex) >= 0.0 {
                 ls.normal

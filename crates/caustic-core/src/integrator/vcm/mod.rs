@@ -6,9 +6,10 @@
 //! A render is a sequence of passes; `--spp N` means N passes. Pass `k`:
 //!
 //! 1. **Light subpaths** ([`subpath`]): one per pixel of the whole image, traced in fixed
-//!    chunks on rayon from numbers keyed by `(seed, k, path)`. Each vertex that is not
-//!    purely specular is kept, and connected to the pinhole (light tracing): its
-//!    contribution is a splat at the pixel it projects to. The splats are summed into a
+//!    chunks on rayon from numbers keyed by `(seed, k, path)`, from every light the
+//!    light sampler picks, the environment map included. Each vertex that is not purely
+//!    specular is kept, and connected to the camera (light tracing; to a point drawn on a
+//!    thin lens): its contribution is a splat at the pixel it projects to. The splats are summed into a
 //!    per-pixel image in path order, the same sums on any number of threads.
 //! 2. **Merging** (`vcm` only, [`merge`]): a hash grid over the pass's light vertices, of
 //!    radius `r_k = r_0 (k + 1)^((alpha - 1) / 2)` (SmallVCM's schedule).
@@ -25,10 +26,10 @@
 //! bidirectional path tracer with every connection strategy (s, t), t = 1 included.
 //!
 //! Participating media: both walks scatter in them, and every connection carries the
-//! transmittance of its segment; merging is done on surfaces only ([`media`]). Only a
-//! pinhole camera is supported (light tracing needs a point to connect to). The
-//! background is found by camera walks only ([`escaped_radiance`]), as the path tracer
-//! finds it.
+//! transmittance of its segment; merging is done on surfaces only ([`media`]). The camera
+//! is a pinhole or a thin lens. An environment map is a light like the others, its light
+//! vertex at infinity (its densities per solid angle: [`escaped_radiance`]); the constant
+//! background is no light, found by camera walks only, with weight one.
 
 pub mod connect;
 pub mod media;
@@ -63,11 +64,30 @@ const LIGHT_KEY: u64 = 0x2545_f491_4f6c_dd1d;
 /// tracer's rule).
 const RR_CAP_DEPTH: u32 = 64;
 
-/// The radiance arriving from outside the scene along the unit direction `dir`: the one
-/// place where the integrator looks it up (an environment map replaces it here).
+/// The radiance arriving from outside the scene along the unit direction `dir`, found by
+/// a camera subpath whose last quantities are `mis` (after its last scatter; `None`: the
+/// camera ray itself, weight one). The constant background has weight one (no light
+/// subpath starts from it); the environment map's radiance is weighted against the light
+/// samples and light subpaths that find it too (SmallVCM's background light: the light
+/// vertex at infinity, picked by light sampling with the solid-angle density
+/// `pick * pdf_map(dir)`, emitted with that times 1 / (pi r^2) of the scene's disc, as
+/// pbrt-v3's `InfiniteAreaLight::Pdf_Le`).
 #[inline]
-pub fn escaped_radiance(scene: &Scene, _dir: Vec3A) -> Color {
-    scene.background
+pub fn escaped_radiance(scene: &Scene, dir: Vec3A, mis: Option<&mis::SubpathMis>) -> Color {
+    let Some(index) = scene.environment_light() else {
+        return scene.background;
+    };
+    let le = scene.environment_radiance(dir);
+    let Some(mis) = mis else {
+        return scene.background + le;
+    };
+    if le == Color::ZERO {
+        return scene.background;
+    }
+    let pick = scene.light_sampler.pmf(index);
+    let (pdf_pos, pdf_dir) = scene.lights[index].pdf_le(-dir, -dir);
+    let w = mis::weight_emission_hit(mis, pick * pdf_dir, pick * pdf_pos * pdf_dir);
+    scene.background + le * w
 }
 
 /// A ready BDPT / VCM integrator.
@@ -246,8 +266,14 @@ impl Vcm {
                         let pixel = y as u64 * width + x as u64;
                         let mut sampler = Sampler::new(job.seed, pixel, pass, job.spp);
                         let jitter = sampler.pixel_jitter();
-                        let ray =
-                            camera.generate_ray(Vec2::new(x as f32, y as f32) + jitter, Vec2::ZERO);
+                        // As the render loop draws it (a pinhole draws nothing).
+                        let lens = if camera.has_lens() {
+                            let [u, v, _, _] = sampler.next_4d();
+                            Vec2::new(u, v)
+                        } else {
+                            Vec2::ZERO
+                        };
+                        let ray = camera.generate_ray(Vec2::new(x as f32, y as f32) + jitter, lens);
                         let first = if pixel == 0 {
                             0
                         } else {

@@ -1,6 +1,8 @@
-//! Light subpaths: emission from a light chosen by power, a random walk in importance
-//! transport, the vertices that camera subpaths connect to and merge with, and light
-//! tracing (each vertex connected to the pinhole and splatted where it lands on the film).
+//! Light subpaths: emission from a light chosen by power (the environment map too: a
+//! direction from the map, then a point of a disc of the scene's radius across it), a
+//! random walk in importance transport, the vertices that camera subpaths connect to and
+//! merge with, and light tracing (each vertex connected to a point of the camera's lens, or
+//! its pinhole, and splatted where it lands on the film).
 
 use super::media::{Scatterer, Step, next_vertex, visibility};
 use super::mis::{MisFactors, SubpathMis, weight_light_tracing};
@@ -77,13 +79,15 @@ fn side_of(hit: &SurfaceHit, w: Vec3A) -> (Vec3A, Vec3A, bool) {
 
 /// What light `light` emits at its point `point` in direction `dir`: radiance for an
 /// emissive surface (with its emission texture), intensity for a point or spot light,
-/// irradiance for a directional light.
+/// irradiance for a directional light, the map's radiance arriving along `-dir` for the
+/// environment.
 #[inline]
 pub fn emitted(scene: &Scene, index: usize, point: Vec3A, dir: Vec3A) -> Color {
     match &scene.lights[index] {
         Light::Triangle { emission, .. } => *emission * scene.emission_scale(index, point),
         Light::Sphere { emission, .. } => *emission,
         Light::Directional { irradiance, .. } => *irradiance,
+        Light::Environment { map, .. } => map.radiance(-dir),
         l => l.intensity_towards(dir),
     }
 }
@@ -117,10 +121,19 @@ pub(super) fn trace_light_path(
         return;
     }
     let mut beta = emitted(scene, index, e.point, e.dir) * (cos_light / emission_pdf_w);
-    // Area lights: the direct-sampling density depends on the first hit (cone sampling of
-    // spheres), so dVCM is set there.
-    let mut mis = SubpathMis::light(emission_pdf_w, pick, cos_light, light.is_delta(), f);
-    let finite = !matches!(light, Light::Directional { .. });
+    // The light vertex of the environment is at infinity: light sampling picks its
+    // direction, of solid-angle density pick * pdf_map, whatever the first hit (Georgiev's
+    // tech. report, infinite lights: dVCM = directPdfW / emissionPdfW, and no distance on
+    // the first segment). Other area lights: the direct-sampling density depends on the
+    // first hit (cone sampling of spheres), so dVCM is set there.
+    let environment = matches!(light, Light::Environment { .. });
+    let direct_pdf = if environment {
+        pick * pdf_dir
+    } else {
+        pick
+    };
+    let mut mis = SubpathMis::light(emission_pdf_w, direct_pdf, cos_light, light.is_delta(), f);
+    let finite = !matches!(light, Light::Directional { .. } | Light::Environment { .. });
     let mut ray = if area {
         spawn_ray(e.point, e.point_error, e.normal, e.dir)
     } else {
@@ -147,7 +160,7 @@ pub(super) fn trace_light_path(
         length += 1;
         let w_light = -ray.dir.normalize();
         let dist2 = (hit.p - prev).length_squared();
-        if length == 1 && area {
+        if length == 1 && area && !environment {
             let direct_pdf_a =
                 pick * light.pdf_li(hit.p, e.point, e.normal) * cos_light / dist2.max(1e-30);
             mis.d_vcm = super::mis::mis(direct_pdf_a / emission_pdf_w);
@@ -270,8 +283,13 @@ impl Walk {
 }
 
 /// Light tracing (the strategy with one camera vertex): the vertex `v` connected to the
-/// pinhole, splatted at the pixel it projects to, MIS-weighted against the other
-/// strategies (Georgiev 2012, sec. 5; Veach 1997, sec. 10.2).
+/// pinhole, or to a point of the thin lens drawn uniformly (pbrt-v3's
+/// `PerspectiveCamera::Sample_Wi`), splatted at the pixel it projects to, MIS-weighted
+/// against the other strategies (Georgiev 2012, sec. 5; Veach 1997, sec. 10.2). With a
+/// lens the contribution and the weight are the pinhole's taken from the lens point: We
+/// of the lens, 1 / (A_pixel A_lens cos^4), over the point's area density 1 / A_lens,
+/// leaves the pinhole's `pixel_pdf_w / cos`, and every strategy picks the lens point with
+/// the same density, which cancels in the weights.
 fn splat_to_camera(
     vcm: &Vcm,
     scene: &Scene,
@@ -282,10 +300,16 @@ fn splat_to_camera(
     stats: &mut TraceStats,
 ) {
     let camera = &scene.camera;
-    let Some(film) = camera.project(v.hit.p) else {
+    // (A pinhole draws no number: its renders stay as they were.)
+    let eye = if camera.has_lens() {
+        camera.lens_point(sampler.next_2d())
+    } else {
+        camera.position()
+    };
+    let Some(film) = camera.project_from_lens(eye, v.hit.p) else {
         return;
     };
-    let to_camera = camera.position() - v.hit.p;
+    let to_camera = eye - v.hit.p;
     let dist2 = to_camera.length_squared();
     if dist2 <= 0.0 {
         return;
@@ -316,7 +340,7 @@ fn splat_to_camera(
         v.hit.p,
         v.hit.p_error,
         v.hit.n,
-        camera.position(),
+        eye,
         Vec3A::ZERO,
         Vec3A::ZERO,
     );
