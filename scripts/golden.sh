@@ -21,10 +21,6 @@ render() { # name, scene (or empty), extra flags...
   local name=$1 scene=$2
   shift 2
   local integrators="whitted path photon sppm bdpt vcm"
-  # bdpt and vcm refuse environment maps.
-  if [ -n "$scene" ] && grep -q '^\[environment\]' "$scene"; then
-    integrators="whitted path photon sppm"
-  fi
   for integ in $integrators; do
     local stem="$out/$name-$integ"
     # shellcheck disable=SC2086
@@ -32,9 +28,7 @@ render() { # name, scene (or empty), extra flags...
       --threads 1 --quiet "$@" -o "$stem.exr" -o "$stem.png" -o "$stem.pfm" \
       -o "$stem.cstate" >/dev/null
   done
-  if [[ $integrators == *photon* ]]; then
-    "$bin" photons $scene --photons 20000 --shadow-photons -o "$out/$name-photons.png" >/dev/null
-  fi
+  "$bin" photons $scene --photons 20000 --shadow-photons -o "$out/$name-photons.png" >/dev/null
 }
 
 render builtin ""

@@ -57,6 +57,10 @@ struct RandomPath {
     camera_pdf_w: f32,
     /// Whether interior vertex z_i lies in a medium (no cosines there, no merging).
     medium: Vec<bool>,
+    /// Whether z_0 is the environment's vertex at infinity: `direct_pdf_a` is then the
+    /// light sample's solid-angle density of the direction, `emission_pdf_w` that times
+    /// the disc's area density, the cosine at z_0 is one and `dist2[0]` means nothing.
+    infinite: bool,
 }
 
 impl RandomPath {
@@ -78,7 +82,16 @@ impl RandomPath {
             direct_pdf_a: rng.range(0.01, 2.0),
             camera_pdf_w: rng.range(1.0, 500.0),
             medium: vec![false; k + 1],
+            infinite: false,
         }
+    }
+
+    /// A random path whose light vertex is the environment's, at infinity.
+    fn from_environment(rng: &mut Rng, k: usize) -> RandomPath {
+        let mut p = RandomPath::new(rng, k);
+        p.infinite = true;
+        p.cos_fwd[0] = 1.0;
+        p
     }
 
     /// A random path whose interior vertices lie in a medium with probability one half:
@@ -95,12 +108,14 @@ impl RandomPath {
         p
     }
 
-    /// The quantities reaching z_i across `dist2` at cosine `cos`.
+    /// The quantities reaching z_i across `dist2` at cosine `cos`; `by_distance` false
+    /// for the segment from a vertex at infinity.
     fn arrive(&self, m: &mut SubpathMis, i: usize, dist2: f32, cos: f32) {
+        let by_distance = !(self.infinite && i == 1);
         if self.medium[i] {
-            m.hit_medium(dist2, true);
+            m.hit_medium(dist2, by_distance);
         } else {
-            m.hit(dist2, cos, true);
+            m.hit(dist2, cos, by_distance);
         }
     }
 
@@ -132,6 +147,11 @@ impl RandomPath {
     fn camera_at(&self, m: usize, f: &MisFactors) -> SubpathMis {
         let mut s = SubpathMis::camera(self.camera_pdf_w, f);
         for i in (m..self.k).rev() {
+            if i == 0 && self.infinite {
+                // The camera walk escapes towards z_0: its quantities stay as its last
+                // scatter left them (the integrator's `escaped_radiance`).
+                break;
+            }
             self.arrive(&mut s, i, self.dist2[i], self.cos_fwd[i]);
             if i > m {
                 s.scatter(
@@ -150,8 +170,13 @@ impl RandomPath {
     fn weights(&self, f: &MisFactors, merging: bool) -> Vec<(String, f32)> {
         let k = self.k;
         let mut out = Vec::new();
-        // No light vertex: the camera walk reaches the light.
+        // No light vertex: the camera walk reaches the light (or escapes to it).
         let cam0 = self.camera_at(0, f);
+        let direct_pdf_w = if self.infinite {
+            self.direct_pdf_a
+        } else {
+            self.direct_pdf_a * self.dist2[0] / self.cos_fwd[0]
+        };
         out.push((
             "s=0".into(),
             if k == 1 {
@@ -170,7 +195,7 @@ impl RandomPath {
                     f,
                     self.pdf_camera[1],
                     self.pdf_light[1],
-                    self.direct_pdf_a * self.dist2[0] / self.cos_fwd[0],
+                    direct_pdf_w,
                     self.emission_pdf_w,
                     self.cos_back[0],
                     self.cos_fwd[0],
@@ -233,6 +258,53 @@ fn the_weights_of_every_strategy_sum_to_one_on_random_paths() {
             assert!(w.iter().all(|(_, w)| (0.0..=1.0).contains(w)), "{w:?}");
         }
     }
+}
+
+#[test]
+fn the_weights_sum_to_one_on_random_paths_from_the_environment() {
+    // The light vertex at infinity (an environment map): densities per solid angle there,
+    // no distance on the first segment; some interior vertices in media too.
+    let mut rng = Rng(29);
+    for trial in 0..600 {
+        let k = 1 + trial % 7;
+        let mut path = if trial % 2 == 0 {
+            RandomPath::new(&mut rng, k)
+        } else {
+            RandomPath::with_media(&mut rng, k)
+        };
+        path.infinite = true;
+        path.cos_fwd[0] = 1.0;
+        let n_light = rng.range(10.0, 5000.0);
+        for radius in [None, Some(rng.range(0.005, 0.2))] {
+            let f = MisFactors::new(n_light, radius);
+            let w = path.weights(&f, radius.is_some());
+            let sum: f64 = w.iter().map(|(_, w)| f64::from(*w)).sum();
+            assert!(
+                (sum - 1.0).abs() < 1e-3,
+                "k = {k}, radius {radius:?}: weights sum to {sum}: {w:?}"
+            );
+            assert!(w.iter().all(|(_, w)| (0.0..=1.0).contains(w)), "{w:?}");
+        }
+    }
+    // The test sees a light vertex at infinity treated as a finite one (its first segment
+    // measured by distance): the sums are no longer one.
+    let mut worst = 0.0f64;
+    for _ in 0..20 {
+        let path = RandomPath::from_environment(&mut rng, 4);
+        let finite = RandomPath {
+            infinite: false,
+            ..path.clone()
+        };
+        let f = MisFactors::new(1000.0, None);
+        let mixed: f64 = path
+            .weights(&f, false)
+            .iter()
+            .zip(finite.weights(&f, false))
+            .map(|((name, a), (_, b))| f64::from(if name.starts_with("s=") { *a } else { b }))
+            .sum();
+        worst = worst.max((mixed - 1.0).abs());
+    }
+    assert!(worst > 1e-2, "{worst}");
 }
 
 #[test]
@@ -311,13 +383,18 @@ fn weights_match_the_power_heuristic_of_the_path_densities() {
     // area densities of its vertices, times n_light for light tracing (that many samples
     // per pixel); the weight is p_s^2 / sum p^2.
     let mut rng = Rng(3);
-    for k in (2..8).chain(2..8) {
-        // Surfaces only, then with medium vertices (their cosines one).
-        let p = if rng.next() < 0.5 {
+    for (trial, k) in (2..8).chain(2..8).chain(2..8).enumerate() {
+        // Surfaces only, or with medium vertices (their cosines one); the third round from
+        // the environment (z_0 at infinity: its measure is the direction's solid angle).
+        let mut p = if rng.next() < 0.5 {
             RandomPath::new(&mut rng, k)
         } else {
             RandomPath::with_media(&mut rng, k)
         };
+        if trial >= 12 {
+            p.infinite = true;
+            p.cos_fwd[0] = 1.0;
+        }
         let n_light = 300.0;
         let g = |x: f32| f64::from(x);
         // z_i from z_(i+1) by the camera walk.
@@ -327,6 +404,9 @@ fn weights_match_the_power_heuristic_of_the_path_densities() {
             } else {
                 g(p.pdf_camera[i + 1])
             };
+            if i == 0 && p.infinite {
+                return dir;
+            }
             dir * g(p.cos_fwd[i]) / g(p.dist2[i])
         };
         // z_i (i >= 2) from z_(i-1) by the light walk.
@@ -335,7 +415,9 @@ fn weights_match_the_power_heuristic_of_the_path_densities() {
             let mut d = match s {
                 0 => 1.0,
                 1 => g(p.direct_pdf_a),
-                // z_0 and z_1 by emission: the point, then the direction to z_1.
+                // z_0 and z_1 by emission: the point, then the direction to z_1 (from
+                // infinity: the direction, then z_1 on the disc across it).
+                _ if p.infinite => g(p.emission_pdf_w) * g(p.cos_back[0]),
                 _ => g(p.emission_pdf_w) * g(p.cos_back[0]) / g(p.dist2[0]),
             };
             for i in 2..s {
