@@ -108,10 +108,10 @@ impl RandomPath {
         p
     }
 
-    /// The quantities reaching z_i across `dist2` at cosine `cos`; `by_distance` false
-    /// for the segment from a vertex at infinity.
-    fn arrive(&self, m: &mut SubpathMis, i: usize, dist2: f32, cos: f32) {
-        let by_distance = !(self.infinite && i == 1);
+    /// The quantities reaching z_i across `dist2` at cosine `cos`; `from_z0`: by the
+    /// segment (z_0, z_1), whose distance a vertex at infinity leaves out.
+    fn arrive(&self, m: &mut SubpathMis, i: usize, dist2: f32, cos: f32, from_z0: bool) {
+        let by_distance = !(self.infinite && from_z0);
         if self.medium[i] {
             m.hit_medium(dist2, by_distance);
         } else {
@@ -129,7 +129,7 @@ impl RandomPath {
             f,
         );
         for i in 1..=j {
-            self.arrive(&mut m, i, self.dist2[i - 1], self.cos_back[i - 1]);
+            self.arrive(&mut m, i, self.dist2[i - 1], self.cos_back[i - 1], i == 1);
             if i < j {
                 m.scatter(
                     self.cos_fwd[i],
@@ -152,7 +152,7 @@ impl RandomPath {
                 // scatter left them (the integrator's `escaped_radiance`).
                 break;
             }
-            self.arrive(&mut s, i, self.dist2[i], self.cos_fwd[i]);
+            self.arrive(&mut s, i, self.dist2[i], self.cos_fwd[i], false);
             if i > m {
                 s.scatter(
                     self.cos_back[i - 1],
