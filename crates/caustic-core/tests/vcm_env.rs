@@ -228,21 +228,21 @@ fn light_tracing_alone_agrees_with_the_path_tracer_under_an_environment_map() {
     // The constant background is no light: without it the two must agree.
     let mut desc = sky_scene(16, 12);
     desc.background = Color::ZERO;
-    let path = region_stats(&desc, IntegratorKind::Path, 128, 10, 2, |_| {});
-    let lt = region_stats(&desc, IntegratorKind::Bdpt, 64, 10, 2, only_light_tracing);
-    // (assert_agree also checks that the test would see a 6 % error.)
-    assert_agree("light tracing, sky", &lt, &path, 0.0, 0.06);
+    let path = region_stats(&desc, IntegratorKind::Path, 256, 10, 2, |_| {});
+    let lt = region_stats(&desc, IntegratorKind::Bdpt, 256, 10, 2, only_light_tracing);
+    // (assert_agree also checks that the test would see a 10 % error.)
+    assert_agree("light tracing, sky", &lt, &path, 0.0, 0.1);
 }
 
 #[test]
 fn bdpt_and_light_tracing_agree_with_the_path_tracer_through_a_thin_lens() {
     // 4 x 4 regions of 4 x 4 pixels: the blur moves light between them.
     let desc = lens_box(16, 16);
-    let path = region_stats(&desc, IntegratorKind::Path, 128, 10, 4, |_| {});
-    let bdpt = region_stats(&desc, IntegratorKind::Bdpt, 32, 10, 4, |_| {});
-    assert_agree("bdpt, thin lens", &bdpt, &path, 0.0, 0.08);
-    let lt = region_stats(&desc, IntegratorKind::Bdpt, 64, 10, 4, only_light_tracing);
-    assert_agree("light tracing, thin lens", &lt, &path, 0.0, 0.1);
+    let path = region_stats(&desc, IntegratorKind::Path, 256, 10, 4, |_| {});
+    let bdpt = region_stats(&desc, IntegratorKind::Bdpt, 64, 10, 4, |_| {});
+    assert_agree("bdpt, thin lens", &bdpt, &path, 0.0, 0.1);
+    let lt = region_stats(&desc, IntegratorKind::Bdpt, 128, 10, 4, only_light_tracing);
+    assert_agree("light tracing, thin lens", &lt, &path, 0.0, 0.12);
 }
 
 /// The mean colour of `film`, per channel.

@@ -127,11 +127,7 @@ pub(super) fn trace_light_path(
     // the first segment). Other area lights: the direct-sampling density depends on the
     // first hit (cone sampling of spheres), so dVCM is set there.
     let environment = matches!(light, Light::Environment { .. });
-    let direct_pdf = if environment {
-        pick * pdf_dir
-    } else {
-        pick
-    };
+    let direct_pdf = if environment { pick * pdf_dir } else { pick };
     let mut mis = SubpathMis::light(emission_pdf_w, direct_pdf, cos_light, light.is_delta(), f);
     let finite = !matches!(light, Light::Directional { .. } | Light::Environment { .. });
     let mut ray = if area {
