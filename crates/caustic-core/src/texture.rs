@@ -14,6 +14,11 @@ use std::fmt;
 use std::path::Path;
 use std::sync::{Arc, LazyLock};
 
+mod normal_map;
+mod transform;
+pub use normal_map::{BumpMap, NormalMap, ShadingMap};
+pub use transform::UvTransform;
+
 /// What happens outside [0, 1] along one texture axis (the glTF sampler wrap modes).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Wrap {
@@ -158,22 +163,32 @@ pub struct Texture {
     pub srgb: bool,
     /// Wrap modes along u and v.
     pub wrap: [Wrap; 2],
+    /// Applied to the texture coordinates before the lookup (glTF's
+    /// `KHR_texture_transform`); `None` reads them as they are.
+    pub transform: Option<UvTransform>,
     lut: &'static [f32; 256],
 }
 
 impl PartialEq for Texture {
     fn eq(&self, other: &Self) -> bool {
-        self.srgb == other.srgb && self.wrap == other.wrap && self.image == other.image
+        self.srgb == other.srgb
+            && self.wrap == other.wrap
+            && self.transform == other.transform
+            && self.image == other.image
     }
 }
 
 impl fmt::Debug for Texture {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("Texture")
-            .field("image", &self.image)
+        let mut d = f.debug_struct("Texture");
+        d.field("image", &self.image)
             .field("srgb", &self.srgb)
-            .field("wrap", &self.wrap)
-            .finish()
+            .field("wrap", &self.wrap);
+        // Only when set, so that scenes without transforms hash as before.
+        if let Some(t) = &self.transform {
+            d.field("transform", t);
+        }
+        d.finish()
     }
 }
 
@@ -189,8 +204,16 @@ impl Texture {
             image,
             srgb,
             wrap,
+            transform: None,
             lut,
         }
+    }
+
+    /// The same texture with its coordinates transformed by `transform` first (an
+    /// identity transform is left out).
+    pub fn with_transform(mut self, transform: UvTransform) -> Self {
+        self.transform = (!transform.is_identity()).then_some(transform);
+        self
     }
 
     /// One texel, decoded: linear RGB and alpha.
@@ -209,6 +232,10 @@ impl Texture {
     /// coordinates read as 0.
     #[inline]
     pub fn sample(&self, uv: Vec2) -> Vec4 {
+        let uv = match &self.transform {
+            Some(t) => t.apply(uv),
+            None => uv,
+        };
         let (w, h) = (self.image.width as i64, self.image.height as i64);
         let fix = |c: f32| {
             if c.is_finite() {
@@ -282,7 +309,7 @@ impl AlphaMask {
 
 /// The spatially varying parts of a material. Everything is optional; a material without
 /// textures pays nothing for them at render time.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Clone, PartialEq, Default)]
 pub struct MaterialTextures {
     /// Multiplies the reflectance (diffuse albedo, plastic `kd`, mirror and glossy tint) per
     /// channel. Glass is not tinted.
@@ -291,18 +318,39 @@ pub struct MaterialTextures {
     pub emission: Option<Arc<Texture>>,
     /// Alpha-mask cut-out.
     pub alpha: Option<AlphaMask>,
+    /// A normal map or bump map tilting the shading normal.
+    pub shading: Option<ShadingMap>,
+}
+
+/// The derived form, but with `shading` only when set, so that scenes without normal or
+/// bump maps hash as before they existed.
+impl fmt::Debug for MaterialTextures {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let mut d = f.debug_struct("MaterialTextures");
+        d.field("base_color", &self.base_color)
+            .field("emission", &self.emission)
+            .field("alpha", &self.alpha);
+        if let Some(s) = &self.shading {
+            d.field("shading", s);
+        }
+        d.finish()
+    }
 }
 
 impl MaterialTextures {
     /// True if nothing is textured.
     pub fn is_empty(&self) -> bool {
-        self.base_color.is_none() && self.emission.is_none() && self.alpha.is_none()
+        self.base_color.is_none()
+            && self.emission.is_none()
+            && self.alpha.is_none()
+            && self.shading.is_none()
     }
 
     /// The distinct images the textures use, for memory accounting.
     pub fn images(&self) -> impl Iterator<Item = &Arc<ImageData>> {
         let mask = self.alpha.as_ref().and_then(|a| a.texture.as_ref());
-        [self.base_color.as_ref(), self.emission.as_ref(), mask]
+        let shading = self.shading.as_ref().map(ShadingMap::texture);
+        [self.base_color.as_ref(), self.emission.as_ref(), mask, shading]
             .into_iter()
             .flatten()
             .map(|t| &t.image)

@@ -14,6 +14,7 @@ use glam::{Vec2, Vec3A};
 use std::sync::Arc;
 
 mod hit;
+pub mod shading_normal;
 mod texturing;
 mod transmittance;
 pub use hit::SurfaceHit;
@@ -54,6 +55,8 @@ struct MeshShading {
     uvs: Vec<Vec2>,
     /// Per-vertex base-colour factors (glTF COLOR_0), or empty.
     colors: Vec<Color>,
+    /// Per-vertex tangents (glTF TANGENT: xyz and the bitangent's sign), or empty.
+    tangents: Vec<glam::Vec4>,
 }
 
 /// Counts that `caustic check` and the render summary report.
@@ -237,8 +240,10 @@ impl Scene {
                     // Without per-vertex data nothing reads a triangle's corner indices
                     // after the build (the hit carries its triangle): 12 bytes per
                     // triangle saved on bare meshes.
-                    let per_vertex =
-                        !(mesh.normals.is_empty() && mesh.uvs.is_empty() && mesh.colors.is_empty());
+                    let per_vertex = !(mesh.normals.is_empty()
+                        && mesh.uvs.is_empty()
+                        && mesh.colors.is_empty()
+                        && mesh.tangents.is_empty());
                     meshes.push(MeshShading {
                         indices: if per_vertex {
                             mesh.indices.clone()
@@ -248,6 +253,7 @@ impl Scene {
                         normals: mesh.normals.iter().map(|&n| n.into()).collect(),
                         uvs: mesh.uvs.clone(),
                         colors: mesh.colors.clone(),
+                        tangents: mesh.tangents.clone(),
                     });
                 }
             }
@@ -452,6 +458,7 @@ impl Scene {
                     + m.normals.capacity() * size_of::<Vec3A>()
                     + m.uvs.capacity() * 8
                     + m.colors.capacity() * size_of::<Color>()
+                    + m.tangents.capacity() * size_of::<glam::Vec4>()
                     + size_of::<MeshShading>()
             })
             .sum();
@@ -616,16 +623,24 @@ impl Scene {
         }
     }
 
-    /// Completes a BVH hit into a surface description.
+    /// Completes a BVH hit into a surface description: the one place a hit's shading
+    /// frame is made (interpolated normals, then a material's normal or bump map, bent for
+    /// the ray by [`shading_normal::bend`]), so every integrator sees the same.
     pub fn surface_hit(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
         let info = self.prim_info(hit.prim);
-        let (p, p_error, ng, ns, uv, vertex_color) = match hit.shape {
+        let textures = &self.materials[info.material as usize].textures;
+        let map = textures.shading.as_ref();
+        let (p, p_error, ng, ns, uv, vertex_color, mapped) = match hit.shape {
             Shape::Sphere(s) => {
                 let (p, err, n) = s.surface_point(ray, hit.t);
                 // atan2 and acos on every hit are wasted unless a texture reads them.
-                let textured = !self.materials[info.material as usize].textures.is_empty();
+                let textured = !textures.is_empty();
                 let uv = if textured { sphere_uv(n) } else { Vec2::ZERO };
-                (p, err, n, n, uv, Color::ONE)
+                let mapped = map.and_then(|m| {
+                    let (dpdu, dpdv) = shading_normal::sphere_tangents(n, s.radius);
+                    shading_normal::perturbed_normal(m, uv, n, dpdu, dpdv, None)
+                });
+                (p, err, n, mapped.unwrap_or(n), uv, Color::ONE, mapped.is_some())
             }
             Shape::Triangle(tri) => {
                 let (p, err) = tri.surface_point(hit.b);
@@ -657,18 +672,41 @@ impl Scene {
                     let c = |k: usize| mesh.colors[idx[k] as usize];
                     c(0) * hit.b[0] + c(1) * hit.b[1] + c(2) * hit.b[2]
                 };
-                (p, err, ng, ns, self.mesh_uv(info, hit.b), vertex_color)
+                let uv = self.mesh_uv(info, hit.b);
+                let mapped = map.and_then(|m| {
+                    let corner_uv = |k: usize| match mesh.uvs.is_empty() {
+                        true => uv_without_coordinates(
+                            [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]][k],
+                        ),
+                        false => mesh.uvs[idx[k] as usize],
+                    };
+                    let (dpdu, dpdv) = shading_normal::triangle_tangents(
+                        tri.p,
+                        [corner_uv(0), corner_uv(1), corner_uv(2)],
+                        ng,
+                    );
+                    let tangent = (!mesh.tangents.is_empty()).then(|| {
+                        let t = |k: usize| mesh.tangents[idx[k] as usize];
+                        t(0) * hit.b[0] + t(1) * hit.b[1] + t(2) * hit.b[2]
+                    });
+                    shading_normal::perturbed_normal(m, uv, ns, dpdu, dpdv, tangent)
+                });
+                (p, err, ng, mapped.unwrap_or(ns), uv, vertex_color, mapped.is_some())
             }
         };
         let front_face = ray.dir.dot(ng) < 0.0;
         let n = if front_face { ng } else { -ng };
-        let ns = if ns.dot(n) < 0.0 { -ns } else { ns };
+        let mut ns = if ns.dot(n) < 0.0 { -ns } else { ns };
+        if mapped {
+            ns = shading_normal::bend(ns, n, -ray.dir.normalize());
+        }
         SurfaceHit {
             t: hit.t,
             p,
             p_error,
             n,
             ns,
+            mapped,
             front_face,
             uv,
             vertex_color,

@@ -72,6 +72,7 @@ pub fn icosphere(subdivisions: u32) -> MeshDesc {
         normals,
         uvs: Vec::new(),
         colors: Vec::new(),
+        tangents: Vec::new(),
         indices,
     }
 }
@@ -126,6 +127,7 @@ pub fn bumpy_uv_sphere(triangles: u32) -> MeshDesc {
         normals: Vec::new(),
         uvs: Vec::new(),
         colors: Vec::new(),
+        tangents: Vec::new(),
         indices,
     }
 }
@@ -156,6 +158,7 @@ pub fn grid(n: u32) -> MeshDesc {
         normals: Vec::new(),
         uvs: Vec::new(),
         colors: Vec::new(),
+        tangents: Vec::new(),
         indices,
     }
 }
@@ -183,6 +186,7 @@ pub fn unit_cube() -> MeshDesc {
         normals: Vec::new(),
         uvs: Vec::new(),
         colors: Vec::new(),
+        tangents: Vec::new(),
         indices,
     }
 }

@@ -433,6 +433,10 @@ pub struct MeshDesc {
     /// multiplying the material's base colour (albedo, kd, tint) at each hit, interpolated
     /// by barycentrics (glTF's COLOR_0, glTF 2.0 specification, section 3.9.2).
     pub colors: Vec<Color>,
+    /// Per-vertex tangents (same length as `positions`), or empty: xyz along growing u,
+    /// w (+1 or -1) the sign of the bitangent `cross(normal, xyz) * w` (glTF's TANGENT,
+    /// glTF 2.0 specification, sec. 3.7.2.1); they orient a normal map.
+    pub tangents: Vec<glam::Vec4>,
     /// Triangles as indices into the vertex arrays; every index is in range.
     pub indices: Vec<[u32; 3]>,
 }
@@ -447,7 +451,8 @@ impl std::fmt::Debug for MeshDesc {
             array(len, v.map(f32::to_bits))
         }
         let (p, n, t, c) = (&self.positions, &self.normals, &self.uvs, &self.colors);
-        f.debug_struct("MeshDesc")
+        let mut d = f.debug_struct("MeshDesc");
+        d
             .field(
                 "positions",
                 &floats(p.len(), p.iter().flat_map(|v| v.to_array())),
@@ -464,8 +469,16 @@ impl std::fmt::Debug for MeshDesc {
             .field(
                 "indices",
                 &array(self.indices.len(), self.indices.iter().flatten().copied()),
-            )
-            .finish()
+            );
+        // Only when given, so that meshes without tangents hash as before.
+        if !self.tangents.is_empty() {
+            let tg = &self.tangents;
+            d.field(
+                "tangents",
+                &floats(tg.len(), tg.iter().flat_map(|v| v.to_array())),
+            );
+        }
+        d.finish()
     }
 }
 

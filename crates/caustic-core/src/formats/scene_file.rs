@@ -16,6 +16,7 @@ mod environment;
 mod materials;
 mod media;
 mod objects;
+mod shading_maps;
 mod tables;
 mod values;
 

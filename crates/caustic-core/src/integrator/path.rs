@@ -112,7 +112,7 @@ impl PathTracer {
 
             // ---- continue the path by sampling the BSDF
             let u = glam::Vec2::new(u_x, u_y);
-            let Some(bs) = bsdf.sample(wo, hit.ns, hit.front_face, u_lobe, u) else {
+            let Some(bs) = hit.sample_bsdf(&bsdf, wo, u_lobe, u) else {
                 break;
             };
             if bs.weight == Color::ZERO {
@@ -249,7 +249,10 @@ impl PathTracer {
         for _ in 0..self.shadow_rays {
             let [u_light, u_x, u_y, _] = sampler.next_4d();
             let u = glam::Vec2::new(u_x, u_y);
-            let Some(c) = sample_light(scene, hit, wo, bsdf, u_light, u) else {
+            // A light behind the geometric surface is not seen through a mapped normal.
+            let Some(c) = sample_light(scene, hit, wo, bsdf, u_light, u)
+                .filter(|c| hit.keeps_side(c.wi))
+            else {
                 continue;
             };
             stats.rays += 1;

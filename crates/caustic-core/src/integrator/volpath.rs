@@ -124,7 +124,7 @@ impl PathTracer {
 
             // ---- continue by sampling the BSDF
             let u = Vec2::new(u_x, u_y);
-            let Some(bs) = bsdf.sample(wo, hit.ns, hit.front_face, u_lobe, u) else {
+            let Some(bs) = hit.sample_bsdf(&bsdf, wo, u_lobe, u) else {
                 break;
             };
             if bs.weight == Color::ZERO {

@@ -9,7 +9,9 @@ use super::uri::read_uri;
 use super::{Importer, SMOOTH_ROUGHNESS, phong_exponent};
 use crate::formats::model::fallback_material;
 use crate::material::{Bsdf, Material};
-use crate::texture::{AlphaMask, ImageData, MaterialTextures, Texture, Wrap};
+use crate::texture::{
+    AlphaMask, ImageData, MaterialTextures, NormalMap, ShadingMap, Texture, UvTransform, Wrap,
+};
 use crate::{Color, Result};
 
 impl Importer<'_> {
@@ -44,20 +46,49 @@ impl Importer<'_> {
         Ok(result)
     }
 
-    /// A texture of a material: its image decoded, its sampler's wrap modes.
+    /// A texture of a material: its image decoded, its sampler's wrap modes, its
+    /// `KHR_texture_transform`.
     fn texture(
         &mut self,
         info: &gltf::texture::Info,
         srgb: bool,
         what: &str,
     ) -> Result<Option<Arc<Texture>>> {
-        if info.tex_coord() != 0 {
+        let transform = info.texture_transform().map(|t| {
+            let uv = UvTransform::khr(t.offset(), t.rotation(), t.scale());
+            (uv, t.tex_coord())
+        });
+        self.texture_of(info.texture(), info.tex_coord(), transform, srgb, what)
+    }
+
+    /// A normal texture: as [`Self::texture`], linear, its `KHR_texture_transform` read
+    /// from the extension's JSON (the gltf crate types it only on other textures).
+    fn normal_texture(
+        &mut self,
+        info: &gltf::material::NormalTexture,
+        what: &str,
+    ) -> Result<Option<Arc<Texture>>> {
+        let transform = info
+            .extension_value("KHR_texture_transform")
+            .map(khr_texture_transform);
+        self.texture_of(info.texture(), info.tex_coord(), transform, false, what)
+    }
+
+    fn texture_of(
+        &mut self,
+        texture: gltf::Texture,
+        tex_coord: u32,
+        transform: Option<(UvTransform, Option<u32>)>,
+        srgb: bool,
+        what: &str,
+    ) -> Result<Option<Arc<Texture>>> {
+        // The extension's texCoord overrides the texture's own (its README).
+        let tex_coord = transform.and_then(|t| t.1).unwrap_or(tex_coord);
+        if tex_coord != 0 {
             self.warn(format!(
-                "{what} uses TEXCOORD_{}; only TEXCOORD_0 is read, so it is mapped with that",
-                info.tex_coord()
+                "{what} uses TEXCOORD_{tex_coord}; only TEXCOORD_0 is read, so it is mapped with that"
             ));
         }
-        let texture = info.texture();
         let Some(image) = self.image(texture.source())? else {
             return Ok(None);
         };
@@ -67,11 +98,17 @@ impl Importer<'_> {
             gltf::texture::WrappingMode::MirroredRepeat => Wrap::MirroredRepeat,
             gltf::texture::WrappingMode::Repeat => Wrap::Repeat,
         };
-        Ok(Some(Arc::new(Texture::new(
-            image,
-            srgb,
-            [wrap(sampler.wrap_s()), wrap(sampler.wrap_t())],
-        ))))
+        let mut t = Texture::new(image, srgb, [wrap(sampler.wrap_s()), wrap(sampler.wrap_t())]);
+        if let Some((uv, _)) = transform {
+            if !(uv.u_row.iter().chain(&uv.v_row).all(|x| x.is_finite())) {
+                self.warn(format!(
+                    "{what}: KHR_texture_transform has non-finite numbers; ignored"
+                ));
+            } else {
+                t = t.with_transform(uv);
+            }
+        }
+        Ok(Some(Arc::new(t)))
     }
 
     // --- materials ----------------------------------------------------------------------
@@ -154,6 +191,12 @@ impl Importer<'_> {
         {
             textures.emission = self.texture(&info, true, &format!("{what} emissiveTexture"))?;
         }
+        if let Some(info) = m.normal_texture()
+            && let Some(texture) = self.normal_texture(&info, &format!("{what} normalTexture"))?
+        {
+            let scale = if info.scale().is_finite() { info.scale() } else { 1.0 };
+            textures.shading = Some(ShadingMap::Normal(NormalMap { texture, scale }));
+        }
         let cutoff = match m.alpha_mode() {
             gltf::material::AlphaMode::Opaque => None,
             gltf::material::AlphaMode::Mask => Some(m.alpha_cutoff().unwrap_or(0.5)),
@@ -202,4 +245,24 @@ fn volume_absorption(m: &gltf::Material) -> Color {
     }
     let c = volume.attenuation_color().map(|c| c.clamp(1e-30, 1.0));
     Color::from(c.map(|c| (-c.ln() / distance).min(crate::desc::limits::MAX_SIGMA)))
+}
+
+/// `KHR_texture_transform` from its JSON: offset, rotation, scale (the extension's
+/// defaults where absent or not numbers) and the texCoord override.
+fn khr_texture_transform(v: &serde_json::Value) -> (UvTransform, Option<u32>) {
+    let num = |v: Option<&serde_json::Value>| v.and_then(serde_json::Value::as_f64);
+    let pair = |key: &str, default: f32| -> [f32; 2] {
+        let a = v.get(key).and_then(serde_json::Value::as_array);
+        let at = |i: usize| num(a.and_then(|a| a.get(i))).map_or(default, |x| x as f32);
+        [at(0), at(1)]
+    };
+    let rotation = num(v.get("rotation")).map_or(0.0, |x| x as f32);
+    let tex_coord = v
+        .get("texCoord")
+        .and_then(serde_json::Value::as_u64)
+        .map(|k| k.min(u64::from(u32::MAX)) as u32);
+    (
+        UvTransform::khr(pair("offset", 0.0), rotation, pair("scale", 1.0)),
+        tex_coord,
+    )
 }

@@ -128,6 +128,7 @@ impl Importer<'_> {
                 }
                 None => Vec::new(),
             };
+            let tangents = self.tangents(&prim, n, world, flips, &what)?;
             let order: Vec<u32> = match prim.indices() {
                 Some(acc) => {
                     let data = self.accessor(&acc, &format!("indices of {what}"))?;
@@ -189,12 +190,52 @@ impl Importer<'_> {
                     normals,
                     uvs,
                     colors,
+                    tangents,
                     indices,
                 }),
                 material,
             });
         }
         Ok(())
+    }
+
+    /// The primitive's TANGENT (xyz turned by the node's transform, w the handedness,
+    /// flipped with a mirroring transform), or empty where it has none or a bad one.
+    fn tangents(
+        &mut self,
+        prim: &gltf::Primitive,
+        n: usize,
+        world: &glam::Mat4,
+        flips: bool,
+        what: &str,
+    ) -> Result<Vec<glam::Vec4>> {
+        let Some(acc) = prim.get(&gltf::Semantic::Tangents) else {
+            return Ok(Vec::new());
+        };
+        if acc.count() != n {
+            self.warn(format!(
+                "{what}: TANGENT count differs from POSITION; ignored"
+            ));
+            return Ok(Vec::new());
+        }
+        let mirror = if flips { -1.0 } else { 1.0 };
+        let tangents: Vec<glam::Vec4> = self
+            .attribute(&acc, 4, &format!("TANGENT of {what}"))?
+            .chunks_exact(4)
+            .map(|v| {
+                let t = world.transform_vector3(Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32));
+                let w = if v[3] < 0.0 { -mirror } else { mirror };
+                t.normalize_or_zero().extend(w)
+            })
+            .collect();
+        if tangents.iter().any(|t| t.truncate() == Vec3::ZERO) {
+            self.warn(format!(
+                "{what}: TANGENT has zero or non-finite vectors; tangents from the texture \
+                 coordinates are used"
+            ));
+            return Ok(Vec::new());
+        }
+        Ok(tangents)
     }
 
     /// The vertex colours COLOR_0 of primitive `what`: VEC3 or VEC4 of float, or of

@@ -33,12 +33,13 @@ use crate::{Diagnostic, Error, Result};
 pub use uri::base64_decode;
 
 /// Extensions whose content caustic reads.
-pub const SUPPORTED_EXTENSIONS: [&str; 5] = [
+pub const SUPPORTED_EXTENSIONS: [&str; 6] = [
     "KHR_lights_punctual",
     "KHR_materials_transmission",
     "KHR_materials_ior",
     "KHR_materials_emissive_strength",
     "KHR_materials_volume",
+    "KHR_texture_transform",
 ];
 
 /// A roughness at or below this is a perfectly smooth (delta) surface.

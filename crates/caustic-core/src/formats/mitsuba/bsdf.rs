@@ -12,7 +12,7 @@ use super::textures::{self, Tex};
 use super::xml::Node;
 use crate::material::conductor::SMOOTH_ALPHA;
 use crate::material::{Bsdf, Conductor};
-use crate::texture::{AlphaMask, MaterialTextures, Texture};
+use crate::texture::{AlphaMask, BumpMap, MaterialTextures, NormalMap, ShadingMap, Texture};
 use crate::{Color, Result};
 
 /// A mapped BSDF: the scattering model and its textures.
@@ -336,13 +336,55 @@ pub fn map_bsdf(ctx: &Ctx, node: &Node, in_twosided: bool) -> Result<Surface> {
             p.finish();
             return Ok(surface);
         }
-        "bumpmap" | "normalmap" => {
-            let surface = nested(ctx, &p, in_twosided)?;
-            p.warn("caustic has no bump or normal maps: the nested BSDF is used unperturbed");
-            // The map itself is knowingly not read.
-            let _ = p.objects("texture");
-            let _ = p.color("normalmap");
-            let _ = p.float("scale");
+        "normalmap" => {
+            // Mitsuba 3's `normalmap`: the texture's RGB, 2 c - 1, in the shading frame
+            // (s along dp/du, t = n x s); its docs ask for a raw (linear) bitmap, and as in
+            // Mitsuba only `raw` decides the decoding.
+            let mut surface = nested(ctx, &p, in_twosided)?;
+            let map = match p.color("normalmap")? {
+                Some(Value::Texture(t)) => match textures::map(ctx, t)? {
+                    Tex::Image(t) => Some(t),
+                    Tex::Mean(_) => None,
+                },
+                _ => None,
+            };
+            match map {
+                Some(texture) => {
+                    if texture.srgb {
+                        p.warn(
+                            "the normal map's bitmap is not raw: it is sRGB-decoded, as Mitsuba                              does (its docs ask for <boolean name=\"raw\" value=\"true\"/>)",
+                        );
+                    }
+                    surface.textures.shading =
+                        Some(ShadingMap::Normal(NormalMap { texture, scale: 1.0 }));
+                }
+                None => p.warn("no bitmap `normalmap` texture: the nested BSDF is unperturbed"),
+            }
+            p.finish();
+            return Ok(surface);
+        }
+        "bumpmap" => {
+            // Mitsuba 3's `bumpmap`: the height texture's gradient times `scale` along the
+            // shading normal added to dp/du and dp/dv, as pbrt-v4's BumpMap.
+            let mut surface = nested(ctx, &p, in_twosided)?;
+            let scale = p.float_or("scale", 1.0)?;
+            let map = match p.objects("texture")?.first() {
+                Some(t) => match textures::map(ctx, t)? {
+                    Tex::Image(t) => Some(t),
+                    Tex::Mean(_) => None,
+                },
+                None => None,
+            };
+            match map {
+                Some(texture) if scale.is_finite() => {
+                    surface.textures.shading = Some(ShadingMap::Bump(BumpMap { texture, scale }));
+                }
+                _ => p.warn(
+                    "no bitmap height texture (or a non-finite scale): the nested BSDF is \
+                     unperturbed",
+                ),
+            }
+            p.finish();
             return Ok(surface);
         }
         "null" => {

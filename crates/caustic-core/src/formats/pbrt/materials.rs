@@ -12,7 +12,8 @@ use super::textures::{self, Tex, Textures};
 use crate::formats::mitsuba::bsdf::{MAX_EXPONENT, phong_exponent};
 use crate::material::Bsdf;
 use crate::material::conductor::Conductor;
-use crate::texture::MaterialTextures;
+use crate::texture::{ImageData, MaterialTextures, NormalMap, ShadingMap, Texture, Wrap};
+use std::sync::Arc;
 use crate::{Color, Result};
 
 /// A mapped material: its scattering model, textures, and whether it is pbrt's
@@ -48,6 +49,7 @@ pub fn map_material(
     params: &Params,
     textures: &Textures,
     named: &Named,
+    dir: &std::path::Path,
 ) -> Result<Mapped> {
     let loc = params.loc;
     let mut out = default_material();
@@ -174,8 +176,27 @@ pub fn map_material(
             }
         }
     }
+    if let Some(file) = params.string(r, "normalmap")? {
+        out.textures.shading = Some(normal_map(r, params, &dir.join(file))?);
+    }
     params.finish(r, &what);
     Ok(out)
+}
+
+/// pbrt-v4's `normalmap` "filename": an image read linear, RGB 2 c - 1 in the frame of
+/// dp/du and the shading normal (pbrt-v4's `NormalMap`, 4th ed. sec. 10.5.2).
+fn normal_map(r: &mut Reader, params: &Params, path: &std::path::Path) -> Result<ShadingMap> {
+    let image = ImageData::load(path).map_err(|why| {
+        r.error(
+            params.loc_of("normalmap"),
+            format!("cannot use the normal map \"{}\": {why}", path.display()),
+        )
+    })?;
+    let texture = Arc::new(Texture::new(Arc::new(image), false, [Wrap::Repeat; 2]));
+    Ok(ShadingMap::Normal(NormalMap {
+        texture,
+        scale: 1.0,
+    }))
 }
 
 /// A reflectance (constant in [0, 1] or an image texture times a constant), clamped with

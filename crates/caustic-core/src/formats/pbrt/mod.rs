@@ -582,11 +582,12 @@ impl Builder {
     }
 
     fn map_material(&mut self, ty: &str, params: &Params) -> Result<Mapped> {
+        let dir = self.p.dir.clone();
         let mut r = Reader {
             sources: &self.p.sources,
             warnings: &mut self.warnings,
         };
-        materials::map_material(&mut r, ty, params, &self.textures, &self.named)
+        materials::map_material(&mut r, ty, params, &self.textures, &self.named, &dir)
     }
 
     fn world_begin(&mut self) -> Result<()> {

@@ -20,12 +20,17 @@ impl<'a> Parser<'a> {
     pub(super) fn material(
         &self,
         name: &str,
-        value: Spanned<DeValue<'a>>,
+        mut value: Spanned<DeValue<'a>>,
         media: &HashMap<String, usize>,
     ) -> Result<Material> {
         let path = format!("materials.{}", key_repr(name));
         let p = path.as_str();
         let ty = self.type_of(&value, p, &MATERIAL_TYPES)?;
+        // Emitters and boundaries have no shading normal: the keys stay, and are unknown.
+        let shading = match ty.as_str() {
+            "emitter" | "boundary" => None,
+            _ => self.take_shading_map(&mut value, p)?,
+        };
         let mut medium = None;
         let mut outside = None;
         let (bsdf, emission, two_sided) = match ty.as_str() {
@@ -153,7 +158,10 @@ impl<'a> Parser<'a> {
             bsdf,
             emission,
             two_sided_emission: two_sided.unwrap_or(false),
-            textures: Default::default(),
+            textures: crate::texture::MaterialTextures {
+                shading,
+                ..Default::default()
+            },
             medium,
             outside_medium: outside,
             boundary: false,

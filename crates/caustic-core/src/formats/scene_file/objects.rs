@@ -48,8 +48,20 @@ impl<'a> Parser<'a> {
             }
             "triangle" | "quad" => {
                 let s: PolygonIn = self.de(value, p)?;
-                let mesh = self.polygon(&s, &ty, p)?;
+                let mut mesh = self.polygon(&s, &ty, p)?;
                 let material = self.material_index(&s.material, names, p)?;
+                // A quad with a normal or bump map gets the texture coordinates of its
+                // corners, (0, 0), (1, 0), (1, 1), (0, 1), so that the map has one frame over
+                // both its triangles (a triangle's barycentrics already are its own).
+                let mapped = scene
+                    .materials
+                    .get(material as usize)
+                    .is_some_and(|m| m.textures.shading.is_some());
+                if mapped && ty == "quad" {
+                    mesh.uvs = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
+                        .map(glam::Vec2::from)
+                        .to_vec();
+                }
                 scene.objects.push(ObjectDesc {
                     name: s.name.unwrap_or(path),
                     shape: ShapeDesc::Mesh(mesh),

@@ -142,7 +142,7 @@ pub(super) fn follow_delta<R: WalkRng>(
             };
         }
         let [u_lobe, ux, uy, _] = rng.next_4d();
-        let Some(s) = bsdf.sample(wo, hit.ns, hit.front_face, u_lobe, Vec2::new(ux, uy)) else {
+        let Some(s) = hit.sample_bsdf(&bsdf, wo, u_lobe, Vec2::new(ux, uy)) else {
             return DeltaEnd::Done(l);
         };
         beta *= s.weight;

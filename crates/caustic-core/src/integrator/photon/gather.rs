@@ -229,7 +229,7 @@ impl PhotonMapper {
         stats: &mut TraceStats,
     ) -> Color {
         let [u_lobe, ux, uy, _] = rng.next_4d();
-        let Some(bs) = bsdf.sample(wo, x.ns, x.front_face, u_lobe, Vec2::new(ux, uy)) else {
+        let Some(bs) = x.sample_bsdf(&bsdf, wo, u_lobe, Vec2::new(ux, uy)) else {
             return Color::ZERO;
         };
         let no_caustic_map = self.maps().caustic.is_empty();
@@ -400,7 +400,7 @@ impl PhotonMapper {
     ) -> Color {
         let (y, wo, bsdf) = (at.hit, at.wo, at.bsdf);
         let [u_lobe, ux, uy, u_rr] = rng.next_4d();
-        let Some(bs) = bsdf.sample(wo, y.ns, y.front_face, u_lobe, Vec2::new(ux, uy)) else {
+        let Some(bs) = y.sample_bsdf(&bsdf, wo, u_lobe, Vec2::new(ux, uy)) else {
             return Color::ZERO;
         };
         let mut beta = bs.weight;
@@ -475,7 +475,8 @@ impl PhotonMapper {
         rng: &mut impl WalkRng,
         stats: &mut TraceStats,
     ) -> Color {
-        let Some(c) = sample_light(scene, x, wo, bsdf, u_light, u) else {
+        let Some(c) = sample_light(scene, x, wo, bsdf, u_light, u).filter(|c| x.keeps_side(c.wi))
+        else {
             return Color::ZERO;
         };
         let tr = shadow_transmittance(scene, x, &c, medium, rng, stats);
@@ -502,7 +503,9 @@ impl PhotonMapper {
         stats: &mut TraceStats,
     ) -> Color {
         let y = at.hit;
-        let Some(c) = sample_light(scene, y, at.wo, at.bsdf, u_light, u) else {
+        let Some(c) =
+            sample_light(scene, y, at.wo, at.bsdf, u_light, u).filter(|c| y.keeps_side(c.wi))
+        else {
             return Color::ZERO;
         };
         let tr = match self.visibility_hint(scene, y) {

@@ -121,7 +121,7 @@ pub fn camera_path(
         if !bsdf.is_delta() {
             // ---- the light that has not scattered: light samples and the BSDF sample
             l += beta * direct.surface_light(scene, &hit, wo, &bsdf, medium, sampler, stats);
-            if let Some(bs) = bsdf.sample(wo, hit.ns, hit.front_face, u_lobe, u) {
+            if let Some(bs) = hit.sample_bsdf(&bsdf, wo, u_lobe, u) {
                 let mut weight = bs.weight;
                 if weight != Color::ZERO {
                     let start = if bs.wi.dot(hit.n) < 0.0 {
@@ -162,7 +162,7 @@ pub fn camera_path(
         if depth >= max_depth {
             break;
         }
-        let Some(bs) = bsdf.sample(wo, hit.ns, hit.front_face, u_lobe, u) else {
+        let Some(bs) = hit.sample_bsdf(&bsdf, wo, u_lobe, u) else {
             break;
         };
         beta *= bs.weight;

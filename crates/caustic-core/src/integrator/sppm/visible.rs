@@ -108,7 +108,7 @@ pub fn camera_path(
                     (!scene.occluded(&c.shadow)).then_some(Color::ONE)
                 });
             // The BSDF-sampled half of direct light: emitters it finds, MIS-weighted.
-            if let Some(bs) = bsdf.sample(wo, hit.ns, hit.front_face, u_lobe, u) {
+            if let Some(bs) = hit.sample_bsdf(&bsdf, wo, u_lobe, u) {
                 let mut weight = bs.weight;
                 let next = spawn_ray(hit.p, hit.p_error, hit.n, bs.wi);
                 stats.rays += 1;
@@ -147,7 +147,7 @@ pub fn camera_path(
         if depth == max_depth {
             break;
         }
-        let Some(bs) = bsdf.sample(wo, hit.ns, hit.front_face, u_lobe, u) else {
+        let Some(bs) = hit.sample_bsdf(&bsdf, wo, u_lobe, u) else {
             break;
         };
         beta *= bs.weight;

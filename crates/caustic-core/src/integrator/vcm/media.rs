@@ -50,6 +50,7 @@ pub(super) fn medium_point(p: Vec3A, t: f32) -> SurfaceHit {
         p_error: Vec3A::ZERO,
         n: Vec3A::ZERO,
         ns: Vec3A::ZERO,
+        mapped: false,
         front_face: true,
         uv: Vec2::ZERO,
         vertex_color: Color::ONE,

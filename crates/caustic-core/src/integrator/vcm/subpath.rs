@@ -52,6 +52,10 @@ impl LightVertex {
 /// the adjoint (importance), with the shading normal on the side of `wo`.
 #[inline]
 pub fn eval_at(bsdf: &Bsdf, hit: &SurfaceHit, wo: Vec3A, wi: Vec3A, mode: TransportMode) -> Color {
+    // Through a mapped normal, nothing reaches the other side of the geometric surface.
+    if !(hit.keeps_side(wo) && hit.keeps_side(wi)) {
+        return Color::ZERO;
+    }
     let (ns, ng, front) = side_of(hit, wo);
     bsdf.eval_mode(wo, wi, ns, ng, front, mode)
 }
@@ -249,7 +253,7 @@ impl Walk {
             return Some(Ray::new(hit.p, ps.wi));
         }
         let bsdf = at.bsdf;
-        let bs = bsdf.sample_mode(w, hit.ns, hit.n, hit.front_face, u_lobe, u, self.mode)?;
+        let bs = hit.sample_bsdf_mode(&bsdf, w, u_lobe, u, self.mode)?;
         if bs.weight == Color::ZERO || bs.pdf <= 0.0 {
             return None;
         }
