@@ -9,7 +9,7 @@ use caustic_core::integrator::{Integrator, TraceStats};
 use caustic_core::light::Light;
 use caustic_core::material::Bsdf;
 use caustic_core::sampling::Sampler;
-use caustic_core::texture::{ImageData, Texture, Wrap};
+use caustic_core::texture::{ImageData, ShadingMap, Texture, UvTransform, Wrap};
 use caustic_core::world::Scene;
 use caustic_core::{Color, Error};
 use glam::{Vec2, Vec3, Vec3A, Vec4};
@@ -1392,5 +1392,74 @@ fn gltf_vertex_colours_are_read_as_floats_and_normalized_bytes() {
         )),
         "{e}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn gltf_texture_transforms_and_normal_textures() {
+    let dir = temp_dir("khr-transform");
+    let mut g = Gltf::default();
+    let (pos, uv, idx) = quad(&mut g);
+    // 8 x 1: red, green, blue, white, two texels each (flat between the pair's centres).
+    let colours = [[255, 0, 0, 255], [0, 255, 0, 255], [0, 0, 255, 255], [255; 4]];
+    let texels: Vec<[u8; 4]> = colours.iter().flat_map(|c| [*c, *c]).collect();
+    let image = png(8, 1, &texels);
+    let image_view = g.view(&image);
+    let normal = png(1, 1, &[[160, 128, 240, 255]]);
+    let normal_view = g.view(&normal);
+    // u' = 0.5 u + 0.5 (scale, then offset): u = 0.25 reads u' = 0.625, blue; without the
+    // transform it would read between red and green.
+    let khr = r#""extensions": {"KHR_texture_transform": {"offset": [0.5, 0], "scale": [0.5, 1]}}"#;
+    let khr_normal = r#""extensions": {"KHR_texture_transform": {"offset": [0.25, 0.5], "rotation": 0.5, "scale": [2, 3], "texCoord": 0}}"#;
+    let rest = format!(
+        r#""extensionsUsed": ["KHR_texture_transform"],
+         "images": [{{"bufferView": {image_view}, "mimeType": "image/png"}},
+                    {{"bufferView": {normal_view}, "mimeType": "image/png"}}],
+         "textures": [{{"source": 0}}, {{"source": 1}}],
+         "materials": [
+           {{"pbrMetallicRoughness": {{"baseColorTexture": {{"index": 0, {khr}}}, "metallicFactor": 0}},
+             "normalTexture": {{"index": 1, "scale": 0.7, {khr_normal}}}}}],
+         "meshes": [{{"primitives": [
+            {{"attributes": {{"POSITION": {pos}, "TEXCOORD_0": {uv}}}, "indices": {idx}, "material": 0}}]}}],
+         "nodes": [{{"mesh": 0}}]"#
+    );
+    let p = write(&dir, "t.gltf", g.json(Some(&g.data_uri()), &rest));
+    let model = load_model(&p).unwrap();
+    assert!(
+        model.warnings.iter().all(|w| !w.contains("KHR_texture_transform")),
+        "{:?}",
+        model.warnings
+    );
+    let textures = &model.materials[0].textures;
+    let base = textures.base_color.as_ref().unwrap();
+    assert_eq!(
+        base.transform,
+        Some(UvTransform::khr([0.5, 0.0], 0.0, [0.5, 1.0]))
+    );
+    // The lookup reads the transformed texel: the same as sampling at the transformed uv.
+    let plain = Texture::new(base.image.clone(), base.srgb, base.wrap);
+    let at = glam::Vec2::new(0.25, 0.5);
+    assert_eq!(base.sample(at), plain.sample(glam::Vec2::new(0.625, 0.5)));
+    match &textures.shading {
+        Some(ShadingMap::Normal(m)) => {
+            assert_eq!(m.scale, 0.7);
+            assert!(!m.texture.srgb);
+            assert_eq!(
+                m.texture.transform,
+                Some(UvTransform::khr([0.25, 0.5], 0.5, [2.0, 3.0]))
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+    // Rendered: the hit at u = 0.25 (x = 0.25 on the quad) is blue.
+    let (desc, _) = load_model_scene(&p).unwrap();
+    let scene = Scene::build(&desc);
+    let a = albedo_at(&scene, 0.25, 0.5).unwrap();
+    assert!((a - Color::new(0.0, 0.0, 1.0)).abs().max_element() < 1e-6, "{a}");
+    // And the normal map tilts the hit's shading normal.
+    let hit = scene
+        .intersect(&Ray::new(Vec3A::new(0.25, 0.5, 1.0), Vec3A::NEG_Z))
+        .unwrap();
+    assert!(hit.mapped && hit.ns.dot(hit.n) < 0.999, "{}", hit.ns);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -264,13 +264,22 @@ fn a_bump_ramp_tilts_the_normal_by_its_slope() {
     }
     // The same tilt as a render: lit from straight above, the floor's radiance falls by
     // the cosine of the slope's angle.
-    let flat_u = 1.0 / 100.0; // the floor's dp/du: 100 units per unit u
-    let cos = 1.0 / (1.0 + (slope_per_u * flat_u).powi(2)).sqrt();
+    // The floor spans 100 units per unit u: a height scale 100 times larger gives it the
+    // same slope in world units.
+    let bump = match bump {
+        ShadingMap::Bump(b) => ShadingMap::Bump(BumpMap {
+            scale: b.scale * 100.0,
+            ..b
+        }),
+        other => other,
+    };
+    let world_slope = slope_per_u * 100.0 / 100.0;
+    let cos = 1.0 / (1.0 + world_slope.powi(2)).sqrt();
     let m = with_map(diffuse("white", [1.0; 3]), bump);
     let got = lit_floor_radiance(m, Vec3::Y);
     let expected = f64::from(cos) / std::f64::consts::PI;
     assert!((got - expected).abs() < 1e-5, "{got} vs {expected}");
-    assert!(cos < 0.9999, "the test must see a tilt: cos {cos}");
+    assert!(cos < 0.9, "the test must see a tilt: cos {cos}");
 }
 
 /// A white diffuse floor under a uniform background of radiance 1, with a map tilting its
@@ -423,17 +432,18 @@ fn scene_files_read_normal_and_bump_maps() {
 fn bad_map_keys_are_located_errors() {
     let dir = temp_dir("bad");
     write_png(&dir.join("n.png"), 2, 2, [128, 128, 255]);
+    std::fs::write(dir.join("not-an-image.png"), "hello").unwrap();
     let path = dir.join("s.toml");
     let cases = [
         ("normal_map = \"missing.png\"", "normal_map: cannot use the image \"missing.png\""),
         ("normal_map = 3", "normal_map"),
         ("normal_map = \"n.png\"\nnormal_scale = \"big\"", "normal_scale"),
-        ("normal_map = \"n.png\"\nnormal_scale = nan", "normal_scale must be a finite"),
+        ("normal_map = \"n.png\"\nnormal_scale = nan", "normal_scale: expected a finite"),
         ("normal_scale = 2", "normal_scale scales a `normal_map`"),
         ("bump_scale = 2", "bump_scale scales a `bump_map`"),
         ("normal_map = \"n.png\"\nbump_map = \"n.png\"", "not both"),
         ("normal_map = \"n.png\"\nbump_scale = 1", "bump_scale scales a `bump_map`"),
-        ("normal_map = \"s.toml\"", "not a PNG or JPEG"),
+        ("normal_map = \"not-an-image.png\"", "not a PNG or JPEG"),
     ];
     for (keys, message) in cases {
         let text = scene_with(&format!("type = \"diffuse\"\nalbedo = [0.5, 0.5, 0.5]\n{keys}"));

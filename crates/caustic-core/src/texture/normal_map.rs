@@ -83,8 +83,12 @@ impl BumpMap {
     pub fn gradient(&self, uv: Vec2) -> Option<Vec2> {
         let d = self.steps();
         let h = self.height(uv);
-        let dh_du = (self.height(uv + Vec2::new(d.x, 0.0)) - h) / d.x;
-        let dh_dv = (self.height(uv + Vec2::new(0.0, d.y)) - h) / d.y;
+        // Differences within the rounding of the bilinear blend (t (1 - f) + t f need not
+        // be t) are no slope: a constant height field is exactly flat.
+        let tolerance = 8.0 * f32::EPSILON * h.abs();
+        let difference = |h1: f32| if (h1 - h).abs() <= tolerance { 0.0 } else { h1 - h };
+        let dh_du = difference(self.height(uv + Vec2::new(d.x, 0.0))) / d.x;
+        let dh_dv = difference(self.height(uv + Vec2::new(0.0, d.y))) / d.y;
         (dh_du != 0.0 || dh_dv != 0.0).then_some(Vec2::new(dh_du, dh_dv))
     }
 }
