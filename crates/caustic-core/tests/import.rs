@@ -471,7 +471,7 @@ fn gltf_unsupported_extensions_are_warnings() {
     let mut g = Gltf::default();
     let (pos, _, idx) = quad(&mut g);
     let rest = format!(
-        r#""extensionsUsed": ["KHR_texture_transform", "KHR_lights_punctual", "EXT_fancy"],
+        r#""extensionsUsed": ["KHR_materials_sheen", "KHR_lights_punctual", "EXT_fancy"],
          "extensionsRequired": ["EXT_fancy"],
          "meshes": [{{"primitives": [{{"attributes": {{"POSITION": {pos}}}, "indices": {idx}}}]}}],
          "nodes": [{{"mesh": 0}}]"#
@@ -480,7 +480,7 @@ fn gltf_unsupported_extensions_are_warnings() {
     let model = load_model(&p).unwrap();
     assert_eq!(model.objects.len(), 1);
     let w = model.warnings.join("\n");
-    assert!(w.contains("KHR_texture_transform is not supported"), "{w}");
+    assert!(w.contains("KHR_materials_sheen is not supported"), "{w}");
     assert!(
         w.contains("EXT_fancy is required by the file, but not supported"),
         "{w}"

@@ -10,6 +10,7 @@ use caustic_core::formats::load_mitsuba_scene;
 use caustic_core::formats::mitsuba::bsdf::phong_exponent;
 use caustic_core::formats::mitsuba::sensor::horizontal_fov;
 use caustic_core::material::{Bsdf, Conductor};
+use caustic_core::texture::ShadingMap;
 use caustic_core::{Color, Error, Vec3};
 
 fn temp_dir(name: &str) -> PathBuf {
@@ -529,7 +530,31 @@ fn each_bsdf_mapping() {
             albedo: Color::splat(0.5)
         }
     );
-    assert!(warned(&d, "no bump or normal maps"));
+    assert!(warned(&d, "no bitmap height texture"));
+
+    // normalmap and bumpmap with bitmaps: the nested BSDF with the map, decoded as the
+    // bitmap's `raw` says (Mitsuba's rule).
+    let dir = temp_dir("maps");
+    caustic_core::image_io::write_srgb8_png(&dir.join("n.png"), 2, 2, &[191, 128, 238].repeat(4))
+        .unwrap();
+    let body = r#"<bsdf type="normalmap" id="n"><texture name="normalmap" type="bitmap"><string name="filename" value="n.png"/><boolean name="raw" value="true"/></texture><bsdf type="diffuse"/></bsdf>
+<bsdf type="bumpmap" id="b"><texture type="bitmap"><string name="filename" value="n.png"/><boolean name="raw" value="true"/></texture><float name="scale" value="0.25"/><bsdf type="diffuse"/></bsdf>
+<shape type="sphere"><ref id="n"/></shape><shape type="sphere"><ref id="b"/></shape>"#;
+    let path = write(&dir, "scene.xml", scene(body));
+    let d = load_mitsuba_scene(&path).unwrap();
+    let material = |i: usize| &d.materials[d.objects[i].material as usize];
+    match &material(0).textures.shading {
+        Some(ShadingMap::Normal(m)) => {
+            assert!(!m.texture.srgb);
+            assert_eq!(m.scale, 1.0);
+        }
+        other => panic!("{other:?}"),
+    }
+    match &material(1).textures.shading {
+        Some(ShadingMap::Bump(m)) => assert_eq!(m.scale, 0.25),
+        other => panic!("{other:?}"),
+    }
+    assert!(!d.warnings.iter().any(|w| w.contains("unperturbed")), "{:?}", d.warnings);
 
     let d = load(
         "mask",
