@@ -350,9 +350,14 @@ impl MaterialTextures {
     pub fn images(&self) -> impl Iterator<Item = &Arc<ImageData>> {
         let mask = self.alpha.as_ref().and_then(|a| a.texture.as_ref());
         let shading = self.shading.as_ref().map(ShadingMap::texture);
-        [self.base_color.as_ref(), self.emission.as_ref(), mask, shading]
-            .into_iter()
-            .flatten()
-            .map(|t| &t.image)
+        [
+            self.base_color.as_ref(),
+            self.emission.as_ref(),
+            mask,
+            shading,
+        ]
+        .into_iter()
+        .flatten()
+        .map(|t| &t.image)
     }
 }

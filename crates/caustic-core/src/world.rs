@@ -640,7 +640,15 @@ impl Scene {
                     let (dpdu, dpdv) = shading_normal::sphere_tangents(n, s.radius);
                     shading_normal::perturbed_normal(m, uv, n, dpdu, dpdv, None)
                 });
-                (p, err, n, mapped.unwrap_or(n), uv, Color::ONE, mapped.is_some())
+                (
+                    p,
+                    err,
+                    n,
+                    mapped.unwrap_or(n),
+                    uv,
+                    Color::ONE,
+                    mapped.is_some(),
+                )
             }
             Shape::Triangle(tri) => {
                 let (p, err) = tri.surface_point(hit.b);
@@ -691,7 +699,15 @@ impl Scene {
                     });
                     shading_normal::perturbed_normal(m, uv, ns, dpdu, dpdv, tangent)
                 });
-                (p, err, ng, mapped.unwrap_or(ns), uv, vertex_color, mapped.is_some())
+                (
+                    p,
+                    err,
+                    ng,
+                    mapped.unwrap_or(ns),
+                    uv,
+                    vertex_color,
+                    mapped.is_some(),
+                )
             }
         };
         let front_face = ray.dir.dot(ng) < 0.0;

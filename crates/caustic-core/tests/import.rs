@@ -1401,7 +1401,12 @@ fn gltf_texture_transforms_and_normal_textures() {
     let mut g = Gltf::default();
     let (pos, uv, idx) = quad(&mut g);
     // 8 x 1: red, green, blue, white, two texels each (flat between the pair's centres).
-    let colours = [[255, 0, 0, 255], [0, 255, 0, 255], [0, 0, 255, 255], [255; 4]];
+    let colours = [
+        [255, 0, 0, 255],
+        [0, 255, 0, 255],
+        [0, 0, 255, 255],
+        [255; 4],
+    ];
     let texels: Vec<[u8; 4]> = colours.iter().flat_map(|c| [*c, *c]).collect();
     let image = png(8, 1, &texels);
     let image_view = g.view(&image);
@@ -1426,7 +1431,10 @@ fn gltf_texture_transforms_and_normal_textures() {
     let p = write(&dir, "t.gltf", g.json(Some(&g.data_uri()), &rest));
     let model = load_model(&p).unwrap();
     assert!(
-        model.warnings.iter().all(|w| !w.contains("KHR_texture_transform")),
+        model
+            .warnings
+            .iter()
+            .all(|w| !w.contains("KHR_texture_transform")),
         "{:?}",
         model.warnings
     );
@@ -1455,7 +1463,10 @@ fn gltf_texture_transforms_and_normal_textures() {
     let (desc, _) = load_model_scene(&p).unwrap();
     let scene = Scene::build(&desc);
     let a = albedo_at(&scene, 0.25, 0.5).unwrap();
-    assert!((a - Color::new(0.0, 0.0, 1.0)).abs().max_element() < 1e-6, "{a}");
+    assert!(
+        (a - Color::new(0.0, 0.0, 1.0)).abs().max_element() < 1e-6,
+        "{a}"
+    );
     // And the normal map tilts the hit's shading normal.
     let hit = scene
         .intersect(&Ray::new(Vec3A::new(0.25, 0.5, 1.0), Vec3A::NEG_Z))

@@ -554,7 +554,11 @@ fn each_bsdf_mapping() {
         Some(ShadingMap::Bump(m)) => assert_eq!(m.scale, 0.25),
         other => panic!("{other:?}"),
     }
-    assert!(!d.warnings.iter().any(|w| w.contains("unperturbed")), "{:?}", d.warnings);
+    assert!(
+        !d.warnings.iter().any(|w| w.contains("unperturbed")),
+        "{:?}",
+        d.warnings
+    );
 
     let d = load(
         "mask",

@@ -138,7 +138,8 @@ fn a_flat_map_renders_exactly_as_no_map() {
         radius: 0.3,
     };
     base.objects.push(object("analytic ball", sphere, 1));
-    base.point_lights.push(common::point_light([1.5, 2.0, 0.5], [3.0; 3]));
+    base.point_lights
+        .push(common::point_light([1.5, 2.0, 0.5], [3.0; 3]));
     base.background = Color::splat(0.2);
     for map in [
         normal_map([128, 128, 255]),
@@ -168,7 +169,10 @@ fn lit_floor_radiance(material: Material, to_light: Vec3) -> f64 {
     let v = pixels(&film);
     let mean = v.iter().map(|p| p[1]).sum::<f64>() / v.len() as f64;
     for p in &v {
-        assert!((p[1] - mean).abs() < 1e-4 * mean.max(1e-3), "{p:?} vs {mean}");
+        assert!(
+            (p[1] - mean).abs() < 1e-4 * mean.max(1e-3),
+            "{p:?} vs {mean}"
+        );
     }
     mean
 }
@@ -183,7 +187,10 @@ fn a_tilted_map_shades_like_a_tilted_plane() {
     let flat = lit_floor_radiance(diffuse("white", [1.0; 3]), to_light);
     // Lambert without a map: E cos(beta) / pi.
     let expected_flat = f64::from(beta.cos()) / std::f64::consts::PI;
-    assert!((flat - expected_flat).abs() < 1e-4, "{flat} vs {expected_flat}");
+    assert!(
+        (flat - expected_flat).abs() < 1e-4,
+        "{flat} vs {expected_flat}"
+    );
     for texel in [[191, 128, 238], [64, 128, 238], [128, 191, 238]] {
         let t = decoded(texel);
         // Tangent space to world: x along dp/du (+x), y towards decreasing v (-z), z up.
@@ -200,12 +207,7 @@ fn a_tilted_map_shades_like_a_tilted_plane() {
     // And a plane really rotated by the map's tilt shades the same.
     let t = decoded([191, 128, 238]);
     let n = Vec3::new(t.x, t.z, -t.y);
-    let rotated = Material::new(
-        "white",
-        Bsdf::Diffuse {
-            albedo: Color::ONE,
-        },
-    );
+    let rotated = Material::new("white", Bsdf::Diffuse { albedo: Color::ONE });
     let mut desc = lit_floor(rotated, to_light);
     let frame_x = Vec3::Y.cross(n).normalize();
     let frame_z = frame_x.cross(n);
@@ -249,15 +251,9 @@ fn a_bump_ramp_tilts_the_normal_by_its_slope() {
     // A surface whose dp/du is 2 x (world units per unit u) and dp/dv is -3 z.
     let (dpdu, dpdv) = (Vec3A::new(2.0, 0.0, 0.0), Vec3A::new(0.0, 0.0, -3.0));
     for u in [0.2f32, 0.5, 0.8] {
-        let n = shading_normal::perturbed_normal(
-            &bump,
-            Vec2::new(u, 0.5),
-            Vec3A::Y,
-            dpdu,
-            dpdv,
-            None,
-        )
-        .unwrap();
+        let n =
+            shading_normal::perturbed_normal(&bump, Vec2::new(u, 0.5), Vec3A::Y, dpdu, dpdv, None)
+                .unwrap();
         // The height field y = (slope_per_u / 2) x has the normal (-slope/2, 1, 0).
         let expected = Vec3A::new(-slope_per_u / 2.0, 1.0, 0.0).normalize();
         assert!((n - expected).length() < 1e-4, "u {u}: {n} vs {expected}");
@@ -315,7 +311,11 @@ fn at_grazing_view_no_pixel_is_black_and_the_albedo_is_the_clipped_lobe() {
     // Without the bend the view would be below the mapped normal (a black pixel).
     let raw = decoded([128, 247, 172]);
     let raw_n = Vec3A::new(raw.x, raw.z, -raw.y);
-    assert!(wo.dot(raw_n) < 0.0, "the test must need the bend: {}", wo.dot(raw_n));
+    assert!(
+        wo.dot(raw_n) < 0.0,
+        "the test must need the bend: {}",
+        wo.dot(raw_n)
+    );
     assert!(wo.dot(hit.ns) > 0.0);
     let expected = 0.5 * (1.0 + f64::from(hit.ns.dot(hit.n)));
     // Pixels of independent renders are independent samples of the estimate.
@@ -371,8 +371,15 @@ fn no_light_leaks_through_a_mapped_surface() {
     let hit = scene.intersect(&ray).expect("the sheet");
     assert!(hit.mapped && hit.n.y < 0.0);
     let leak_share = 0.5 * (1.0 - hit.ns.dot(hit.n));
-    assert!(leak_share > 0.2, "the test must be able to leak: {leak_share}");
-    for kind in [IntegratorKind::Path, IntegratorKind::Bdpt, IntegratorKind::Photon] {
+    assert!(
+        leak_share > 0.2,
+        "the test must be able to leak: {leak_share}"
+    );
+    for kind in [
+        IntegratorKind::Path,
+        IntegratorKind::Bdpt,
+        IntegratorKind::Photon,
+    ] {
         let film = render_image(&desc, kind, 8, 5);
         for p in pixels(&film) {
             assert_eq!(p, [0.0; 3], "{kind:?}: light leaked through the sheet");
@@ -383,8 +390,7 @@ fn no_light_leaks_through_a_mapped_surface() {
 // ---------------------------------------------------------------- scene files
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("caustic-nmap-{}-{name}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!("caustic-nmap-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
@@ -420,7 +426,9 @@ fn scene_files_read_normal_and_bump_maps() {
         }
         other => panic!("{other:?}"),
     }
-    let text = scene_with("type = \"plastic\"\nkd = [0.4, 0.4, 0.4]\nks = [0.1, 0.1, 0.1]\nexponent = 20\nbump_map = \"h.png\"\nbump_scale = -2");
+    let text = scene_with(
+        "type = \"plastic\"\nkd = [0.4, 0.4, 0.4]\nks = [0.1, 0.1, 0.1]\nexponent = 20\nbump_map = \"h.png\"\nbump_scale = -2",
+    );
     let desc = caustic_core::formats::scene_file::parse_scene_str(&text, &path).unwrap();
     match &desc.materials[0].textures.shading {
         Some(ShadingMap::Bump(m)) => assert_eq!(m.scale, -2.0),
@@ -435,18 +443,32 @@ fn bad_map_keys_are_located_errors() {
     std::fs::write(dir.join("not-an-image.png"), "hello").unwrap();
     let path = dir.join("s.toml");
     let cases = [
-        ("normal_map = \"missing.png\"", "normal_map: cannot use the image \"missing.png\""),
+        (
+            "normal_map = \"missing.png\"",
+            "normal_map: cannot use the image \"missing.png\"",
+        ),
         ("normal_map = 3", "normal_map"),
-        ("normal_map = \"n.png\"\nnormal_scale = \"big\"", "normal_scale"),
-        ("normal_map = \"n.png\"\nnormal_scale = nan", "normal_scale: expected a finite"),
+        (
+            "normal_map = \"n.png\"\nnormal_scale = \"big\"",
+            "normal_scale",
+        ),
+        (
+            "normal_map = \"n.png\"\nnormal_scale = nan",
+            "normal_scale: expected a finite",
+        ),
         ("normal_scale = 2", "normal_scale scales a `normal_map`"),
         ("bump_scale = 2", "bump_scale scales a `bump_map`"),
         ("normal_map = \"n.png\"\nbump_map = \"n.png\"", "not both"),
-        ("normal_map = \"n.png\"\nbump_scale = 1", "bump_scale scales a `bump_map`"),
+        (
+            "normal_map = \"n.png\"\nbump_scale = 1",
+            "bump_scale scales a `bump_map`",
+        ),
         ("normal_map = \"not-an-image.png\"", "not a PNG or JPEG"),
     ];
     for (keys, message) in cases {
-        let text = scene_with(&format!("type = \"diffuse\"\nalbedo = [0.5, 0.5, 0.5]\n{keys}"));
+        let text = scene_with(&format!(
+            "type = \"diffuse\"\nalbedo = [0.5, 0.5, 0.5]\n{keys}"
+        ));
         let err = caustic_core::formats::scene_file::parse_scene_str(&text, &path)
             .expect_err(keys)
             .to_string();

@@ -452,24 +452,23 @@ impl std::fmt::Debug for MeshDesc {
         }
         let (p, n, t, c) = (&self.positions, &self.normals, &self.uvs, &self.colors);
         let mut d = f.debug_struct("MeshDesc");
-        d
-            .field(
-                "positions",
-                &floats(p.len(), p.iter().flat_map(|v| v.to_array())),
-            )
-            .field(
-                "normals",
-                &floats(n.len(), n.iter().flat_map(|v| v.to_array())),
-            )
-            .field("uvs", &floats(t.len(), t.iter().flat_map(|v| v.to_array())))
-            .field(
-                "colors",
-                &floats(c.len(), c.iter().flat_map(|c| [c.r(), c.g(), c.b()])),
-            )
-            .field(
-                "indices",
-                &array(self.indices.len(), self.indices.iter().flatten().copied()),
-            );
+        d.field(
+            "positions",
+            &floats(p.len(), p.iter().flat_map(|v| v.to_array())),
+        )
+        .field(
+            "normals",
+            &floats(n.len(), n.iter().flat_map(|v| v.to_array())),
+        )
+        .field("uvs", &floats(t.len(), t.iter().flat_map(|v| v.to_array())))
+        .field(
+            "colors",
+            &floats(c.len(), c.iter().flat_map(|c| [c.r(), c.g(), c.b()])),
+        )
+        .field(
+            "indices",
+            &array(self.indices.len(), self.indices.iter().flatten().copied()),
+        );
         // Only when given, so that meshes without tangents hash as before.
         if !self.tangents.is_empty() {
             let tg = &self.tangents;

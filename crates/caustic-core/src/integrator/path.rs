@@ -250,8 +250,8 @@ impl PathTracer {
             let [u_light, u_x, u_y, _] = sampler.next_4d();
             let u = glam::Vec2::new(u_x, u_y);
             // A light behind the geometric surface is not seen through a mapped normal.
-            let Some(c) = sample_light(scene, hit, wo, bsdf, u_light, u)
-                .filter(|c| hit.keeps_side(c.wi))
+            let Some(c) =
+                sample_light(scene, hit, wo, bsdf, u_light, u).filter(|c| hit.keeps_side(c.wi))
             else {
                 continue;
             };

@@ -86,7 +86,13 @@ impl BumpMap {
         // Differences within the rounding of the bilinear blend (t (1 - f) + t f need not
         // be t) are no slope: a constant height field is exactly flat.
         let tolerance = 8.0 * f32::EPSILON * h.abs();
-        let difference = |h1: f32| if (h1 - h).abs() <= tolerance { 0.0 } else { h1 - h };
+        let difference = |h1: f32| {
+            if (h1 - h).abs() <= tolerance {
+                0.0
+            } else {
+                h1 - h
+            }
+        };
         let dh_du = difference(self.height(uv + Vec2::new(d.x, 0.0))) / d.x;
         let dh_dv = difference(self.height(uv + Vec2::new(0.0, d.y))) / d.y;
         (dh_du != 0.0 || dh_dv != 0.0).then_some(Vec2::new(dh_du, dh_dv))

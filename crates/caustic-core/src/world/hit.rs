@@ -50,13 +50,7 @@ impl SurfaceHit {
     /// [`Bsdf::sample`] in this hit's shading frame, `None` where the sample ends on the
     /// wrong side ([`SurfaceHit::keeps_side`]).
     #[inline]
-    pub fn sample_bsdf(
-        &self,
-        bsdf: &Bsdf,
-        wo: Vec3A,
-        u_lobe: f32,
-        u: Vec2,
-    ) -> Option<BsdfSample> {
+    pub fn sample_bsdf(&self, bsdf: &Bsdf, wo: Vec3A, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
         let s = bsdf.sample(wo, self.ns, self.front_face, u_lobe, u)?;
         self.keeps_side(s.wi).then_some(s)
     }

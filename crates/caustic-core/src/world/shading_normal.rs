@@ -21,7 +21,10 @@ pub fn triangle_tangents(p: [Vec3A; 3], uv: [Vec2; 3], ng: Vec3A) -> (Vec3A, Vec
     let det = duv02.x * duv12.y - duv02.y * duv12.x;
     let dpdu = (dp02 * duv12.y - dp12 * duv02.y) / det;
     let dpdv = (dp12 * duv02.x - dp02 * duv12.x) / det;
-    if det.abs() < 1e-12 || !dpdu.is_finite() || !dpdv.is_finite() || dpdu.cross(dpdv) == Vec3A::ZERO
+    if det.abs() < 1e-12
+        || !dpdu.is_finite()
+        || !dpdv.is_finite()
+        || dpdu.cross(dpdv) == Vec3A::ZERO
     {
         let f = crate::geometry::Frame::from_normal(ng);
         return (f.s, -f.t);
@@ -150,7 +153,11 @@ mod tests {
 
     #[test]
     fn triangle_tangents_follow_the_texture_coordinates() {
-        let p = [Vec3A::ZERO, Vec3A::new(2.0, 0.0, 0.0), Vec3A::new(0.0, 3.0, 0.0)];
+        let p = [
+            Vec3A::ZERO,
+            Vec3A::new(2.0, 0.0, 0.0),
+            Vec3A::new(0.0, 3.0, 0.0),
+        ];
         let uv = [Vec2::ZERO, Vec2::new(1.0, 0.0), Vec2::new(0.0, 1.0)];
         let (dpdu, dpdv) = triangle_tangents(p, uv, Vec3A::Z);
         assert!((dpdu - Vec3A::new(2.0, 0.0, 0.0)).length() < 1e-6);
@@ -170,7 +177,11 @@ mod tests {
         let point = |u: f32, v: f32| {
             let phi = (u - 0.5) * std::f32::consts::TAU;
             let theta = v * std::f32::consts::PI;
-            Vec3A::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin()) * r
+            Vec3A::new(
+                theta.sin() * phi.cos(),
+                theta.cos(),
+                theta.sin() * phi.sin(),
+            ) * r
         };
         let u = 0.5 + n.z.atan2(n.x) / std::f32::consts::TAU;
         let v = n.y.acos() / std::f32::consts::PI;

@@ -98,7 +98,11 @@ impl Importer<'_> {
             gltf::texture::WrappingMode::MirroredRepeat => Wrap::MirroredRepeat,
             gltf::texture::WrappingMode::Repeat => Wrap::Repeat,
         };
-        let mut t = Texture::new(image, srgb, [wrap(sampler.wrap_s()), wrap(sampler.wrap_t())]);
+        let mut t = Texture::new(
+            image,
+            srgb,
+            [wrap(sampler.wrap_s()), wrap(sampler.wrap_t())],
+        );
         if let Some((uv, _)) = transform {
             if !(uv.u_row.iter().chain(&uv.v_row).all(|x| x.is_finite())) {
                 self.warn(format!(
@@ -194,7 +198,11 @@ impl Importer<'_> {
         if let Some(info) = m.normal_texture()
             && let Some(texture) = self.normal_texture(&info, &format!("{what} normalTexture"))?
         {
-            let scale = if info.scale().is_finite() { info.scale() } else { 1.0 };
+            let scale = if info.scale().is_finite() {
+                info.scale()
+            } else {
+                1.0
+            };
             textures.shading = Some(ShadingMap::Normal(NormalMap { texture, scale }));
         }
         let cutoff = match m.alpha_mode() {

@@ -355,8 +355,10 @@ pub fn map_bsdf(ctx: &Ctx, node: &Node, in_twosided: bool) -> Result<Surface> {
                             "the normal map's bitmap is not raw: it is sRGB-decoded, as Mitsuba                              does (its docs ask for <boolean name=\"raw\" value=\"true\"/>)",
                         );
                     }
-                    surface.textures.shading =
-                        Some(ShadingMap::Normal(NormalMap { texture, scale: 1.0 }));
+                    surface.textures.shading = Some(ShadingMap::Normal(NormalMap {
+                        texture,
+                        scale: 1.0,
+                    }));
                 }
                 None => p.warn("no bitmap `normalmap` texture: the nested BSDF is unperturbed"),
             }

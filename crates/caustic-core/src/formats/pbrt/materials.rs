@@ -13,8 +13,8 @@ use crate::formats::mitsuba::bsdf::{MAX_EXPONENT, phong_exponent};
 use crate::material::Bsdf;
 use crate::material::conductor::Conductor;
 use crate::texture::{ImageData, MaterialTextures, NormalMap, ShadingMap, Texture, Wrap};
-use std::sync::Arc;
 use crate::{Color, Result};
+use std::sync::Arc;
 
 /// A mapped material: its scattering model, textures, and whether it is pbrt's
 /// `interface` (a boundary between media that is not a surface).

@@ -496,7 +496,7 @@ pub(crate) fn scatter(
     let wo = -dir;
     let u = Vec2::new(ux, uy);
     let mode = TransportMode::Importance;
-    let bs = hit.sample_bsdf_mode(&bsdf, wo, u_lobe, u, mode)?;
+    let bs = hit.sample_bsdf_mode(bsdf, wo, u_lobe, u, mode)?;
     let weight = bs.weight;
     let q = weight.max_element().min(1.0);
     if q.is_nan() || q <= 0.0 || u_rr >= q {

@@ -229,7 +229,7 @@ impl PhotonMapper {
         stats: &mut TraceStats,
     ) -> Color {
         let [u_lobe, ux, uy, _] = rng.next_4d();
-        let Some(bs) = x.sample_bsdf(&bsdf, wo, u_lobe, Vec2::new(ux, uy)) else {
+        let Some(bs) = x.sample_bsdf(bsdf, wo, u_lobe, Vec2::new(ux, uy)) else {
             return Color::ZERO;
         };
         let no_caustic_map = self.maps().caustic.is_empty();
@@ -400,7 +400,7 @@ impl PhotonMapper {
     ) -> Color {
         let (y, wo, bsdf) = (at.hit, at.wo, at.bsdf);
         let [u_lobe, ux, uy, u_rr] = rng.next_4d();
-        let Some(bs) = y.sample_bsdf(&bsdf, wo, u_lobe, Vec2::new(ux, uy)) else {
+        let Some(bs) = y.sample_bsdf(bsdf, wo, u_lobe, Vec2::new(ux, uy)) else {
             return Color::ZERO;
         };
         let mut beta = bs.weight;

@@ -253,7 +253,7 @@ impl Walk {
             return Some(Ray::new(hit.p, ps.wi));
         }
         let bsdf = at.bsdf;
-        let bs = hit.sample_bsdf_mode(&bsdf, w, u_lobe, u, self.mode)?;
+        let bs = hit.sample_bsdf_mode(bsdf, w, u_lobe, u, self.mode)?;
         if bs.weight == Color::ZERO || bs.pdf <= 0.0 {
             return None;
         }
