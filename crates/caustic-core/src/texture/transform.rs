@@ -6,9 +6,9 @@ use glam::Vec2;
 /// scale, then rotation, then offset).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UvTransform {
-    /// The first row of the 2x2 part and its translation: u' = m[0] u + m[1] v + m[2].
+    /// The first row of the 2x2 part and its translation: `u' = m[0] u + m[1] v + m[2]`.
     pub u_row: [f32; 3],
-    /// The second row: v' = m[0] u + m[1] v + m[2].
+    /// The second row: `v' = m[0] u + m[1] v + m[2]`.
     pub v_row: [f32; 3],
 }
 
