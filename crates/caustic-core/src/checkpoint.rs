@@ -5,7 +5,9 @@
 //! Layout: the line `caustic-render-state 1`, a line with the byte length of the header,
 //! the header as TOML ([`StateHeader`]), then the film as [`Film::write_raw`] writes it
 //! (for the `sppm` integrator with its per-pixel [`crate::film::PhotonPixel`]s, which
-//! resume and merge need; `samples_done` and `spp` then count SPPM passes).
+//! resume and merge need; `samples_done` and `spp` then count SPPM passes; for a render
+//! with `aovs = true` in its header, the feature sums after them,
+//! [`crate::film::features::FeaturePixel`]).
 
 use crate::desc::SceneDesc;
 use crate::desc::limits::MAX_IMAGE_SIDE;
@@ -54,6 +56,14 @@ pub struct StateHeader {
     pub exposure: f32,
     /// PNG tone map name.
     pub tonemap: String,
+    /// Whether the film keeps feature buffers (`--aovs`: albedo, normal, depth); left out
+    /// of the file when false, so states without them read and write as before.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub aovs: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 impl StateHeader {
@@ -93,6 +103,8 @@ impl StateHeader {
             self.part_count.to_string(),
             other.part_count.to_string(),
         );
+        let aovs = |on: bool| if on { "--aovs" } else { "no --aovs" }.to_string();
+        check("feature buffers", aovs(self.aovs), aovs(other.aovs));
         if out.is_empty() && self.scene_hash != other.scene_hash {
             out.push(format!(
                 "the scene differs (geometry, materials, camera or settings): {} here, {} there",
@@ -294,11 +306,7 @@ pub fn read_state(path: &Path) -> Result<RenderState> {
     )?;
     // A progressive photon mapping render stores its per-pixel statistics after the film.
     let progressive = header.integrator == crate::desc::IntegratorKind::Sppm.name();
-    let expected = if progressive {
-        Film::raw_len_with_photon_pixels(header.width, header.height)
-    } else {
-        Film::raw_len(header.width, header.height)
-    };
+    let expected = Film::raw_len_of(header.width, header.height, progressive, header.aovs);
     let film = Film::read_raw(header.width, header.height, data)
         .filter(|_| data.len() as u64 == expected)
         .ok_or_else(|| {
@@ -308,10 +316,11 @@ pub fn read_state(path: &Path) -> Result<RenderState> {
                 data.len(),
                 header.width,
                 header.height,
-                if progressive {
-                    " with progressive photon statistics"
-                } else {
-                    ""
+                match (progressive, header.aovs) {
+                    (true, true) => " with progressive photon statistics and feature buffers",
+                    (true, false) => " with progressive photon statistics",
+                    (false, true) => " with feature buffers",
+                    (false, false) => "",
                 },
             ))
         })?;
@@ -323,6 +332,16 @@ pub fn read_state(path: &Path) -> Result<RenderState> {
         return Err(bad(&format!(
             "pixel ({x}, {y}) holds progressive photon statistics that are not finite, \
              non-negative numbers"
+        ))
+        .into());
+    }
+    if let Some(i) = film
+        .feature_pixels()
+        .and_then(|fp| fp.iter().position(|p| !p.is_valid()))
+    {
+        let (x, y) = (i % header.width as usize, i / header.width as usize);
+        return Err(bad(&format!(
+            "pixel ({x}, {y}) holds feature sums (albedo, normal, depth) that no samples make"
         ))
         .into());
     }

@@ -32,6 +32,10 @@
 use crate::Color;
 use crate::error::{Diagnostic, Error};
 
+pub mod features;
+
+use features::{FeatureImages, FeaturePixel, FeatureTile};
+
 /// One pixel's accumulator: the sum of its samples and how many were taken.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 struct PixelSum {
@@ -108,6 +112,10 @@ impl PhotonPixel {
     }
 }
 
+/// Bytes per pixel of the feature buffers in [`Film::write_raw`]: nine little-endian
+/// words ([`FeaturePixel`]).
+pub const FEATURE_PIXEL_BYTES: u64 = 72;
+
 /// Whether a radiance sample may be accumulated: every component finite and not negative.
 #[inline]
 pub fn is_valid_sample(l: Color) -> bool {
@@ -124,6 +132,8 @@ pub struct Film {
     whole: FilmTile,
     /// Per-pixel progressive photon mapping statistics, for a film that SPPM renders.
     photon_pixels: Option<Vec<PhotonPixel>>,
+    /// Per-pixel feature sums (albedo, normal, depth), for a film that keeps them.
+    features: Option<Vec<FeaturePixel>>,
 }
 
 impl Film {
@@ -132,7 +142,59 @@ impl Film {
         Film {
             whole: FilmTile::new(0, 0, width, height),
             photon_pixels: None,
+            features: None,
         }
+    }
+
+    /// A black film that also keeps feature buffers ([`features`]): the renderer then
+    /// traces every sample's first hit for them.
+    pub fn with_features(width: u32, height: u32) -> Film {
+        let mut film = Film::new(width, height);
+        film.features = Some(vec![FeaturePixel::default(); width as usize * height as usize]);
+        film
+    }
+
+    /// True when this film keeps feature buffers.
+    pub fn has_features(&self) -> bool {
+        self.features.is_some()
+    }
+
+    /// The feature sums, row-major, if this film keeps them.
+    pub fn feature_pixels(&self) -> Option<&[FeaturePixel]> {
+        self.features.as_deref()
+    }
+
+    /// Adds a tile's feature sums into the film (nothing if the film keeps none).
+    ///
+    /// # Panics
+    ///
+    /// If the tile does not lie inside the film.
+    pub fn merge_feature_tile(&mut self, tile: &FeatureTile) {
+        let width = self.whole.width as usize;
+        let Some(features) = &mut self.features else {
+            return;
+        };
+        assert!(tile.x0 + tile.width <= self.whole.width && tile.y0 + tile.height <= self.whole.height);
+        let tw = tile.width as usize;
+        if tw == 0 {
+            return;
+        }
+        for (ty, row) in tile.pixels.chunks_exact(tw).enumerate() {
+            let start = (tile.y0 as usize + ty) * width + tile.x0 as usize;
+            for (dst, src) in features[start..start + tw].iter_mut().zip(row) {
+                dst.add_sum(src);
+            }
+        }
+    }
+
+    /// The feature images (means per pixel), if this film keeps feature buffers.
+    pub fn feature_images(&self) -> Option<FeatureImages> {
+        let features = self.features.as_ref()?;
+        Some(FeatureImages {
+            albedo: features.iter().flat_map(FeaturePixel::mean_albedo).collect(),
+            normal: features.iter().flat_map(FeaturePixel::mean_normal).collect(),
+            depth: features.iter().map(FeaturePixel::mean_depth).collect(),
+        })
     }
 
     /// The progressive photon mapping statistics, row-major, if this film has them.
@@ -334,6 +396,9 @@ impl Film {
             if let Some(src) = &other.photon_pixels {
                 self.photon_pixels_mut()[start..end].copy_from_slice(&src[start..end]);
             }
+            if let (Some(dst), Some(src)) = (&mut self.features, &other.features) {
+                dst[start..end].copy_from_slice(&src[start..end]);
+            }
         }
     }
 
@@ -343,8 +408,9 @@ impl Film {
     }
 
     /// Writes the raw accumulators (sums and counts of every pixel, then the dropped count,
-    /// then, for a film with [`PhotonPixel`]s, their eight numbers per pixel), little-endian,
-    /// for checkpoints. [`Film::read_raw`] reads them back bit for bit.
+    /// then, for a film with [`PhotonPixel`]s, their eight numbers per pixel, then, for a
+    /// film with feature buffers, their nine words per pixel ([`FeaturePixel`]),
+    /// little-endian, for checkpoints. [`Film::read_raw`] reads them back bit for bit.
     pub fn write_raw(&self, w: &mut impl std::io::Write) -> std::io::Result<()> {
         let mut buf = Vec::with_capacity(self.whole.pixels.len() * 32 + 8);
         for p in &self.whole.pixels {
@@ -364,7 +430,25 @@ impl Film {
             }
             w.write_all(&buf)?;
         }
+        if let Some(features) = &self.features {
+            let mut buf = Vec::with_capacity(features.len() * FEATURE_PIXEL_BYTES as usize);
+            for p in features {
+                for word in p.words() {
+                    buf.extend_from_slice(&word.to_le_bytes());
+                }
+            }
+            w.write_all(&buf)?;
+        }
         Ok(())
+    }
+
+    /// Number of bytes [`Film::write_raw`] writes for a film of this size, with or without
+    /// [`PhotonPixel`]s and feature buffers.
+    pub fn raw_len_of(width: u32, height: u32, photon_pixels: bool, features: bool) -> u64 {
+        let n = width as u64 * height as u64;
+        Film::raw_len(width, height)
+            + if photon_pixels { n * 64 } else { 0 }
+            + if features { n * FEATURE_PIXEL_BYTES } else { 0 }
     }
 
     /// Number of bytes [`Film::write_raw`] writes for a film of this size without
@@ -379,32 +463,40 @@ impl Film {
         Film::raw_len(width, height) + width as u64 * height as u64 * 64
     }
 
-    /// Reads a film written by [`Film::write_raw`], with [`PhotonPixel`]s when `bytes` is
-    /// as long as [`Film::raw_len_with_photon_pixels`]; `None` if it has neither length.
+    /// Reads a film written by [`Film::write_raw`], with [`PhotonPixel`]s and feature
+    /// buffers as its length tells ([`Film::raw_len_of`]: the four layouts differ in length
+    /// for every size); `None` if it has none of those lengths.
     pub fn read_raw(width: u32, height: u32, bytes: &[u8]) -> Option<Film> {
-        let base = Film::raw_len(width, height);
         let len = bytes.len() as u64;
-        let photon_pixels = if len == Film::raw_len_with_photon_pixels(width, height) {
-            let words = &bytes[base as usize..];
-            let f = |i: usize| f64::from_le_bytes(words[i * 8..i * 8 + 8].try_into().unwrap());
-            let n = width as usize * height as usize;
-            Some(
-                (0..n)
-                    .map(|i| PhotonPixel {
-                        direct: [f(8 * i), f(8 * i + 1), f(8 * i + 2)],
-                        tau: [f(8 * i + 3), f(8 * i + 4), f(8 * i + 5)],
-                        radius: f(8 * i + 6),
-                        photons: f(8 * i + 7),
-                    })
-                    .collect(),
-            )
-        } else if len == base {
-            None
-        } else {
-            return None;
-        };
-        let word = |i: usize| u64::from_le_bytes(bytes[i * 8..i * 8 + 8].try_into().unwrap());
+        let (photon, features) = [(false, false), (true, false), (false, true), (true, true)]
+            .into_iter()
+            .find(|&(p, f)| Film::raw_len_of(width, height, p, f) == len)?;
         let n = width as usize * height as usize;
+        let base = Film::raw_len(width, height) as usize;
+        let photon_pixels = photon.then(|| {
+            let words = &bytes[base..];
+            let f = |i: usize| f64::from_le_bytes(words[i * 8..i * 8 + 8].try_into().unwrap());
+            (0..n)
+                .map(|i| PhotonPixel {
+                    direct: [f(8 * i), f(8 * i + 1), f(8 * i + 2)],
+                    tau: [f(8 * i + 3), f(8 * i + 4), f(8 * i + 5)],
+                    radius: f(8 * i + 6),
+                    photons: f(8 * i + 7),
+                })
+                .collect()
+        });
+        let features = features.then(|| {
+            let start = base + if photon { n * 64 } else { 0 };
+            bytes[start..]
+                .chunks_exact(FEATURE_PIXEL_BYTES as usize)
+                .map(|p| {
+                    FeaturePixel::from_words(std::array::from_fn(|k| {
+                        u64::from_le_bytes(p[k * 8..k * 8 + 8].try_into().unwrap())
+                    }))
+                })
+                .collect()
+        });
+        let word = |i: usize| u64::from_le_bytes(bytes[i * 8..i * 8 + 8].try_into().unwrap());
         let pixels = (0..n)
             .map(|i| PixelSum {
                 sum: [
@@ -425,6 +517,7 @@ impl Film {
                 dropped: word(4 * n),
             },
             photon_pixels,
+            features,
         })
     }
 
@@ -448,8 +541,18 @@ impl Film {
                  pass, so their statistics do not add",
             )));
         }
+        if self.features.is_some() != other.features.is_some() {
+            return Err(Error::from(Diagnostic::command_line(
+                "cannot add a film with feature buffers (--aovs) to one without",
+            )));
+        }
         for (dst, src) in self.whole.pixels.iter_mut().zip(&other.whole.pixels) {
             dst.add_sum(src);
+        }
+        if let (Some(dst), Some(src)) = (&mut self.features, &other.features) {
+            for (d, s) in dst.iter_mut().zip(src) {
+                d.add_sum(s);
+            }
         }
         self.whole.dropped += other.whole.dropped;
         Ok(())

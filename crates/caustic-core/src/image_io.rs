@@ -6,7 +6,12 @@
 //! - **PNG**: 8-bit sRGB. Each value is multiplied by 2^exposure, tone mapped (or not, see
 //!   [`ToneMap`]), encoded with the exact sRGB transfer curve, clamped to [0, 1] and rounded
 //!   to the nearest of the 256 levels.
-//! - **EXR**: linear `f32` R, G, B channels, lossless ZIP compression.
+//! - **EXR**: linear `f32` R, G, B channels, lossless ZIP compression. With feature
+//!   buffers ([`write_image_with_features`]) the same part holds, beside R, G, B, the
+//!   layers `albedo` (`albedo.R`, `albedo.G`, `albedo.B`), `normal` (`normal.X`,
+//!   `normal.Y`, `normal.Z`) and `depth` (`depth.Z`): OpenEXR's naming convention for
+//!   layers ("channel C in layer L is called L.C", OpenEXR documentation, "Layers"), which
+//!   Nuke, Blender and OpenImageIO group by, `depth.Z` being Nuke's own depth channel.
 //! - **HDR**: Radiance RGBE (8-bit mantissas sharing an exponent, about 1% precision).
 //!   Negative values cannot be stored and are written as zero.
 //! - **PFM**: linear little-endian `f32`, written by hand; the format stores its rows from
@@ -15,7 +20,9 @@
 //! # Guarantees of [`write_image`]
 //!
 //! - *No NaN or infinity ever reaches a file*: such a value is written as 0. The film drops
-//!   such samples already; this is the last guard for any other source of pixels.
+//!   such samples already; this is the last guard for any other source of pixels. The one
+//!   exception is `depth.Z`, which is `+inf` where a pixel saw no surface (no depth is the
+//!   honest value there; 0 would be a surface at the eye).
 //! - *Writes are atomic*: the image goes to a temporary file in the target's directory
 //!   (`.NAME.tmp-PID-N`), which is flushed to disk and then renamed over the target. A
 //!   viewer or a later run sees either the old file or the complete new one, never a part;
@@ -32,6 +39,7 @@ use std::str::FromStr;
 
 use crate::error::{Diagnostic, Error};
 use crate::files::atomic_write;
+use crate::film::features::FeatureImages;
 
 /// The image file formats caustic reads and writes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -315,6 +323,63 @@ pub fn write_image_as(
     })
 }
 
+/// [`write_image`], with the film's feature images (albedo, normal, depth) as extra
+/// layers when `path` is an EXR and `features` is given (see the [module
+/// documentation](self) for their channel names); other formats take the beauty only.
+/// Without features the file is exactly what [`write_image`] writes.
+///
+/// # Errors
+///
+/// As [`write_image`]; [`Error::Internal`] when a feature image has the wrong length.
+pub fn write_image_with_features(
+    path: &Path,
+    width: u32,
+    height: u32,
+    rgb: &[f32],
+    features: Option<&FeatureImages>,
+    png: &PngOptions,
+) -> crate::Result<()> {
+    let format = ImageFormat::from_path(path)?;
+    let Some(features) = features.filter(|_| format == ImageFormat::Exr) else {
+        return write_image_as(path, format, width, height, rgb, png);
+    };
+    let n = width as usize * height as usize;
+    if width == 0
+        || height == 0
+        || rgb.len() != n * 3
+        || features.albedo.len() != n * 3
+        || features.normal.len() != n * 3
+        || features.depth.len() != n
+    {
+        return Err(Error::Internal(format!(
+            "cannot write {}: the beauty or a feature image does not fit {width}x{height}",
+            path.display()
+        )));
+    }
+    let finite = |v: &[f32]| -> Vec<f32> {
+        v.iter()
+            .map(|&x| if x.is_finite() { x } else { 0.0 })
+            .collect()
+    };
+    // +inf marks a pixel without a surface; NaN never does.
+    let depth: Vec<f32> = features
+        .depth
+        .iter()
+        .map(|&d| if d.is_nan() { f32::INFINITY } else { d })
+        .collect();
+    let (rgb, albedo, normal) = (finite(rgb), finite(&features.albedo), finite(&features.normal));
+    atomic_write(path, |w| {
+        encode_exr_layers(w, width, height, &rgb, &albedo, &normal, &depth)
+    })
+}
+
+/// The channel names of an EXR with feature buffers, as
+/// [`write_image_with_features`] writes them: the beauty, then albedo, normal, depth.
+pub const FEATURE_EXR_CHANNELS: [&str; 10] = [
+    "R", "G", "B", "albedo.R", "albedo.G", "albedo.B", "normal.X", "normal.Y", "normal.Z",
+    "depth.Z",
+];
+
 /// Writes 8-bit sRGB pixels (`width * height` triples, row-major, top row first) as a PNG,
 /// atomically: for pictures drawn rather than rendered (plots, contact sheets).
 ///
@@ -372,6 +437,53 @@ fn encode_exr(w: &mut BufWriter<File>, width: u32, height: u32, rgb: &[f32]) -> 
     let mut attributes = LayerAttributes::named("");
     attributes.software_name = Some(Text::from("caustic"));
     let layer = Layer::new((wu, hu), attributes, Encoding::SMALL_LOSSLESS, channels);
+    Image::from_layer(layer)
+        .write()
+        .to_buffered(w)
+        .map_err(exr_to_io)
+}
+
+/// One part, the beauty and the feature layers as [`FEATURE_EXR_CHANNELS`] names them (the
+/// file lists them sorted, as OpenEXR requires), `f32`, the beauty's compression.
+fn encode_exr_layers(
+    w: &mut BufWriter<File>,
+    width: u32,
+    height: u32,
+    rgb: &[f32],
+    albedo: &[f32],
+    normal: &[f32],
+    depth: &[f32],
+) -> io::Result<()> {
+    use exr::prelude::*;
+    let plane = |v: &[f32], k: usize, stride: usize| -> FlatSamples {
+        FlatSamples::F32(v.iter().skip(k).step_by(stride).copied().collect())
+    };
+    let sources: [(&[f32], usize, usize); 10] = [
+        (rgb, 0, 3),
+        (rgb, 1, 3),
+        (rgb, 2, 3),
+        (albedo, 0, 3),
+        (albedo, 1, 3),
+        (albedo, 2, 3),
+        (normal, 0, 3),
+        (normal, 1, 3),
+        (normal, 2, 3),
+        (depth, 0, 1),
+    ];
+    let list = FEATURE_EXR_CHANNELS
+        .iter()
+        .zip(sources)
+        .map(|(name, (v, k, stride))| AnyChannel::new(*name, plane(v, k, stride)))
+        .collect();
+    let mut attributes = LayerAttributes::named("");
+    attributes.software_name = Some(Text::from("caustic"));
+    let size = (width as usize, height as usize);
+    let layer = Layer::new(
+        size,
+        attributes,
+        Encoding::SMALL_LOSSLESS,
+        AnyChannels::sort(list),
+    );
     Image::from_layer(layer)
         .write()
         .to_buffered(w)

@@ -7,16 +7,17 @@
 //! stopped after any pass and resumed, or split into parts by tiles and merged, equals the
 //! uninterrupted render bit for bit.
 
+use crate::film::features::FeatureTile;
 use crate::film::{Film, FilmTile};
 use crate::integrator::{Integrator, TraceStats};
-use crate::sampling::Sampler;
 use crate::world::Scene;
 use crate::{Error, Result};
-use glam::Vec2;
 use rayon::prelude::*;
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
+
+pub mod features;
 
 /// Edge length of a render tile in pixels.
 pub const TILE_SIZE: u32 = 16;
@@ -238,6 +239,11 @@ pub(crate) fn run_passes(
 /// Renders one pass into `film` (for SPPM, passes `job.samples` of
 /// [`crate::integrator::sppm::Sppm::render_pass`]). When `stop` becomes true the pass is abandoned: `film` is
 /// left as it was and `Ok(None)` is returned. `progress` gets the samples done in the pass.
+///
+/// A film that keeps feature buffers ([`Film::with_features`]) gets the first hits of the
+/// pass's camera rays too ([`features`]), traced before the integrator's pass and merged
+/// only once that pass is complete, so a stopped pass leaves the features as it leaves the
+/// image.
 pub fn render_pass(
     pool: &rayon::ThreadPool,
     scene: &Scene,
@@ -247,12 +253,80 @@ pub fn render_pass(
     stop: &AtomicBool,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Option<RenderReport>> {
-    if let Integrator::Sppm(sppm) = integrator {
-        return sppm.render_pass(pool, scene, job, film, stop, progress);
+    let feature_tiles = if film.has_features() {
+        match render_features(pool, scene, job, film, stop) {
+            Some(tiles) => Some(tiles),
+            None => return Ok(None),
+        }
+    } else {
+        None
+    };
+    let outcome = match integrator {
+        Integrator::Sppm(sppm) => sppm.render_pass(pool, scene, job, film, stop, progress)?,
+        Integrator::Vcm(vcm) => vcm.render_pass(pool, scene, job, film, stop, progress)?,
+        _ => render_tiles(pool, scene, integrator, job, film, stop, progress),
+    };
+    let Some(mut report) = outcome else {
+        return Ok(None);
+    };
+    if let Some((tiles, rays)) = feature_tiles {
+        for tile in &tiles {
+            film.merge_feature_tile(tile);
+        }
+        report.rays += rays;
     }
-    if let Integrator::Vcm(vcm) = integrator {
-        return vcm.render_pass(pool, scene, job, film, stop, progress);
+    Ok(Some(report))
+}
+
+/// The feature tiles of `job` over the part's tiles of `film`, and the rays traced; `None`
+/// when stopped.
+fn render_features(
+    pool: &rayon::ThreadPool,
+    scene: &Scene,
+    job: &PassJob,
+    film: &Film,
+    stop: &AtomicBool,
+) -> Option<(Vec<FeatureTile>, u64)> {
+    let tiles = part_tiles(film, &job.part);
+    let results: Vec<Option<(FeatureTile, u64)>> = pool.install(|| {
+        tiles
+            .into_par_iter()
+            .map(|t| {
+                if stop.load(Ordering::Relaxed) {
+                    return None;
+                }
+                let mut tile = FeatureTile::new(t.x0(), t.y0(), t.width(), t.height());
+                let rays = features::render_feature_tile(
+                    scene,
+                    job.seed,
+                    job.spp,
+                    job.samples.clone(),
+                    &mut tile,
+                    t.pixel_coords(),
+                );
+                Some((tile, rays))
+            })
+            .collect()
+    });
+    if stop.load(Ordering::Relaxed) {
+        return None;
     }
+    let results: Option<Vec<_>> = results.into_iter().collect();
+    let results = results?;
+    let rays = results.iter().map(|r| r.1).sum();
+    Some((results.into_iter().map(|r| r.0).collect(), rays))
+}
+
+/// A pass of a per-ray integrator: tiles on rayon, merged in the film's order.
+fn render_tiles(
+    pool: &rayon::ThreadPool,
+    scene: &Scene,
+    integrator: &Integrator,
+    job: &PassJob,
+    film: &mut Film,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Option<RenderReport> {
     let start = Instant::now();
     let dropped_before = film.dropped_samples();
     let tiles = part_tiles(film, &job.part);
@@ -273,7 +347,7 @@ pub fn render_pass(
             .collect()
     });
     if stop.load(Ordering::Relaxed) || results.iter().any(Option::is_none) {
-        return Ok(None);
+        return None;
     }
     let mut rays = 0;
     let mut samples = 0;
@@ -282,12 +356,12 @@ pub fn render_pass(
         rays += stats.rays;
         samples += (tile.width() * tile.height()) as u64 * per_pixel;
     }
-    Ok(Some(RenderReport {
+    Some(RenderReport {
         elapsed: start.elapsed(),
         samples,
         rays,
         dropped_samples: film.dropped_samples() - dropped_before,
-    }))
+    })
 }
 
 /// Every sample of the pass for every pixel of one tile.
@@ -298,21 +372,9 @@ fn render_tile(
     tile: &mut FilmTile,
 ) -> TraceStats {
     let mut stats = TraceStats::default();
-    let width = scene.camera.width() as u64;
     for (x, y) in tile.pixel_coords() {
-        let pixel_index = y as u64 * width + x as u64;
         for s in job.samples.clone() {
-            let mut sampler = Sampler::new(job.seed, pixel_index, s, job.spp);
-            let jitter = sampler.pixel_jitter();
-            let lens = if scene.camera.has_lens() {
-                let [u, v, _, _] = sampler.next_4d();
-                Vec2::new(u, v)
-            } else {
-                Vec2::ZERO
-            };
-            let ray = scene
-                .camera
-                .generate_ray(Vec2::new(x as f32, y as f32) + jitter, lens);
+            let (ray, mut sampler) = features::camera_ray(scene, job.seed, job.spp, x, y, s);
             let l = integrator.li(scene, &ray, &mut sampler, &mut stats);
             tile.add_sample(x, y, l);
         }

@@ -876,6 +876,7 @@ impl Cases {
             outputs: vec![s(&dir.join("out.png"))],
             exposure: 0.0,
             tonemap: "none".into(),
+            aovs: false,
         };
         let save = |name: &str, h: &StateHeader| -> PathBuf {
             let file = dir.join(format!("{}.cstate", slug(name)));

@@ -95,7 +95,11 @@ pub fn run(args: &MergeArgs) -> Result<()> {
     }
 
     let (width, height) = (first.header.width, first.header.height);
-    let mut film = Film::new(width, height);
+    let mut film = if first.header.aovs {
+        Film::with_features(width, height)
+    } else {
+        Film::new(width, height)
+    };
     let mut dropped = 0;
     for (tile_index, tile) in film.tiles(TILE_SIZE).iter().enumerate() {
         let part = tile_index % count as usize;

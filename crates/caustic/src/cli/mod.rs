@@ -4,6 +4,7 @@ pub mod bench;
 pub mod check;
 pub mod common;
 pub mod compare;
+pub mod denoise;
 pub mod input;
 pub mod merge;
 pub mod output;

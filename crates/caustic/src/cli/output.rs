@@ -2,7 +2,7 @@
 
 use caustic_core::checkpoint::{StateHeader, write_state_of};
 use caustic_core::film::Film;
-use caustic_core::image_io::{ImageFormat, PngOptions, write_image};
+use caustic_core::image_io::{ImageFormat, PngOptions, write_image_with_features};
 use caustic_core::{Diagnostic, Result};
 use std::path::{Path, PathBuf};
 
@@ -13,6 +13,11 @@ pub const STATE_EXTENSION: &str = "cstate";
 pub fn is_state(path: &Path) -> bool {
     path.extension()
         .is_some_and(|e| e.eq_ignore_ascii_case(STATE_EXTENSION))
+}
+
+/// True for an OpenEXR path (the one format that takes the feature buffers).
+pub fn is_exr(path: &Path) -> bool {
+    ImageFormat::from_path(path).is_ok_and(|f| f == ImageFormat::Exr)
 }
 
 /// Checks every output path's extension before anything is rendered.
@@ -30,7 +35,8 @@ pub fn check_extensions(outputs: &[PathBuf]) -> Result<()> {
     Ok(())
 }
 
-/// Writes every output: images of the film, and the render state to `.cstate` outputs.
+/// Writes every output: images of the film (EXRs with the film's feature buffers as extra
+/// layers, when it keeps them), and the render state to `.cstate` outputs.
 pub fn write_all(
     outputs: &[PathBuf],
     film: &Film,
@@ -38,12 +44,18 @@ pub fn write_all(
     png: &PngOptions,
 ) -> Result<()> {
     let mut rgb = None;
+    let mut features = None;
     for out in outputs {
         if is_state(out) {
             write_checkpoint(out, film, header)?;
         } else {
             let rgb = rgb.get_or_insert_with(|| film.to_rgb_f32());
-            write_image(out, film.width(), film.height(), rgb, png)?;
+            let features = if is_exr(out) {
+                features.get_or_insert_with(|| film.feature_images()).as_ref()
+            } else {
+                None
+            };
+            write_image_with_features(out, film.width(), film.height(), rgb, features, png)?;
         }
     }
     Ok(())

@@ -70,6 +70,17 @@ pub struct RenderArgs {
     /// Render part I of N (tiles shared round-robin); combine with `caustic merge`.
     #[arg(long, value_parser = parse_part)]
     part: Option<Part>,
+    /// Also keep feature buffers ("AOVs") for denoising and compositing: per pixel the
+    /// first hit's albedo, shading normal (world space) and depth, written as the layers
+    /// albedo.R/G/B, normal.X/Y/Z and depth.Z of every .exr output (and kept in render
+    /// states). Needs an .exr or .cstate output.
+    #[arg(long)]
+    aovs: bool,
+    /// Denoise the image with Intel Open Image Denoise (beauty, albedo and normal; implies
+    /// --aovs): each image output NAME.EXT gets a denoised NAME.denoised.EXT beside it.
+    /// Needs a build with the `oidn` feature.
+    #[arg(long)]
+    denoise: bool,
     #[command(flatten)]
     png: PngArgs,
     /// No progress bar and no summary line.
@@ -115,6 +126,8 @@ struct Plan {
     samples_done: u32,
     seconds_before: f64,
     film: Option<Film>,
+    /// Whether the film keeps feature buffers (`--aovs`, or a resumed state that has them).
+    aovs: bool,
 }
 
 /// The scene named on the command line (or stored in a state) with the overrides applied.
@@ -198,7 +211,33 @@ fn plan(args: &RenderArgs) -> Result<Plan> {
     let png = args
         .png
         .options(stored.map(|h| (h.exposure, h.tonemap.as_str())));
-    check_resources(&desc)?;
+    let asked_aovs = args.aovs || args.denoise;
+    if let Some(h) = stored
+        && asked_aovs
+        && !h.aovs
+    {
+        return Err(Diagnostic::whole_file(
+            args.resume.as_deref().unwrap_or(Path::new("")),
+            "this render state has no feature buffers (it was started without --aovs), so \
+             its samples so far have none; resume it without --aovs/--denoise, or start again \
+             with --aovs",
+        )
+        .into());
+    }
+    let aovs = asked_aovs || stored.is_some_and(|h| h.aovs);
+    if aovs
+        && !args.denoise
+        && !outputs
+            .iter()
+            .any(|o| is_state(o) || output::is_exr(o))
+    {
+        return Err(Diagnostic::command_line(
+            "--aovs: the feature buffers are written to .exr outputs (and kept in .cstate \
+             ones); add one, e.g. -o render.exr",
+        )
+        .into());
+    }
+    check_resources(&desc, aovs)?;
     let mut plan = Plan {
         scene_hash: scene_hash(&desc),
         desc,
@@ -210,6 +249,7 @@ fn plan(args: &RenderArgs) -> Result<Plan> {
         samples_done: 0,
         seconds_before: 0.0,
         film: None,
+        aovs,
     };
     if let Some(state) = state {
         let now = header(&plan, 0, 0.0);
@@ -260,10 +300,10 @@ fn refuse_overwriting_inputs(args: &RenderArgs, outputs: &[PathBuf]) -> Result<(
 }
 
 /// Refuses a film, or photon maps, that cannot fit in memory, before allocating them.
-fn check_resources(desc: &SceneDesc) -> Result<()> {
+fn check_resources(desc: &SceneDesc, aovs: bool) -> Result<()> {
     // Film accumulators, an RGB copy for output, an 8-bit PNG buffer and a tile's worth of
-    // slack per pixel.
-    let film_per_pixel = 32 + 12 + 3 + 32;
+    // slack per pixel; with feature buffers their sums, a tile's and the images.
+    let film_per_pixel = 32 + 12 + 3 + 32 + if aovs { 2 * 72 + 28 } else { 0 };
     check_memory(desc.camera.width, desc.camera.height, film_per_pixel)?;
     if desc.render.integrator == IntegratorKind::Photon {
         let film = desc.camera.width as u64 * desc.camera.height as u64 * film_per_pixel;
@@ -375,6 +415,7 @@ fn header(plan: &Plan, samples_done: u32, seconds: f64) -> StateHeader {
             .collect(),
         exposure: plan.png.exposure,
         tonemap: plan.png.tonemap.name().to_string(),
+        aovs: plan.aovs,
     }
 }
 
@@ -417,6 +458,7 @@ impl Interrupts {
 
 /// Runs `caustic render`; returns the exit code (0, or 130/143 after an interrupt).
 pub fn run(args: &RenderArgs) -> Result<u8> {
+    super::denoise::check_available(args.denoise)?;
     let interrupts = Interrupts::install()?;
     let mut plan = plan(args)?;
     let (width, height) = (plan.desc.camera.width, plan.desc.camera.height);
@@ -438,10 +480,13 @@ pub fn run(args: &RenderArgs) -> Result<u8> {
     crate::alloc::release_free_memory();
     let build_time = build_start.elapsed();
 
-    let mut film = plan
-        .film
-        .clone()
-        .unwrap_or_else(|| Film::new(width, height));
+    let mut film = plan.film.clone().unwrap_or_else(|| {
+        if plan.aovs {
+            Film::with_features(width, height)
+        } else {
+            Film::new(width, height)
+        }
+    });
     let pixels = width as u64 * height as u64;
     let schedule = match &integrator {
         Some(integrator) => integrator.passes(spp, pixels),
@@ -520,6 +565,9 @@ pub fn run(args: &RenderArgs) -> Result<u8> {
     let seconds = plan.seconds_before + report.elapsed.as_secs_f64();
     let final_header = header(&plan, samples_done, seconds);
     output::write_all(&plan.outputs, &film, &final_header, &plan.png)?;
+    if args.denoise {
+        super::denoise::write_denoised(&plan.outputs, &film, &plan.png)?;
+    }
 
     let interrupted = interrupts.exit_code();
     let mut checkpoint_note = String::new();
