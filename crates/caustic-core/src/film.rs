@@ -150,7 +150,10 @@ impl Film {
     /// traces every sample's first hit for them.
     pub fn with_features(width: u32, height: u32) -> Film {
         let mut film = Film::new(width, height);
-        film.features = Some(vec![FeaturePixel::default(); width as usize * height as usize]);
+        film.features = Some(vec![
+            FeaturePixel::default();
+            width as usize * height as usize
+        ]);
         film
     }
 
@@ -174,7 +177,9 @@ impl Film {
         let Some(features) = &mut self.features else {
             return;
         };
-        assert!(tile.x0 + tile.width <= self.whole.width && tile.y0 + tile.height <= self.whole.height);
+        assert!(
+            tile.x0 + tile.width <= self.whole.width && tile.y0 + tile.height <= self.whole.height
+        );
         let tw = tile.width as usize;
         if tw == 0 {
             return;
@@ -191,8 +196,14 @@ impl Film {
     pub fn feature_images(&self) -> Option<FeatureImages> {
         let features = self.features.as_ref()?;
         Some(FeatureImages {
-            albedo: features.iter().flat_map(FeaturePixel::mean_albedo).collect(),
-            normal: features.iter().flat_map(FeaturePixel::mean_normal).collect(),
+            albedo: features
+                .iter()
+                .flat_map(FeaturePixel::mean_albedo)
+                .collect(),
+            normal: features
+                .iter()
+                .flat_map(FeaturePixel::mean_normal)
+                .collect(),
             depth: features.iter().map(FeaturePixel::mean_depth).collect(),
         })
     }

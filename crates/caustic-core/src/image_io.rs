@@ -367,7 +367,11 @@ pub fn write_image_with_features(
         .iter()
         .map(|&d| if d.is_nan() { f32::INFINITY } else { d })
         .collect();
-    let (rgb, albedo, normal) = (finite(rgb), finite(&features.albedo), finite(&features.normal));
+    let (rgb, albedo, normal) = (
+        finite(rgb),
+        finite(&features.albedo),
+        finite(&features.normal),
+    );
     atomic_write(path, |w| {
         encode_exr_layers(w, width, height, &rgb, &albedo, &normal, &depth)
     })

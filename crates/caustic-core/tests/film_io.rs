@@ -583,3 +583,63 @@ fn film_to_file_and_back() {
     assert_eq!((w, h), (4, 3));
     assert_eq!(back, rgb);
 }
+
+#[test]
+fn feature_buffers_round_trip_bit_for_bit_and_add_as_samples() {
+    use caustic_core::film::features::{FeatureSample, FeatureTile};
+    let (w, h) = (5, 3);
+    let sample = |x: u32, y: u32, s: u32| FeatureSample {
+        albedo: Color::new(0.1 * x as f32, 0.3, 1.0 / (1 + s) as f32),
+        normal: [0.6, -0.8, y as f32 * 0.0],
+        depth: (s % 3 != 0).then_some(1.5 + x as f32 + 0.1 * s as f32),
+    };
+    let mut film = Film::with_features(w, h);
+    let mut tile = FeatureTile::new(0, 0, w, h);
+    for y in 0..h {
+        for x in 0..w {
+            for s in 0..4 {
+                tile.add(x, y, &sample(x, y, s));
+            }
+        }
+    }
+    film.merge_feature_tile(&tile);
+    let mut raw = Vec::new();
+    film.write_raw(&mut raw).unwrap();
+    assert_eq!(raw.len() as u64, Film::raw_len_of(w, h, false, true));
+    let back = Film::read_raw(w, h, &raw).unwrap();
+    assert_eq!(back, film);
+    let p = &back.feature_pixels().unwrap()[(w + 2) as usize]; // pixel (2, 1)
+    assert_eq!((p.count, p.hits), (4, 2));
+    // Depth: the mean of samples 1 and 2 (0 and 3 missed), not of all four.
+    assert!((p.mean_depth() - (3.5 + 0.15)).abs() < 1e-6);
+    assert!((p.mean_albedo()[2] - (1.0 + 0.5 + 1.0 / 3.0 + 0.25) / 4.0).abs() < 1e-6);
+    assert_eq!(p.mean_normal(), [0.6, -0.8, 0.0]);
+    // A film without features reads as before, and the two do not add.
+    let plain = Film::new(w, h);
+    let mut raw_plain = Vec::new();
+    plain.write_raw(&mut raw_plain).unwrap();
+    assert_eq!(raw_plain.len() as u64, Film::raw_len(w, h));
+    assert!(!Film::read_raw(w, h, &raw_plain).unwrap().has_features());
+    assert!(Film::read_raw(w, h, &raw[..raw.len() - 1]).is_none());
+    assert!(film.clone().merge(&plain).is_err());
+    // Two halves added give the whole.
+    let mut a = Film::with_features(w, h);
+    let mut b = Film::with_features(w, h);
+    let (mut ta, mut tb) = (FeatureTile::new(0, 0, w, h), FeatureTile::new(0, 0, w, h));
+    for y in 0..h {
+        for x in 0..w {
+            for s in 0..4 {
+                let t = if s < 2 { &mut ta } else { &mut tb };
+                t.add(x, y, &sample(x, y, s));
+            }
+        }
+    }
+    a.merge_feature_tile(&ta);
+    b.merge_feature_tile(&tb);
+    a.merge(&b).unwrap();
+    let (fa, ff) = (a.feature_images().unwrap(), film.feature_images().unwrap());
+    assert_eq!(fa.depth, ff.depth);
+    for (x, y) in fa.albedo.iter().zip(&ff.albedo) {
+        assert!((x - y).abs() < 1e-6);
+    }
+}

@@ -130,7 +130,10 @@ fn the_background_has_no_albedo_no_normal_and_infinite_depth() {
     let dir = temp_dir("aov-background");
     // A square 0.5 wide at distance 3 covers the middle of the 40-degree view only.
     let scene = plane_scene(&dir, 0.25, [1.0, 1.0, 1.0]);
-    let o = caustic(&dir, &["render", &scene, "--aovs", "-o", "b.exr", "--quiet"]);
+    let o = caustic(
+        &dir,
+        &["render", &scene, "--aovs", "-o", "b.exr", "--quiet"],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let ch = exr_channels(&dir.join("b.exr"));
     let corner = 0; // the top-left pixel sees past the square
@@ -145,7 +148,10 @@ fn the_background_has_no_albedo_no_normal_and_infinite_depth() {
     for (i, &d) in ch["depth.Z"].iter().enumerate() {
         let a = ch["albedo.G"][i];
         if a > 0.0 {
-            assert!((d - 3.0).abs() < 1e-5, "pixel {i}: depth {d} with albedo {a}");
+            assert!(
+                (d - 3.0).abs() < 1e-5,
+                "pixel {i}: depth {d} with albedo {a}"
+            );
         } else {
             assert_eq!(d, f32::INFINITY, "pixel {i}");
         }
@@ -214,12 +220,14 @@ fn without_the_flag_the_exr_is_the_beauty_alone_and_equal_to_the_layered_beauty(
     let l = exr_channels(&dir.join("layered.exr"));
     assert_eq!(p.keys().collect::<Vec<_>>(), ["B", "G", "R"]);
     for c in ["R", "G", "B"] {
-        assert!(p[c] == l[c], "channel {c}: the feature pass changed the beauty");
+        assert!(
+            p[c] == l[c],
+            "channel {c}: the feature pass changed the beauty"
+        );
     }
     // caustic's own reader takes the beauty of a layered file.
     let (_, _, rgb_plain) = caustic_core::image_io::read_image(&dir.join("plain.exr")).unwrap();
-    let (_, _, rgb_layered) =
-        caustic_core::image_io::read_image(&dir.join("layered.exr")).unwrap();
+    let (_, _, rgb_layered) = caustic_core::image_io::read_image(&dir.join("layered.exr")).unwrap();
     assert_eq!(rgb_plain, rgb_layered);
     // A state without features has no `aovs` line and the old length.
     let text = std::fs::read(dir.join("plain.cstate")).unwrap();
@@ -243,7 +251,15 @@ fn a_resumed_render_with_features_equals_the_uninterrupted_one_bit_for_bit() {
     let dir = temp_dir("aov-resume");
     let full = caustic(
         &dir,
-        &render_args(&["--spp", "37", "--aovs", "-o", "full.exr", "-o", "full.cstate"]),
+        &render_args(&[
+            "--spp",
+            "37",
+            "--aovs",
+            "-o",
+            "full.exr",
+            "-o",
+            "full.cstate",
+        ]),
     );
     assert!(full.status.success(), "{}", stderr(&full));
     // So short a limit stops after the first pass.
@@ -262,7 +278,13 @@ fn a_resumed_render_with_features_equals_the_uninterrupted_one_bit_for_bit() {
         ]),
     );
     assert!(cut.status.success(), "{}", stderr(&cut));
-    assert!(read_state(&dir.join("cut.cstate")).unwrap().header.samples_done < 37);
+    assert!(
+        read_state(&dir.join("cut.cstate"))
+            .unwrap()
+            .header
+            .samples_done
+            < 37
+    );
     // --aovs is taken from the state.
     let resumed = caustic(&dir, &["render", "--resume", "cut.cstate", "--quiet"]);
     assert!(resumed.status.success(), "{}", stderr(&resumed));
@@ -349,7 +371,10 @@ fn parts_with_and_without_features_do_not_merge_and_an_old_state_resumes_without
         &render_args(&["--spp", "9", "--time-limit", "1ms", "-o", "old.cstate"]),
     );
     assert!(cut.status.success(), "{}", stderr(&cut));
-    let o = caustic(&dir, &["render", "--resume", "old.cstate", "--aovs", "--quiet"]);
+    let o = caustic(
+        &dir,
+        &["render", "--resume", "old.cstate", "--aovs", "--quiet"],
+    );
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("no feature buffers"), "{}", stderr(&o));
     let o = caustic(&dir, &["render", "--resume", "old.cstate", "--quiet"]);

@@ -130,7 +130,9 @@ impl FeaturePixel {
     /// normal component within [-count, count], depth not negative, hits <= count.
     pub fn is_valid(&self) -> bool {
         let n = self.count as f64;
-        self.albedo.iter().all(|a| a.is_finite() && (0.0..=n).contains(a))
+        self.albedo
+            .iter()
+            .all(|a| a.is_finite() && (0.0..=n).contains(a))
             && self.normal.iter().all(|c| c.is_finite() && c.abs() <= n)
             && self.depth.is_finite()
             && self.depth >= 0.0
@@ -186,7 +188,10 @@ impl FeatureTile {
     #[inline]
     pub fn add(&mut self, x: u32, y: u32, s: &FeatureSample) {
         let (dx, dy) = (x.wrapping_sub(self.x0), y.wrapping_sub(self.y0));
-        assert!(dx < self.width && dy < self.height, "pixel outside the tile");
+        assert!(
+            dx < self.width && dy < self.height,
+            "pixel outside the tile"
+        );
         self.pixels[dy as usize * self.width as usize + dx as usize].add(s);
     }
 }

@@ -39,3 +39,45 @@ pub fn write_denoised(_outputs: &[PathBuf], _film: &Film, _png: &PngOptions) -> 
         "--denoise in a build without the oidn feature".into(),
     ))
 }
+
+/// Denoises the film's image with Open Image Denoise's "RT" filter (HDR, the albedo and
+/// normal feature buffers as auxiliary images) and writes it to [`denoised_path`] of every
+/// image output.
+///
+/// # Errors
+///
+/// [`caustic_core::Error::Internal`] when the film has no feature buffers or the library
+/// reports an error; [`caustic_core::Error::Output`] when a file cannot be written.
+#[cfg(feature = "oidn")]
+pub fn write_denoised(outputs: &[PathBuf], film: &Film, png: &PngOptions) -> Result<()> {
+    use caustic_core::Error;
+    let features = film
+        .feature_images()
+        .ok_or_else(|| Error::Internal("--denoise without feature buffers".into()))?;
+    let (w, h) = (film.width() as usize, film.height() as usize);
+    let color = film.to_rgb_f32();
+    // OIDN wants albedo in [0, 1] and normals in [-1, 1]; the film's means already are.
+    let mut denoised = vec![0.0f32; color.len()];
+    let device = oidn::Device::new();
+    oidn::RayTracing::new(&device)
+        .hdr(true)
+        .albedo_normal(&features.albedo, &features.normal)
+        .image_dimensions(w, h)
+        .filter(&color, &mut denoised)
+        .map_err(|e| Error::Internal(format!("Open Image Denoise: {e:?}")))?;
+    if let Err((e, message)) = device.get_error() {
+        return Err(Error::Internal(format!(
+            "Open Image Denoise: {e:?}: {message}"
+        )));
+    }
+    for out in outputs.iter().filter(|o| !super::output::is_state(o)) {
+        caustic_core::image_io::write_image(
+            &denoised_path(out),
+            film.width(),
+            film.height(),
+            &denoised,
+            png,
+        )?;
+    }
+    Ok(())
+}

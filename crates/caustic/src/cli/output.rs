@@ -51,7 +51,9 @@ pub fn write_all(
         } else {
             let rgb = rgb.get_or_insert_with(|| film.to_rgb_f32());
             let features = if is_exr(out) {
-                features.get_or_insert_with(|| film.feature_images()).as_ref()
+                features
+                    .get_or_insert_with(|| film.feature_images())
+                    .as_ref()
             } else {
                 None
             };

@@ -225,12 +225,7 @@ fn plan(args: &RenderArgs) -> Result<Plan> {
         .into());
     }
     let aovs = asked_aovs || stored.is_some_and(|h| h.aovs);
-    if aovs
-        && !args.denoise
-        && !outputs
-            .iter()
-            .any(|o| is_state(o) || output::is_exr(o))
-    {
+    if aovs && !args.denoise && !outputs.iter().any(|o| is_state(o) || output::is_exr(o)) {
         return Err(Diagnostic::command_line(
             "--aovs: the feature buffers are written to .exr outputs (and kept in .cstate \
              ones); add one, e.g. -o render.exr",
