@@ -254,10 +254,10 @@ pub fn render_pass(
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Option<RenderReport>> {
     let feature_tiles = if film.has_features() {
-        match render_features(pool, scene, job, film, stop) {
-            Some(tiles) => Some(tiles),
-            None => return Ok(None),
-        }
+        let Some(tiles) = render_features(pool, scene, job, film, stop) else {
+            return Ok(None);
+        };
+        Some(tiles)
     } else {
         None
     };

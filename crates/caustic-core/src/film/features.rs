@@ -68,9 +68,11 @@ impl FeaturePixel {
     /// Adds another pixel's sums.
     #[inline]
     pub fn add_sum(&mut self, o: &FeaturePixel) {
-        for k in 0..3 {
-            self.albedo[k] += o.albedo[k];
-            self.normal[k] += o.normal[k];
+        for (d, s) in self.albedo.iter_mut().zip(o.albedo) {
+            *d += s;
+        }
+        for (d, s) in self.normal.iter_mut().zip(o.normal) {
+            *d += s;
         }
         self.depth += o.depth;
         self.hits += o.hits;
