@@ -198,7 +198,7 @@ fn every_integrator_gives_the_same_feature_buffers_and_its_own_beauty() {
     let f = first.unwrap();
     assert!(f["depth.Z"].iter().all(|d| d.is_finite() && *d > 0.0));
     // Glass and the mirror's tint are white; the red wall is not.
-    assert!(f["albedo.R"].iter().any(|&r| r == 1.0));
+    assert!(f["albedo.R"].contains(&1.0));
     assert!(f["albedo.G"].iter().any(|&g| g < 0.1));
 }
 
