@@ -591,7 +591,7 @@ fn feature_buffers_round_trip_bit_for_bit_and_add_as_samples() {
     let sample = |x: u32, _y: u32, s: u32| FeatureSample {
         albedo: Color::new(0.1 * x as f32, 0.3, 1.0 / (1 + s) as f32),
         normal: [0.6, -0.8, 0.0],
-        depth: (s % 3 != 0).then_some(1.5 + x as f32 + 0.1 * s as f32),
+        depth: (!s.is_multiple_of(3)).then_some(1.5 + x as f32 + 0.1 * s as f32),
     };
     let mut film = Film::with_features(w, h);
     let mut tile = FeatureTile::new(0, 0, w, h);
