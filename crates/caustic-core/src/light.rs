@@ -15,6 +15,9 @@ use glam::{Vec2, Vec3A};
 use std::f32::consts::PI;
 use std::sync::Arc;
 
+pub mod bvh;
+pub use bvh::LightBvh;
+
 /// One light.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Light {

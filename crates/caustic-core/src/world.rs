@@ -7,7 +7,7 @@ use crate::camera::Camera;
 use crate::desc::{RenderSettings, SceneDesc, ShapeDesc};
 use crate::envmap::EnvironmentMap;
 use crate::geometry::{Bounds, Ray, Sphere, Triangle};
-use crate::light::{EmitterObject, Light, LightSample, LightSampler};
+use crate::light::{EmitterObject, Light, LightBvh, LightSample, LightSampler};
 use crate::material::{Bsdf, Material};
 use crate::medium::Medium;
 use glam::{Vec2, Vec3A};
@@ -89,8 +89,12 @@ pub struct Scene {
     pub materials: Vec<Material>,
     /// Every light: point lights, spot lights, emissive primitives, directional lights.
     pub lights: Vec<Light>,
-    /// Chooses lights by power.
+    /// Chooses lights by power, wherever the point: photon emission, light subpaths and
+    /// their connections (bdpt, vcm), and light sampling unless the tree is used.
     pub light_sampler: LightSampler,
+    /// Chooses lights by their estimated contribution at the shading point
+    /// ([`crate::desc::LightSamplerKind`]); `None`: light sampling picks by power.
+    light_bvh: Option<LightBvh>,
     /// Emissive objects as wholes (for point-approximated direct light).
     pub emitters: Vec<EmitterObject>,
     /// Constant radiance of rays that leave the scene (the environment map's comes on top:
@@ -312,8 +316,22 @@ impl Scene {
             materials: desc.materials.len(),
             bounds: accel.bounds(),
         };
+        let light_bvh = {
+            use crate::desc::LightSamplerKind;
+            let finite = lights
+                .iter()
+                .filter(|l| !matches!(l, Light::Directional { .. } | Light::Environment { .. }))
+                .count();
+            let tree = match desc.render.light_sampler {
+                LightSamplerKind::Power => false,
+                LightSamplerKind::Bvh => true,
+                LightSamplerKind::Auto => finite > LightSamplerKind::AUTO_BVH_LIGHTS,
+            };
+            tree.then(|| LightBvh::new(&lights))
+        };
         Scene {
             light_sampler: LightSampler::new(&lights),
+            light_bvh,
             camera: Camera::new(&desc.camera),
             render: desc.render.clone(),
             materials: desc.materials.clone(),
@@ -360,13 +378,44 @@ impl Scene {
     }
 
     /// The density (per solid angle, light choice included) with which one light sample
-    /// picks the direction `dir` on the environment map; zero without one.
+    /// picks the direction `dir` on the environment map; zero without one. The choice of
+    /// the environment does not depend on the shading point, with either sampler.
     #[inline]
     pub fn environment_pdf(&self, dir: Vec3A) -> f32 {
+        let pick = |index: usize| match &self.light_bvh {
+            Some(bvh) => bvh.infinite_pmf(),
+            None => self.light_sampler.pmf(index),
+        };
         match &self.environment {
-            Some((index, map)) => self.light_sampler.pmf(*index) * map.pdf(dir),
+            Some((index, map)) => pick(*index) * map.pdf(dir),
             None => 0.0,
         }
+    }
+
+    /// A light for light sampling at the point `p` of shading normal `n` (zero for a point
+    /// in a medium) from `u` in [0, 1), and the probability of the choice: by the light
+    /// BVH when the scene uses one, by power otherwise. `None` when no light can reach `p`.
+    #[inline]
+    pub fn choose_light(&self, p: Vec3A, n: Vec3A, u: f32) -> Option<(usize, f32)> {
+        match &self.light_bvh {
+            Some(bvh) => bvh.choose(p, n, u),
+            None => self.light_sampler.choose(u),
+        }
+    }
+
+    /// The probability that [`Scene::choose_light`] at `p` (normal `n`) picks `light`.
+    #[inline]
+    pub fn light_pmf(&self, p: Vec3A, n: Vec3A, light: usize) -> f32 {
+        match &self.light_bvh {
+            Some(bvh) => bvh.pmf(p, n, light),
+            None => self.light_sampler.pmf(light),
+        }
+    }
+
+    /// True if light sampling at shading points chooses lights by the light BVH.
+    #[inline]
+    pub fn uses_light_bvh(&self) -> bool {
+        self.light_bvh.is_some()
     }
 
     /// True if a ray can travel in a participating medium (the scene has a medium, or a
@@ -478,7 +527,7 @@ impl Scene {
 
     fn light_sampler_bytes(&self) -> usize {
         // The sampler keeps a cdf and a pmf per light.
-        self.lights.len() * 8
+        self.lights.len() * 8 + self.light_bvh.as_ref().map_or(0, LightBvh::memory_bytes)
     }
 
     /// Radiance that a light sample `ls` of light `light` carries, with the emission

@@ -327,6 +327,48 @@ impl Default for PhotonSettings {
     }
 }
 
+/// How light sampling at a shading point chooses a light (`[render] light_sampler`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LightSamplerKind {
+    /// [`LightSamplerKind::Bvh`] when the scene has more than
+    /// [`LightSamplerKind::AUTO_BVH_LIGHTS`] lights with a position, power otherwise.
+    #[default]
+    Auto,
+    /// In proportion to power, wherever the point (`light::LightSampler`).
+    Power,
+    /// By each light's estimated contribution at the point (`light::LightBvh`).
+    Bvh,
+}
+
+impl LightSamplerKind {
+    /// Lights with a position (points, spots, emissive primitives) up to which `auto`
+    /// keeps the power pick: few lights gain little from the tree, and scenes lit by one
+    /// quad (two triangles) render as they did before it.
+    pub const AUTO_BVH_LIGHTS: usize = 8;
+
+    /// The name used in scene files.
+    pub fn name(self) -> &'static str {
+        match self {
+            LightSamplerKind::Auto => "auto",
+            LightSamplerKind::Power => "power",
+            LightSamplerKind::Bvh => "bvh",
+        }
+    }
+
+    /// Parses a name as written in scene files.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "auto" => Some(LightSamplerKind::Auto),
+            "power" => Some(LightSamplerKind::Power),
+            "bvh" => Some(LightSamplerKind::Bvh),
+            _ => None,
+        }
+    }
+
+    /// Every name, for error messages.
+    pub const NAMES: [&'static str; 3] = ["auto", "power", "bvh"];
+}
+
 /// Render settings: integrator, sample count, seed.
 #[derive(Clone, PartialEq)]
 pub struct RenderSettings {
@@ -346,10 +388,13 @@ pub struct RenderSettings {
     pub sppm: SppmSettings,
     /// Bidirectional path tracing and VCM settings.
     pub vcm: VcmSettings,
+    /// How light sampling at a shading point chooses a light.
+    pub light_sampler: LightSamplerKind,
 }
 
-/// The derived form, but with `vcm` only when it is not the default, so that scenes
-/// hash as before BDPT existed and their render states still resume.
+/// The derived form, but with `vcm` and `light_sampler` only when they are not the
+/// default, so that scenes hash as before BDPT and the light BVH existed and their render
+/// states still resume.
 impl std::fmt::Debug for RenderSettings {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let mut d = f.debug_struct("RenderSettings");
@@ -362,6 +407,9 @@ impl std::fmt::Debug for RenderSettings {
             .field("sppm", &self.sppm);
         if self.vcm != VcmSettings::default() {
             d.field("vcm", &self.vcm);
+        }
+        if self.light_sampler != LightSamplerKind::Auto {
+            d.field("light_sampler", &self.light_sampler);
         }
         d.finish()
     }
@@ -378,6 +426,7 @@ impl Default for RenderSettings {
             photon: PhotonSettings::default(),
             sppm: SppmSettings::default(),
             vcm: VcmSettings::default(),
+            light_sampler: LightSamplerKind::Auto,
         }
     }
 }

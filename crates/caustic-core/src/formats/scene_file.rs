@@ -30,8 +30,8 @@ use toml::de::{DeTable, DeValue, ValueDeserializer};
 
 use crate::desc::limits::*;
 use crate::desc::{
-    CameraDesc, IntegratorKind, PathSettings, PhotonFilter, PhotonSettings, RenderSettings,
-    SceneDesc, SppmSettings, VcmSettings, VolumeEstimate, WhittedSettings,
+    CameraDesc, IntegratorKind, LightSamplerKind, PathSettings, PhotonFilter, PhotonSettings,
+    RenderSettings, SceneDesc, SppmSettings, VcmSettings, VolumeEstimate, WhittedSettings,
 };
 use crate::files::read_input_file;
 use crate::{Color, Diagnostic, Error, Result, Vec3};
@@ -486,6 +486,16 @@ impl<'a> Parser<'a> {
                     "render.integrator: unknown integrator \"{}\"; expected one of {}",
                     name.get_ref(),
                     one_of(&IntegratorKind::NAMES)
+                );
+                self.error(&name.span(), msg)
+            })?;
+        }
+        if let Some(name) = &r.light_sampler {
+            out.light_sampler = LightSamplerKind::from_name(name.get_ref()).ok_or_else(|| {
+                let msg = format!(
+                    "render.light_sampler: unknown light sampler \"{}\"; expected one of {}",
+                    name.get_ref(),
+                    one_of(&LightSamplerKind::NAMES)
                 );
                 self.error(&name.span(), msg)
             })?;

@@ -1,5 +1,7 @@
 //! Light sampling at a surface point, shared by the path tracer and the photon mapper:
-//! choose a light by power, sample a point on it, and weigh it against BSDF sampling.
+//! choose a light (by power, or by the light BVH's estimate of its contribution at the
+//! point: [`Scene::choose_light`]), sample a point on it, and weigh it against BSDF
+//! sampling.
 
 use crate::Color;
 use crate::geometry::offset::SHADOW_EPSILON;
@@ -60,7 +62,7 @@ pub fn sample_light(
     u_light: f32,
     u: Vec2,
 ) -> Option<LightCandidate> {
-    let (index, pmf) = scene.light_sampler.choose(u_light)?;
+    let (index, pmf) = scene.choose_light(hit.p, hit.ns, u_light)?;
     let light = &scene.lights[index];
     let ls = light.sample_li(hit.p, u)?;
     let cos = ls.wi.dot(hit.ns);
@@ -114,7 +116,8 @@ pub fn sample_light_from_medium(
     u_light: f32,
     u: Vec2,
 ) -> Option<MediumLightSample> {
-    let (light, pmf) = scene.light_sampler.choose(u_light)?;
+    // No surface: the tree's bound leaves out the receiver's cosine.
+    let (light, pmf) = scene.choose_light(p, Vec3A::ZERO, u_light)?;
     let ls = scene.lights[light].sample_li(p, u)?;
     let le = scene.light_sample_radiance(light, &ls);
     let pdf = pmf * ls.pdf;
@@ -136,14 +139,19 @@ pub fn sample_light_from_medium(
     })
 }
 
-/// Density with which light sampling at `p` would have chosen the point `hit` (zero when
-/// it is not on a light).
+/// Density with which light sampling at `p` (shading normal `n`, zero in a medium: the
+/// same as [`sample_light`] or [`sample_light_from_medium`] was given there) would have
+/// chosen the point `hit` (zero when it is not on a light).
 #[inline]
-pub fn light_pdf(scene: &Scene, p: Vec3A, hit: &SurfaceHit) -> f32 {
+pub fn light_pdf(scene: &Scene, p: Vec3A, n: Vec3A, hit: &SurfaceHit) -> f32 {
     let Some(index) = scene.light_of_prim(hit.prim) else {
         return 0.0;
     };
-    scene.light_sampler.pmf(index) * scene.lights[index].pdf_li(p, hit.p, hit.n)
+    let pmf = scene.light_pmf(p, n, index);
+    if pmf == 0.0 {
+        return 0.0;
+    }
+    pmf * scene.lights[index].pdf_li(p, hit.p, hit.n)
 }
 
 /// Veach's power heuristic (beta = 2) for two strategies' (count-weighted) densities.

@@ -74,6 +74,7 @@ impl PathTracer {
         let mut prev_delta = true;
         let mut prev_pdf = 0.0f32;
         let mut prev_p = ray.origin;
+        let mut prev_n = Vec3A::ZERO;
         let mut depth = 0u32;
         loop {
             stats.rays += 1;
@@ -89,7 +90,9 @@ impl PathTracer {
             // ---- emission found by the BSDF sample (weighted against light sampling)
             let le = scene.emitted(&hit);
             if le != Color::ZERO {
-                l += beta * le * self.emission_weight(scene, prev_delta, prev_pdf, prev_p, &hit);
+                l += beta
+                    * le
+                    * self.emission_weight(scene, prev_delta, prev_pdf, prev_p, prev_n, &hit);
             }
             if bsdf.is_black() {
                 break;
@@ -125,6 +128,7 @@ impl PathTracer {
             prev_delta = bs.delta;
             prev_pdf = bs.pdf;
             prev_p = hit.p;
+            prev_n = hit.ns;
             ray = spawn_ray(hit.p, hit.p_error, hit.n, bs.wi);
             depth += 1;
 
@@ -136,7 +140,8 @@ impl PathTracer {
     }
 
     /// The MIS weight of emission found at `hit` by the previous vertex's BSDF (or phase)
-    /// sample of density `prev_pdf`, taken at `prev_p`: against that vertex's
+    /// sample of density `prev_pdf`, taken at `prev_p` of shading normal `prev_n` (zero in a
+    /// medium): against that vertex's
     /// `shadow_rays` light samples (Veach 1997, 9.2); 1 after a delta sample.
     #[inline]
     pub(super) fn emission_weight(
@@ -145,12 +150,13 @@ impl PathTracer {
         prev_delta: bool,
         prev_pdf: f32,
         prev_p: Vec3A,
+        prev_n: Vec3A,
         hit: &SurfaceHit,
     ) -> f32 {
         if prev_delta {
             1.0
         } else {
-            let p_light = light_pdf(scene, prev_p, hit);
+            let p_light = light_pdf(scene, prev_p, prev_n, hit);
             power_heuristic(prev_pdf, self.shadow_rays as f32 * p_light)
         }
     }

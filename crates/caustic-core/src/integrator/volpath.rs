@@ -43,6 +43,8 @@ impl PathTracer {
         let mut prev_delta = true;
         let mut prev_pdf = 0.0f32;
         let mut prev_p = ray.origin;
+        // The previous vertex's shading normal; zero in a medium (no receiver cosine).
+        let mut prev_n = Vec3A::ZERO;
         let mut depth = 0u32;
         let mut medium = scene.medium;
         let mut crossings = 0u32;
@@ -74,6 +76,7 @@ impl PathTracer {
                         prev_delta = false;
                         prev_pdf = ps.pdf;
                         prev_p = p;
+                        prev_n = Vec3A::ZERO;
                         ray = Ray::new(p, ps.wi);
                         depth += 1;
                         if !self.roulette(&mut beta, eta_scale, depth, u_rr) {
@@ -107,7 +110,9 @@ impl PathTracer {
             // ---- emission found by the BSDF or phase sample
             let le = scene.emitted(&hit);
             if le != Color::ZERO {
-                l += beta * le * self.emission_weight(scene, prev_delta, prev_pdf, prev_p, &hit);
+                l += beta
+                    * le
+                    * self.emission_weight(scene, prev_delta, prev_pdf, prev_p, prev_n, &hit);
             }
             if bsdf.is_black() || self.max_depth.is_some_and(|max| depth >= max) {
                 break;
@@ -140,6 +145,7 @@ impl PathTracer {
             prev_delta = bs.delta;
             prev_pdf = bs.pdf;
             prev_p = hit.p;
+            prev_n = hit.ns;
             ray = spawn_ray(hit.p, hit.p_error, hit.n, bs.wi);
             depth += 1;
             if !self.roulette(&mut beta, eta_scale, depth, u_rr) {

@@ -57,6 +57,7 @@ pub(super) struct RenderIn {
     pub(super) seed: Option<Spanned<Int>>,
     pub(super) background: Option<Spanned<Rgb>>,
     pub(super) medium: Option<Spanned<String>>,
+    pub(super) light_sampler: Option<Spanned<String>>,
 }
 
 /// `[environment]`: an equirectangular radiance map around the scene.

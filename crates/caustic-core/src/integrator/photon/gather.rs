@@ -240,7 +240,7 @@ impl PhotonMapper {
                 None
             } else if !through_delta {
                 // Direct light found by the BSDF sample, weighted against light samples.
-                let p_light = light_pdf(scene, x.p, y);
+                let p_light = light_pdf(scene, x.p, x.ns, y);
                 let w = power_heuristic(bs.pdf, n_light as f32 * p_light);
                 Some(beta * le * w)
             } else {

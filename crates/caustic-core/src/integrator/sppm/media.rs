@@ -31,7 +31,7 @@ use crate::integrator::photon::emit::{flight, scatter, scatter_in_medium};
 use crate::medium::FreeFlight;
 use crate::sampling::Sampler;
 use crate::world::{MAX_CROSSINGS, Scene, SurfaceHit};
-use glam::Vec2;
+use glam::{Vec2, Vec3A};
 
 /// [`super::visible::camera_path`] in a scene with media.
 pub fn camera_path(
@@ -48,6 +48,8 @@ pub fn camera_path(
     let mut medium = scene.medium;
     // The last vertex that was no invisible boundary, for the MIS of emitters found.
     let (mut prev_delta, mut prev_pdf, mut prev_p) = (true, 0.0f32, ray.origin);
+    // The previous vertex's shading normal; zero in a medium.
+    let mut prev_n = Vec3A::ZERO;
     let (mut depth, mut crossings) = (0u32, 0u32);
     loop {
         stats.rays += 1;
@@ -72,7 +74,7 @@ pub fn camera_path(
                     l += beta * direct.medium_light(scene, p, d_in, phase, medium, sampler, stats);
                     let ps = phase.sample(d_in, Vec2::new(u_x, u_y));
                     beta *= ps.weight;
-                    (prev_delta, prev_pdf, prev_p) = (false, ps.pdf, p);
+                    (prev_delta, prev_pdf, prev_p, prev_n) = (false, ps.pdf, p, Vec3A::ZERO);
                     ray = Ray::new(p, ps.wi);
                     depth += 1;
                     if !direct.roulette(&mut beta, 1.0, depth, u_rr) {
@@ -110,7 +112,9 @@ pub fn camera_path(
         }
         let le = scene.emitted(&hit);
         if le != Color::ZERO {
-            l += beta * le * direct.emission_weight(scene, prev_delta, prev_pdf, prev_p, &hit);
+            l += beta
+                * le
+                * direct.emission_weight(scene, prev_delta, prev_pdf, prev_p, prev_n, &hit);
         }
         if bsdf.is_black() {
             break;
@@ -134,8 +138,9 @@ pub fn camera_path(
                         Some(light_hit) => {
                             let le = scene.emitted(&light_hit);
                             if le != Color::ZERO {
-                                let mis = direct
-                                    .emission_weight(scene, bs.delta, bs.pdf, hit.p, &light_hit);
+                                let mis = direct.emission_weight(
+                                    scene, bs.delta, bs.pdf, hit.p, hit.ns, &light_hit,
+                                );
                                 l += beta * weight * le * mis;
                             }
                         }
@@ -172,7 +177,7 @@ pub fn camera_path(
         if bs.wi.dot(hit.n) < 0.0 {
             medium = scene.medium_across(material, &hit, medium);
         }
-        (prev_delta, prev_pdf, prev_p) = (bs.delta, bs.pdf, hit.p);
+        (prev_delta, prev_pdf, prev_p, prev_n) = (bs.delta, bs.pdf, hit.p, hit.ns);
         ray = spawn_ray(hit.p, hit.p_error, hit.n, bs.wi);
         depth += 1;
     }

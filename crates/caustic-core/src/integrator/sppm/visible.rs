@@ -117,8 +117,9 @@ pub fn camera_path(
                         Some((light_hit, _)) => {
                             let le = scene.emitted(&light_hit);
                             if le != Color::ZERO {
-                                let mis = direct
-                                    .emission_weight(scene, bs.delta, bs.pdf, hit.p, &light_hit);
+                                let mis = direct.emission_weight(
+                                    scene, bs.delta, bs.pdf, hit.p, hit.ns, &light_hit,
+                                );
                                 l += beta * weight * le * mis;
                             }
                         }
