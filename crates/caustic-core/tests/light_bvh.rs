@@ -418,3 +418,27 @@ fn auto_keeps_the_power_pick_for_a_few_lights_and_takes_the_tree_for_many() {
     forced.render.light_sampler = LightSamplerKind::Bvh;
     assert!(Scene::build(&forced).uses_light_bvh());
 }
+
+#[test]
+fn lights_over_many_scales_give_an_unbalanced_tree_whose_pmf_still_sums_to_one() {
+    // Point lights ever farther apart, each brighter than the last: the cost-based split
+    // peels off the farthest few at every level, a chain rather than a balanced tree.
+    let lights: Vec<Light> = (0..200)
+        .map(|k| Light::Point {
+            position: Vec3A::new(1.2f32.powi(k), 0.0, 0.0),
+            intensity: Color::splat(1.3f32.powi(k).min(1e30)),
+        })
+        .collect();
+    let bvh = LightBvh::new(&lights);
+    let mut rng = Rng::new(4);
+    for k in 0..20 {
+        let p = Vec3A::new(rng.range(-10.0, 1e4), rng.range(-5.0, 5.0), 1.0);
+        let n = if k % 2 == 0 { Vec3A::Y } else { Vec3A::ZERO };
+        let sum: f64 = (0..lights.len()).map(|l| bvh.pmf(p, n, l) as f64).sum();
+        assert!((sum - 1.0).abs() < 1e-4, "point {k}: pmf sums to {sum}");
+        for _ in 0..100 {
+            let (light, pmf) = bvh.choose(p, n, rng.f32()).unwrap();
+            assert_eq!(pmf.to_bits(), bvh.pmf(p, n, light).to_bits());
+        }
+    }
+}

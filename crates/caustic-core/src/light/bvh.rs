@@ -21,9 +21,10 @@ use std::f32::consts::PI;
 /// Buckets per axis of the cost-based split (pbrt-v4's 12).
 const BUCKETS: usize = 12;
 
-/// Depth past which the build splits at the median, so that a bit trail (one bit per
-/// level) fits in a `u64`.
-const MAX_COST_DEPTH: u32 = 40;
+/// The deepest a leaf may be, so that its bit trail (one bit per level below a leading
+/// 1) fits in a `u64`: the build splits at the median where a cost-based split could
+/// go deeper.
+const MAX_DEPTH: u32 = 62;
 
 /// The largest `u` below one, so that rescaled numbers stay in [0, 1).
 const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
@@ -437,7 +438,9 @@ impl LightBvh {
         }
         let extent = total.max - total.min;
         let mut best: Option<(f32, usize, usize)> = None;
-        if depth < MAX_COST_DEPTH {
+        // Median splits from here on reach the leaves within ceil(log2(len)) levels.
+        let median_levels = usize::BITS - (lights.len() - 1).leading_zeros();
+        if depth + median_levels < MAX_DEPTH {
             for dim in 0..3 {
                 let width = cmax[dim] - cmin[dim];
                 if !(width > 0.0) {
@@ -601,11 +604,13 @@ impl LightBvh {
     #[inline]
     fn first_child_probability(&self, first: usize, second: usize, p: Vec3A, n: Vec3A) -> f32 {
         let (a, b) = (&self.nodes[first], &self.nodes[second]);
-        let (i0, i1) = (a.importance(p, n), b.importance(p, n));
+        // In f64, so that huge importances (a point light at `p`) do not overflow.
+        let (i0, i1) = (a.importance(p, n) as f64, b.importance(p, n) as f64);
+        let (i0, i1) = (i0.min(f32::MAX as f64), i1.min(f32::MAX as f64));
         if i0 > 0.0 || i1 > 0.0 {
-            i0 / (i0 + i1)
+            (i0 / (i0 + i1)) as f32
         } else {
-            a.phi / (a.phi + b.phi)
+            (a.phi as f64 / (a.phi as f64 + b.phi as f64)) as f32
         }
     }
 
