@@ -22,7 +22,7 @@ use std::f32::consts::PI;
 const BUCKETS: usize = 12;
 
 /// The deepest a leaf may be, so that its bit trail (one bit per level below a leading
-/// 1) fits in a `u64`: the build splits at the median where a cost-based split could
+/// one bit) fits in a `u64`; the build splits at the median where a cost-based split could
 /// go deeper.
 const MAX_DEPTH: u32 = 62;
 
@@ -443,7 +443,7 @@ impl LightBvh {
         if depth + median_levels < MAX_DEPTH {
             for dim in 0..3 {
                 let width = cmax[dim] - cmin[dim];
-                if !(width > 0.0) {
+                if width.is_nan() || width <= 0.0 {
                     continue;
                 }
                 let bucket_of = |l: &BuildLight| {
