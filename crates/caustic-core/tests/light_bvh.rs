@@ -409,10 +409,14 @@ fn an_emitter_grid_renders_the_same_mean_with_the_tree_and_with_less_variance() 
 
 #[test]
 fn auto_keeps_the_power_pick_for_a_few_lights_and_takes_the_tree_for_many() {
-    let few = common::cornell(false, 8, 8);
+    let mut few = common::cornell(false, 8, 8);
+    assert_eq!(few.render.light_sampler, LightSamplerKind::Power);
     assert!(!Scene::build(&few).uses_light_bvh());
-    let many = emitter_grid_scene(4, 8, 8);
-    assert_eq!(many.render.light_sampler, LightSamplerKind::Auto);
+    few.render.light_sampler = LightSamplerKind::Auto;
+    assert!(!Scene::build(&few).uses_light_bvh());
+    let mut many = emitter_grid_scene(4, 8, 8);
+    assert!(!Scene::build(&many).uses_light_bvh());
+    many.render.light_sampler = LightSamplerKind::Auto;
     assert!(Scene::build(&many).uses_light_bvh());
     let mut forced = few.clone();
     forced.render.light_sampler = LightSamplerKind::Bvh;

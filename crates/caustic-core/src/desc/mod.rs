@@ -332,9 +332,11 @@ impl Default for PhotonSettings {
 pub enum LightSamplerKind {
     /// [`LightSamplerKind::Bvh`] when the scene has more than
     /// [`LightSamplerKind::AUTO_BVH_LIGHTS`] lights with a position, power otherwise.
-    #[default]
     Auto,
-    /// In proportion to power, wherever the point (`light::LightSampler`).
+    /// In proportion to power, wherever the point (`light::LightSampler`): the default,
+    /// cheaper per sample than the tree and as good where every light sees every point
+    /// alike (an emissive mesh in a room: bench/many-lights.md).
+    #[default]
     Power,
     /// By each light's estimated contribution at the point (`light::LightBvh`).
     Bvh,
@@ -408,7 +410,7 @@ impl std::fmt::Debug for RenderSettings {
         if self.vcm != VcmSettings::default() {
             d.field("vcm", &self.vcm);
         }
-        if self.light_sampler != LightSamplerKind::Auto {
+        if self.light_sampler != LightSamplerKind::Power {
             d.field("light_sampler", &self.light_sampler);
         }
         d.finish()
@@ -426,7 +428,7 @@ impl Default for RenderSettings {
             photon: PhotonSettings::default(),
             sppm: SppmSettings::default(),
             vcm: VcmSettings::default(),
-            light_sampler: LightSamplerKind::Auto,
+            light_sampler: LightSamplerKind::Power,
         }
     }
 }
