@@ -688,6 +688,29 @@ fn types_of_tables() {
 }
 
 #[test]
+fn light_sampler_is_read_and_a_bad_one_is_located() {
+    use caustic_core::desc::LightSamplerKind;
+    let default = ok(&format!("{CAMERA}{WHITE}"));
+    assert_eq!(default.render.light_sampler, LightSamplerKind::Power);
+    for kind in [
+        LightSamplerKind::Auto,
+        LightSamplerKind::Power,
+        LightSamplerKind::Bvh,
+    ] {
+        let text = format!(
+            "{CAMERA}{WHITE}[render]\nlight_sampler = \"{}\"\n",
+            kind.name()
+        );
+        assert_eq!(ok(&text).render.light_sampler, kind);
+    }
+    fails_at(
+        &format!("{CAMERA}[render]\nlight_sampler = \"tree\"\n"),
+        "\"tree\"",
+        "unknown light sampler \"tree\"; expected one of \"auto\", \"power\", \"bvh\"",
+    );
+}
+
+#[test]
 fn missing_fields() {
     fails_at("[render]\nspp = 1\n", "[render]", "missing field `camera`");
     let d = fails_at("# only a comment\n", "# only", "missing field `camera`");
