@@ -279,13 +279,7 @@ fn emitter_grid_scene(grid: u32, width: u32, height: u32) -> SceneDesc {
     let mut light = Material::new("light", Bsdf::BLACK);
     light.emission = Color::new(40.0, 30.0, 20.0);
     let materials = vec![common::diffuse("white", [0.6, 0.6, 0.6]), light];
-    let mut mesh = MeshDesc {
-        positions: Vec::new(),
-        normals: Vec::new(),
-        uvs: Vec::new(),
-        colors: Vec::new(),
-        indices: Vec::new(),
-    };
+    let mut mesh = MeshDesc::default();
     let (half, size) = (4.0, 0.04);
     for i in 0..grid {
         for j in 0..grid {
