@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod corpus;
+pub mod regions;
 
 use caustic_core::Color;
 use caustic_core::camera::Camera;
