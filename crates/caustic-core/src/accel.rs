@@ -265,15 +265,15 @@ impl Accel {
         ray: &Ray,
         accept: impl Fn(u32, f32, [f32; 3]) -> bool,
     ) -> Option<Hit> {
-        let best = self.closest_in_tree(ray, &accept);
+        // Scenes without instances return the tree's hit as it is (no copy of it).
         match &self.instances {
-            Some(set) => set.closest_hit(ray, best, &accept),
-            None => best,
+            Some(set) => set.closest_hit(ray, self.closest_in_tree(ray, &accept), &accept),
+            None => self.closest_in_tree(ray, &accept),
         }
     }
 
     /// [`Accel::closest_hit_filtered`] over the shapes alone.
-    #[inline]
+    #[inline(always)]
     fn closest_in_tree(
         &self,
         ray: &Ray,

@@ -35,7 +35,7 @@ use glam::Vec2;
 /// The camera ray of pixel `(x, y)`'s sample `s` and the sampler after it, as every
 /// integrator draws them: the pixel jitter first, then the lens sample where the camera
 /// has a lens.
-#[inline]
+#[inline(always)]
 pub fn camera_ray(scene: &Scene, seed: u64, spp: u32, x: u32, y: u32, s: u32) -> (Ray, Sampler) {
     let pixel_index = y as u64 * scene.camera.width() as u64 + x as u64;
     let mut sampler = Sampler::new(seed, pixel_index, s, spp);
