@@ -15,15 +15,14 @@
 
 mod common;
 
+use common::regions::{passes_into, raw, render_image};
+
 use caustic_core::desc::{IntegratorKind, MediumDesc, SceneDesc};
 use caustic_core::film::Film;
 use caustic_core::integrator::Integrator;
 use caustic_core::medium::{Homogeneous, Medium};
-use caustic_core::render::{
-    Part, PassJob, RenderRequest, TILE_SIZE, render, render_pass, thread_pool,
-};
+use caustic_core::render::{Part, TILE_SIZE};
 use caustic_core::world::Scene;
-use std::sync::atomic::AtomicBool;
 
 fn fog(name: &str, sigma_a: [f32; 3], sigma_s: [f32; 3], g: f32) -> MediumDesc {
     MediumDesc {
@@ -43,20 +42,6 @@ fn foggy_cornell(spheres: bool, width: u32, height: u32) -> SceneDesc {
     desc
 }
 
-fn render_with(desc: &SceneDesc, kind: IntegratorKind, spp: u32, seed: u64) -> Film {
-    let scene = Scene::build(desc);
-    let integrator = Integrator::new(&scene, kind).unwrap();
-    let mut film = Film::new(desc.camera.width, desc.camera.height);
-    let request = RenderRequest {
-        spp,
-        samples: 0..spp,
-        seed,
-        threads: None,
-    };
-    render(&scene, &integrator, &request, &mut film, &|_| {}).unwrap();
-    film
-}
-
 /// Per region (a `regions` x `regions` grid) and channel, the mean over `seeds`
 /// independent renders and the standard error of that mean.
 fn region_stats(
@@ -69,7 +54,7 @@ fn region_stats(
     let (w, h) = (desc.camera.width, desc.camera.height);
     let per_seed: Vec<Vec<[f64; 3]>> = (0..seeds)
         .map(|seed| {
-            let film = render_with(desc, kind, spp, 300 + seed);
+            let film = render_image(desc, kind, spp, 300 + seed);
             region_means(w, h, regions, |x, y| film.pixel_f64(x, y))
         })
         .collect();
@@ -251,41 +236,6 @@ fn bdpt_and_sppm_agree_with_the_path_tracer_with_a_scattering_glass_sphere() {
 
 // ---------------------------------------------------------------- determinism
 
-fn raw(film: &Film) -> Vec<u8> {
-    let mut out = Vec::new();
-    film.write_raw(&mut out).unwrap();
-    out
-}
-
-/// Passes `passes` of a render of `total` into `film`, for one part, on `threads`.
-fn passes_into(
-    scene: &Scene,
-    integrator: &Integrator,
-    total: u32,
-    passes: std::ops::Range<u32>,
-    part: Part,
-    threads: usize,
-    film: &mut Film,
-) {
-    let pool = thread_pool(Some(threads)).unwrap();
-    let never = AtomicBool::new(false);
-    for pass in integrator.passes(total, 0) {
-        let samples = pass.start.max(passes.start)..pass.end.min(passes.end);
-        if samples.is_empty() {
-            continue;
-        }
-        let job = PassJob {
-            spp: total,
-            seed: 9,
-            samples,
-            part,
-        };
-        render_pass(&pool, scene, integrator, &job, film, &never, &|_| {})
-            .unwrap()
-            .unwrap();
-    }
-}
-
 #[test]
 fn foggy_renders_are_the_same_bits_on_any_threads_resumed_and_split() {
     // 40 x 36: three columns of tiles and a ragged edge.
@@ -305,6 +255,7 @@ fn foggy_renders_are_the_same_bits_on_any_threads_resumed_and_split() {
             passes_into(
                 &scene,
                 &integrator,
+                9,
                 total,
                 0..total,
                 Part::WHOLE,
@@ -317,11 +268,21 @@ fn foggy_renders_are_the_same_bits_on_any_threads_resumed_and_split() {
         assert_eq!(raw(&whole), raw(&whole_on(3)), "{kind:?}: threads");
 
         let mut first = Film::new(w, h);
-        passes_into(&scene, &integrator, total, 0..1, Part::WHOLE, 2, &mut first);
+        passes_into(
+            &scene,
+            &integrator,
+            9,
+            total,
+            0..1,
+            Part::WHOLE,
+            2,
+            &mut first,
+        );
         let mut resumed = Film::read_raw(w, h, &raw(&first)).unwrap();
         passes_into(
             &scene,
             &integrator,
+            9,
             total,
             1..total,
             Part::WHOLE,
@@ -335,7 +296,7 @@ fn foggy_renders_are_the_same_bits_on_any_threads_resumed_and_split() {
             .map(|index| {
                 let mut film = Film::new(w, h);
                 let part = Part { index, count };
-                passes_into(&scene, &integrator, total, 0..total, part, 2, &mut film);
+                passes_into(&scene, &integrator, 9, total, 0..total, part, 2, &mut film);
                 film
             })
             .collect();
@@ -355,6 +316,7 @@ fn foggy_renders_are_the_same_bits_on_any_threads_resumed_and_split() {
         passes_into(
             &clear_scene,
             &clear_integrator,
+            9,
             total,
             0..total,
             Part::WHOLE,

@@ -9,17 +9,16 @@
 
 mod common;
 
+use common::regions::render_image;
+
 use caustic_core::Color;
 use caustic_core::desc::{IntegratorKind, SceneDesc};
 use caustic_core::film::Film;
 use caustic_core::geometry::Frame;
-use caustic_core::integrator::Integrator;
 use caustic_core::material::conductor::preset;
 use caustic_core::material::dielectric::reflect;
 use caustic_core::material::{Bsdf, Conductor, TransportMode};
-use caustic_core::render::{RenderRequest, render};
 use caustic_core::sampling::mix64;
-use caustic_core::world::Scene;
 use glam::{Vec2, Vec3A};
 use std::f64::consts::{PI, TAU};
 
@@ -378,20 +377,6 @@ fn rough_dielectric_albedo_is_at_most_one_and_matches_quadrature() {
 }
 
 // ---------------------------------------------------------------- renders
-
-fn render_image(desc: &SceneDesc, kind: IntegratorKind, spp: u32, seed: u64) -> Film {
-    let scene = Scene::build(desc);
-    let integrator = Integrator::new(&scene, kind).unwrap();
-    let mut film = Film::new(desc.camera.width, desc.camera.height);
-    let request = RenderRequest {
-        spp,
-        samples: 0..spp,
-        seed,
-        threads: None,
-    };
-    render(&scene, &integrator, &request, &mut film, &|_| {}).unwrap();
-    film
-}
 
 /// Per quadrant and channel, the mean over `seeds` renders and its standard error.
 fn quadrant_stats(

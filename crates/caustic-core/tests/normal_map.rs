@@ -7,6 +7,8 @@
 
 mod common;
 
+use common::regions::render_image;
+
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -16,27 +18,11 @@ use caustic_core::desc::{
 };
 use caustic_core::film::Film;
 use caustic_core::geometry::Ray;
-use caustic_core::integrator::Integrator;
 use caustic_core::material::{Bsdf, Material};
-use caustic_core::render::{RenderRequest, render};
 use caustic_core::texture::{BumpMap, ImageData, NormalMap, ShadingMap, Texture, Wrap};
 use caustic_core::world::{Scene, shading_normal};
 use common::{diffuse, object};
 use glam::{Vec2, Vec3, Vec3A};
-
-fn render_image(desc: &SceneDesc, kind: IntegratorKind, spp: u32, seed: u64) -> Film {
-    let scene = Scene::build(desc);
-    let integrator = Integrator::new(&scene, kind).unwrap();
-    let mut film = Film::new(desc.camera.width, desc.camera.height);
-    let request = RenderRequest {
-        spp,
-        samples: 0..spp,
-        seed,
-        threads: None,
-    };
-    render(&scene, &integrator, &request, &mut film, &|_| {}).unwrap();
-    film
-}
 
 /// A constant `w` x `h` texture of one texel value, read linear.
 fn constant_texture(texel: [u8; 3], w: u32, h: u32) -> Arc<Texture> {

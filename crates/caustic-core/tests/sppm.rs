@@ -4,15 +4,14 @@
 
 mod common;
 
+use common::regions::{passes_into, raw};
+
 use caustic_core::desc::{IntegratorKind, SceneDesc};
 use caustic_core::film::Film;
 use caustic_core::integrator::Integrator;
-use caustic_core::render::{
-    Part, PassJob, RenderRequest, TILE_SIZE, render, render_pass, thread_pool,
-};
+use caustic_core::render::{Part, RenderRequest, TILE_SIZE, render};
 use caustic_core::world::Scene;
 use std::sync::OnceLock;
-use std::sync::atomic::AtomicBool;
 
 /// The Cornell box with its mirror and glass spheres (cornell-spheres) for SPPM.
 fn cornell_sppm(width: u32, height: u32, photons_per_pass: Option<u32>) -> SceneDesc {
@@ -20,41 +19,6 @@ fn cornell_sppm(width: u32, height: u32, photons_per_pass: Option<u32>) -> Scene
     desc.render.integrator = IntegratorKind::Sppm;
     desc.render.sppm.photons_per_pass = photons_per_pass;
     desc
-}
-
-/// Passes `passes` of an SPPM render of `total` passes into `film`, for one part.
-fn sppm_passes(
-    scene: &Scene,
-    integrator: &Integrator,
-    total: u32,
-    passes: std::ops::Range<u32>,
-    part: Part,
-    threads: usize,
-    film: &mut Film,
-) {
-    let pool = thread_pool(Some(threads)).unwrap();
-    let never = AtomicBool::new(false);
-    for pass in integrator.passes(total, 0) {
-        let samples = pass.start.max(passes.start)..pass.end.min(passes.end);
-        if samples.is_empty() {
-            continue;
-        }
-        let job = PassJob {
-            spp: total,
-            seed: scene.render.seed,
-            samples,
-            part,
-        };
-        render_pass(&pool, scene, integrator, &job, film, &never, &|_| {})
-            .unwrap()
-            .unwrap();
-    }
-}
-
-fn raw(film: &Film) -> Vec<u8> {
-    let mut out = Vec::new();
-    film.write_raw(&mut out).unwrap();
-    out
 }
 
 /// A 16 x 16 path-traced reference of cornell-spheres: four renders of 4096 spp with
@@ -145,7 +109,16 @@ fn the_image_mean_converges_to_the_path_tracers() {
     let scene = Scene::build(&desc);
     let integrator = Integrator::new(&scene, IntegratorKind::Sppm).unwrap();
     let mut film = Film::new(48, 48);
-    sppm_passes(&scene, &integrator, 128, 0..128, Part::WHOLE, 2, &mut film);
+    passes_into(
+        &scene,
+        &integrator,
+        scene.render.seed,
+        128,
+        0..128,
+        Part::WHOLE,
+        2,
+        &mut film,
+    );
     let mean = image_mean(&pixels_f64(&film));
     let rel = mean / ref_mean - 1.0;
     eprintln!(
@@ -208,7 +181,16 @@ fn every_kind_of_light_converges_to_the_path_tracers_mean() {
     let scene = Scene::build(&desc);
     let integrator = Integrator::new(&scene, IntegratorKind::Sppm).unwrap();
     let mut film = Film::new(48, 48);
-    sppm_passes(&scene, &integrator, 256, 0..256, Part::WHOLE, 2, &mut film);
+    passes_into(
+        &scene,
+        &integrator,
+        scene.render.seed,
+        256,
+        0..256,
+        Part::WHOLE,
+        2,
+        &mut film,
+    );
     let mean = image_mean(&pixels_f64(&film));
     let rel = mean / ref_mean - 1.0;
     eprintln!(
@@ -238,9 +220,10 @@ fn the_error_falls_with_the_passes_at_the_predicted_rate() {
     let mut points = Vec::new(); // (ln passes, ln RMS error)
     let mut done = 0;
     for passes in [8u32, 16, 32, 64, 128, 256] {
-        sppm_passes(
+        passes_into(
             &scene,
             &integrator,
+            scene.render.seed,
             total,
             done..passes,
             Part::WHOLE,
@@ -287,9 +270,27 @@ fn passes_are_the_same_bits_on_any_number_of_threads() {
     let scene = Scene::build(&desc);
     let integrator = Integrator::new(&scene, IntegratorKind::Sppm).unwrap();
     let mut one = Film::new(20, 18);
-    sppm_passes(&scene, &integrator, 6, 0..6, Part::WHOLE, 1, &mut one);
+    passes_into(
+        &scene,
+        &integrator,
+        scene.render.seed,
+        6,
+        0..6,
+        Part::WHOLE,
+        1,
+        &mut one,
+    );
     let mut three = Film::new(20, 18);
-    sppm_passes(&scene, &integrator, 6, 0..6, Part::WHOLE, 3, &mut three);
+    passes_into(
+        &scene,
+        &integrator,
+        scene.render.seed,
+        6,
+        0..6,
+        Part::WHOLE,
+        3,
+        &mut three,
+    );
     assert!(one.photon_pixels().is_some());
     assert_eq!(raw(&one), raw(&three));
 }
@@ -303,9 +304,10 @@ fn a_resumed_render_and_assembled_parts_equal_the_whole_bit_for_bit() {
     let integrator = Integrator::new(&scene, IntegratorKind::Sppm).unwrap();
     let total = 10;
     let mut whole = Film::new(w, h);
-    sppm_passes(
+    passes_into(
         &scene,
         &integrator,
+        scene.render.seed,
         total,
         0..total,
         Part::WHOLE,
@@ -315,12 +317,22 @@ fn a_resumed_render_and_assembled_parts_equal_the_whole_bit_for_bit() {
 
     // Stopped after four passes, stored, read back and finished.
     let mut first = Film::new(w, h);
-    sppm_passes(&scene, &integrator, total, 0..4, Part::WHOLE, 2, &mut first);
-    let mut resumed = Film::read_raw(w, h, &raw(&first)).unwrap();
-    assert_eq!(resumed, first);
-    sppm_passes(
+    passes_into(
         &scene,
         &integrator,
+        scene.render.seed,
+        total,
+        0..4,
+        Part::WHOLE,
+        2,
+        &mut first,
+    );
+    let mut resumed = Film::read_raw(w, h, &raw(&first)).unwrap();
+    assert_eq!(resumed, first);
+    passes_into(
+        &scene,
+        &integrator,
+        scene.render.seed,
         total,
         4..total,
         Part::WHOLE,
@@ -335,7 +347,16 @@ fn a_resumed_render_and_assembled_parts_equal_the_whole_bit_for_bit() {
         .map(|index| {
             let mut film = Film::new(w, h);
             let part = Part { index, count };
-            sppm_passes(&scene, &integrator, total, 0..total, part, 2, &mut film);
+            passes_into(
+                &scene,
+                &integrator,
+                scene.render.seed,
+                total,
+                0..total,
+                part,
+                2,
+                &mut film,
+            );
             film
         })
         .collect();

@@ -6,19 +6,18 @@
 
 mod common;
 
-use common::regions::{region_stats, render_with};
+use common::regions::{passes_into, raw, region_stats, render_image, render_with};
 
 use caustic_core::Color;
-use caustic_core::desc::{IntegratorKind, SceneDesc};
+use caustic_core::desc::IntegratorKind;
 use caustic_core::film::Film;
 use caustic_core::integrator::Integrator;
 use caustic_core::integrator::vcm::mis::{
     MisFactors, SubpathMis, weight_connection, weight_emission_hit, weight_light_sample,
     weight_light_tracing, weight_merge,
 };
-use caustic_core::render::{Part, PassJob, TILE_SIZE, render_pass, thread_pool};
+use caustic_core::render::{Part, TILE_SIZE};
 use caustic_core::world::Scene;
-use std::sync::atomic::AtomicBool;
 
 // ---------------------------------------------------------------- MIS weights
 
@@ -535,11 +534,6 @@ fn emission_densities_match_the_emission_sampler() {
 
 // ---------------------------------------------------------------- renders
 
-/// A render of `passes` passes (bdpt or vcm) or samples (path) of `desc` with `seed`.
-fn render_image(desc: &SceneDesc, kind: IntegratorKind, spp: u32, seed: u64) -> Film {
-    render_with(desc, kind, spp, seed, |_| {})
-}
-
 /// Asserts that `a` and `b` agree per region and channel within `k` combined standard
 /// errors, and that the test could see a `sensitivity` relative error of the mean.
 fn assert_agree(name: &str, a: &[[(f64, f64); 3]], b: &[[(f64, f64); 3]], sensitivity: f64) {
@@ -599,12 +593,6 @@ fn light_tracing_alone_agrees_with_the_path_tracer_on_the_diffuse_box() {
     assert_ne!(raw(&full), raw(&alone));
 }
 
-fn raw(film: &Film) -> Vec<u8> {
-    let mut out = Vec::new();
-    film.write_raw(&mut out).unwrap();
-    out
-}
-
 /// The mean of `film` over the pixel rectangle of fractions `x0..x1`, `y0..y1`.
 fn rect_mean(film: &Film, x: (f32, f32), y: (f32, f32)) -> f64 {
     let (w, h) = (film.width() as f32, film.height() as f32);
@@ -653,35 +641,6 @@ fn vcm_converges_to_the_path_tracers_mean_on_the_box_with_mirror_and_glass() {
     );
 }
 
-/// Passes `passes` of a render of `total` into `film`, for one part, on `threads`.
-fn passes_into(
-    scene: &Scene,
-    integrator: &Integrator,
-    total: u32,
-    passes: std::ops::Range<u32>,
-    part: Part,
-    threads: usize,
-    film: &mut Film,
-) {
-    let pool = thread_pool(Some(threads)).unwrap();
-    let never = AtomicBool::new(false);
-    for pass in integrator.passes(total, 0) {
-        let samples = pass.start.max(passes.start)..pass.end.min(passes.end);
-        if samples.is_empty() {
-            continue;
-        }
-        let job = PassJob {
-            spp: total,
-            seed: 5,
-            samples,
-            part,
-        };
-        render_pass(&pool, scene, integrator, &job, film, &never, &|_| {})
-            .unwrap()
-            .unwrap();
-    }
-}
-
 #[test]
 fn renders_are_the_same_bits_on_any_threads_resumed_and_split() {
     // 40 x 36: three columns of tiles and a ragged edge.
@@ -695,6 +654,7 @@ fn renders_are_the_same_bits_on_any_threads_resumed_and_split() {
         passes_into(
             &scene,
             &integrator,
+            5,
             total,
             0..total,
             Part::WHOLE,
@@ -705,6 +665,7 @@ fn renders_are_the_same_bits_on_any_threads_resumed_and_split() {
         passes_into(
             &scene,
             &integrator,
+            5,
             total,
             0..total,
             Part::WHOLE,
@@ -715,11 +676,21 @@ fn renders_are_the_same_bits_on_any_threads_resumed_and_split() {
 
         // Stopped after two passes, stored, read back and finished.
         let mut first = Film::new(w, h);
-        passes_into(&scene, &integrator, total, 0..2, Part::WHOLE, 2, &mut first);
+        passes_into(
+            &scene,
+            &integrator,
+            5,
+            total,
+            0..2,
+            Part::WHOLE,
+            2,
+            &mut first,
+        );
         let mut resumed = Film::read_raw(w, h, &raw(&first)).unwrap();
         passes_into(
             &scene,
             &integrator,
+            5,
             total,
             2..total,
             Part::WHOLE,
@@ -734,7 +705,7 @@ fn renders_are_the_same_bits_on_any_threads_resumed_and_split() {
             .map(|index| {
                 let mut film = Film::new(w, h);
                 let part = Part { index, count };
-                passes_into(&scene, &integrator, total, 0..total, part, 2, &mut film);
+                passes_into(&scene, &integrator, 5, total, 0..total, part, 2, &mut film);
                 film
             })
             .collect();

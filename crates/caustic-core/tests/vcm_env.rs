@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::regions::{region_stats, render_with};
+use common::regions::{passes_into, raw, region_stats, render_with};
 
 use caustic_core::Color;
 use caustic_core::Vec3;
@@ -14,9 +14,8 @@ use caustic_core::desc::{EnvironmentDesc, IntegratorKind, SceneDesc, ShapeDesc};
 use caustic_core::film::Film;
 use caustic_core::integrator::Integrator;
 use caustic_core::material::{Bsdf, Material};
-use caustic_core::render::{Part, PassJob, render_pass, thread_pool};
+use caustic_core::render::Part;
 use caustic_core::world::Scene;
-use std::sync::atomic::AtomicBool;
 
 /// A sky map built in code: blue above, dark below the horizon, and a small bright sun
 /// (one texel), turned 20 degrees about y.
@@ -227,40 +226,6 @@ fn vcm_and_sppm_converge_to_the_path_tracer_under_a_map_through_a_lens() {
     }
 }
 
-fn raw(film: &Film) -> Vec<u8> {
-    let mut out = Vec::new();
-    film.write_raw(&mut out).unwrap();
-    out
-}
-
-/// Passes `passes` of a render of `total` into `film`, on `threads`.
-fn passes_into(
-    scene: &Scene,
-    integrator: &Integrator,
-    total: u32,
-    passes: std::ops::Range<u32>,
-    threads: usize,
-    film: &mut Film,
-) {
-    let pool = thread_pool(Some(threads)).unwrap();
-    let never = AtomicBool::new(false);
-    for pass in integrator.passes(total, 0) {
-        let samples = pass.start.max(passes.start)..pass.end.min(passes.end);
-        if samples.is_empty() {
-            continue;
-        }
-        let job = PassJob {
-            spp: total,
-            seed: 5,
-            samples,
-            part: Part::WHOLE,
-        };
-        render_pass(&pool, scene, integrator, &job, film, &never, &|_| {})
-            .unwrap()
-            .unwrap();
-    }
-}
-
 #[test]
 fn env_lit_lens_renders_are_the_same_bits_on_any_threads_and_resumed() {
     let (w, h) = (40, 36);
@@ -271,14 +236,50 @@ fn env_lit_lens_renders_are_the_same_bits_on_any_threads_and_resumed() {
         let integrator = Integrator::new(&scene, kind).unwrap();
         let total = 4;
         let mut one = Film::new(w, h);
-        passes_into(&scene, &integrator, total, 0..total, 1, &mut one);
+        passes_into(
+            &scene,
+            &integrator,
+            5,
+            total,
+            0..total,
+            Part::WHOLE,
+            1,
+            &mut one,
+        );
         let mut three = Film::new(w, h);
-        passes_into(&scene, &integrator, total, 0..total, 3, &mut three);
+        passes_into(
+            &scene,
+            &integrator,
+            5,
+            total,
+            0..total,
+            Part::WHOLE,
+            3,
+            &mut three,
+        );
         assert_eq!(raw(&one), raw(&three), "{kind:?}: threads");
         let mut first = Film::new(w, h);
-        passes_into(&scene, &integrator, total, 0..1, 2, &mut first);
+        passes_into(
+            &scene,
+            &integrator,
+            5,
+            total,
+            0..1,
+            Part::WHOLE,
+            2,
+            &mut first,
+        );
         let mut resumed = Film::read_raw(w, h, &raw(&first)).unwrap();
-        passes_into(&scene, &integrator, total, 1..total, 2, &mut resumed);
+        passes_into(
+            &scene,
+            &integrator,
+            5,
+            total,
+            1..total,
+            Part::WHOLE,
+            2,
+            &mut resumed,
+        );
         assert_eq!(raw(&resumed), raw(&one), "{kind:?}: resumed");
         assert!(one.mean_color().max_element() > 0.0);
     }

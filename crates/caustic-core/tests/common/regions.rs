@@ -4,8 +4,9 @@
 use caustic_core::desc::{IntegratorKind, SceneDesc};
 use caustic_core::film::Film;
 use caustic_core::integrator::Integrator;
-use caustic_core::render::{RenderRequest, render};
+use caustic_core::render::{Part, PassJob, RenderRequest, render, render_pass, thread_pool};
 use caustic_core::world::Scene;
+use std::sync::atomic::AtomicBool;
 
 /// A render of `desc` by `kind` at `spp` (passes for the progressive integrators) with
 /// `seed`, the integrator adjusted by `tweak` first.
@@ -71,4 +72,48 @@ pub fn region_stats(
             })
         })
         .collect()
+}
+
+/// A render of `desc` by `kind` at `spp` with `seed`.
+pub fn render_image(desc: &SceneDesc, kind: IntegratorKind, spp: u32, seed: u64) -> Film {
+    render_with(desc, kind, spp, seed, |_| {})
+}
+
+/// Renders the samples (passes) `passes` of a render of `total` with `seed` into `film`,
+/// for one part, on `threads`: what a resumed or split render does.
+#[allow(clippy::too_many_arguments)]
+pub fn passes_into(
+    scene: &Scene,
+    integrator: &Integrator,
+    seed: u64,
+    total: u32,
+    passes: std::ops::Range<u32>,
+    part: Part,
+    threads: usize,
+    film: &mut Film,
+) {
+    let pool = thread_pool(Some(threads)).unwrap();
+    let never = AtomicBool::new(false);
+    for pass in integrator.passes(total, 0) {
+        let samples = pass.start.max(passes.start)..pass.end.min(passes.end);
+        if samples.is_empty() {
+            continue;
+        }
+        let job = PassJob {
+            spp: total,
+            seed,
+            samples,
+            part,
+        };
+        render_pass(&pool, scene, integrator, &job, film, &never, &|_| {})
+            .unwrap()
+            .unwrap();
+    }
+}
+
+/// The film's raw sums, for bit-for-bit comparisons.
+pub fn raw(film: &Film) -> Vec<u8> {
+    let mut out = Vec::new();
+    film.write_raw(&mut out).unwrap();
+    out
 }
